@@ -1,0 +1,1 @@
+//! Planning core (in progress).

@@ -1,0 +1,43 @@
+//! # halffold-env
+//!
+//! The HalfFold cloth simulator: a square (or polygon) cloth of particles held together by
+//! structural, shear and bending springs, lying on a rapier table, grasped at one corner and
+//! folded in half onto the opposite corner. It exposes the task of the AdaFold paper
+//! (Longhini et al., RA-L 2024) with its IoU metric, seeded and bit-for-bit reproducible.
+//!
+//! ```
+//! use halffold_env::prelude::*;
+//! let mut env = HalfFold::new(EnvConfig::default()).unwrap();
+//! env.reset(Some(7), &ResetOptions::default()).unwrap();
+//! while !env.is_done() {
+//!     // Straight to the place, 3 cm at a time.
+//!     let (g, p) = (env.gripper(), env.place());
+//!     env.step([p[0] - g[0], p[1] - g[1], 0.0]).unwrap();
+//! }
+//! assert!(env.final_iou().unwrap() > 0.0);
+//! ```
+#![warn(missing_docs)]
+
+mod batch;
+// pub mod camera; (integrated once complete)
+mod cloth;
+mod config;
+mod error;
+mod hull;
+mod metric;
+mod solver;
+mod task;
+
+pub use batch::Batch;
+pub use cloth::{pants_outline, point_in_polygon, ClothMesh, Spring, SpringKind};
+pub use config::{ClothConfig, EnvConfig, JitterConfig, PoseConfig, RandomizeConfig, SimConfig, TaskConfig, PRESETS};
+pub use error::{Error, Result};
+pub use hull::ConvexHull;
+pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
+pub use solver::{ClothState, RigidWorld, Solver};
+pub use task::{version, HalfFold, PhysicsOverrides, ResetOptions, Snapshot, StepOutcome, ENV_VERSION};
+
+/// The names most users need.
+pub mod prelude {
+    pub use crate::{fold_iou, EnvConfig, Error, HalfFold, ResetOptions, Snapshot, StepOutcome};
+}

@@ -1,0 +1,477 @@
+//! The cloth solver: small-steps XPBD over the cloth's particles and springs, with contacts
+//! against rapier colliders (the table) and between cloth layers.
+//!
+//! Each step of `dt` gathers contact candidates once (rapier's collider shapes for the rigid
+//! world, a uniform grid for self-contact), then runs `substeps` substeps of: predict, one
+//! Gauss-Seidel pass over the springs (compliance 1/k, so a spring of stiffness k behaves like
+//! an implicit mass-spring of the same k), contacts with Coulomb friction, velocity update and
+//! spring damping. One pass per substep is what "small steps" XPBD prescribes: it converges to
+//! the implicit solution as the substep shrinks, without a tuned iteration count.
+
+use std::sync::Arc;
+
+use rapier3d::geometry::{ColliderBuilder, ColliderSet};
+use rapier3d::math::{Pose, Vector};
+use serde::{Deserialize, Serialize};
+
+use crate::cloth::{ClothMesh, SpringKind};
+use crate::config::{ClothConfig, SimConfig};
+
+/// The rigid world the cloth lies in: rapier colliders (the table, and room for obstacles).
+#[derive(Clone)]
+pub struct RigidWorld {
+    /// The colliders; their friction is the cloth–collider friction.
+    pub colliders: ColliderSet,
+}
+
+impl RigidWorld {
+    /// A table whose top is the plane z = 0, 2 m x 2 m.
+    pub fn table(friction: f32) -> Self {
+        let mut colliders = ColliderSet::new();
+        colliders.insert(
+            ColliderBuilder::cuboid(1.0, 1.0, 0.05).translation(Vector::new(0.0, 0.0, -0.05)).friction(friction),
+        );
+        Self { colliders }
+    }
+}
+
+/// A spring as the solver sees it.
+#[derive(Clone, Copy, Debug)]
+struct SolverSpring {
+    a: u32,
+    b: u32,
+    rest: f32,
+    /// XPBD compliance 1/k in m/N.
+    compliance: f32,
+    structural: bool,
+}
+
+/// The constant part of a cloth simulation: springs, masses, settings and the rigid world.
+pub struct Solver {
+    springs: Vec<SolverSpring>,
+    /// Rest layout in the cloth frame, to skip self-contacts between lattice neighbours.
+    rest: Vec<[f32; 2]>,
+    particle_mass: f32,
+    radius: f32,
+    damping: f32,
+    friction: f32,
+    self_collision: bool,
+    /// Pairs closer than this at rest never collide (they are held apart by springs).
+    exclusion: f32,
+    dt: f32,
+    substeps: usize,
+    gravity: f32,
+    air_damping: f32,
+    rigid: RigidWorld,
+}
+
+/// A contact of a particle with a rigid collider, linearised as a plane for one step.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+struct PlaneContact {
+    particle: u32,
+    point: [f32; 3],
+    normal: [f32; 3],
+    friction: f32,
+}
+
+/// Everything that changes while the cloth moves: the whole state a snapshot restores.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClothState {
+    /// Particle positions (metres).
+    pub positions: Vec<[f32; 3]>,
+    /// Particle velocities (m/s).
+    pub velocities: Vec<[f32; 3]>,
+    /// The particle held by the gripper, if any (it moves kinematically).
+    pub pinned: Option<u32>,
+    /// Simulated time in seconds.
+    pub time: f64,
+}
+
+fn v3(p: [f32; 3]) -> Vector {
+    Vector::new(p[0], p[1], p[2])
+}
+
+impl Solver {
+    /// Builds the solver of a cloth mesh.
+    pub fn new(mesh: &ClothMesh, cloth: &ClothConfig, sim: &SimConfig) -> Self {
+        let springs = mesh
+            .springs
+            .iter()
+            .map(|s| {
+                let k = if s.kind == SpringKind::Bending { cloth.bending } else { cloth.elastic };
+                SolverSpring { a: s.a, b: s.b, rest: s.rest, compliance: 1.0 / k, structural: s.kind == SpringKind::Structural }
+            })
+            .collect();
+        let spacing = mesh.spacing[0].min(mesh.spacing[1]);
+        Self {
+            springs,
+            rest: mesh.rest.clone(),
+            particle_mass: cloth.mass / mesh.len() as f32,
+            radius: 0.5 * cloth.thickness * spacing,
+            damping: cloth.damping,
+            friction: cloth.friction,
+            self_collision: cloth.self_collision,
+            exclusion: 2.5 * spacing.max(mesh.spacing[0].max(mesh.spacing[1])),
+            dt: sim.dt,
+            substeps: sim.substeps,
+            gravity: sim.gravity,
+            air_damping: sim.air_damping,
+            rigid: RigidWorld::table(cloth.table_friction),
+        }
+    }
+
+    /// Contact radius of a particle (half the layer thickness), in metres.
+    pub fn radius(&self) -> f32 {
+        self.radius
+    }
+
+    /// The outer time step in seconds.
+    pub fn dt(&self) -> f32 {
+        self.dt
+    }
+
+    /// Largest length / rest length over the structural springs.
+    pub fn max_stretch(&self, state: &ClothState) -> f32 {
+        self.springs
+            .iter()
+            .filter(|s| s.structural)
+            .map(|s| {
+                let d = v3(state.positions[s.a as usize]) - v3(state.positions[s.b as usize]);
+                d.length() / s.rest
+            })
+            .fold(0.0, f32::max)
+    }
+
+    /// Advances one step of `dt`; a pinned particle moves in a straight line from where it is to
+    /// `pin_target` during the step.
+    pub fn step(&self, state: &mut ClothState, pin_target: Option<[f32; 3]>, work: &mut Workspace) {
+        let n = state.positions.len();
+        work.load(state);
+        let h = self.dt / self.substeps as f32;
+        let pin = state.pinned.map(|p| p as usize);
+        for i in 0..n {
+            work.inv_mass[i] = if Some(i) == pin { 0.0 } else { 1.0 / self.particle_mass };
+        }
+        let pin_motion = pin.map(|p| {
+            let start = work.x[p];
+            let end = pin_target.map(v3).unwrap_or(start);
+            (p, start, end)
+        });
+        self.gather_plane_contacts(work);
+        if self.self_collision {
+            self.gather_self_pairs(work);
+        } else {
+            work.self_pairs.clear();
+        }
+        let gravity = Vector::new(0.0, 0.0, self.gravity) * h;
+        let air = (1.0 - self.air_damping * h).max(0.0);
+        for k in 1..=self.substeps {
+            // Predict.
+            for i in 0..n {
+                work.prev[i] = work.x[i];
+                if work.inv_mass[i] > 0.0 {
+                    work.v[i] = (work.v[i] + gravity) * air;
+                    work.x[i] += work.v[i] * h;
+                }
+            }
+            if let Some((p, start, end)) = pin_motion {
+                work.x[p] = start.lerp(end, k as f32 / self.substeps as f32);
+            }
+            self.solve_springs(work, h);
+            self.solve_plane_contacts(work);
+            self.solve_self_contacts(work);
+            // Velocities from positions, then damping along the springs.
+            let inv_h = 1.0 / h;
+            for i in 0..n {
+                work.v[i] = (work.x[i] - work.prev[i]) * inv_h;
+            }
+            self.damp_springs(work, h);
+        }
+        work.store(state);
+        state.time += self.dt as f64;
+    }
+
+    fn solve_springs(&self, work: &mut Workspace, h: f32) {
+        let inv_h2 = 1.0 / (h * h);
+        let (x, w) = (&mut work.x, &work.inv_mass);
+        for s in &self.springs {
+            let (a, b) = (s.a as usize, s.b as usize);
+            let (wa, wb) = (w[a], w[b]);
+            let d = x[a] - x[b];
+            let len = d.length();
+            let denom = wa + wb + s.compliance * inv_h2;
+            if len < 1e-9 || denom <= 0.0 {
+                continue;
+            }
+            let lambda = -(len - s.rest) / denom;
+            let corr = d * (lambda / len);
+            x[a] += corr * wa;
+            x[b] -= corr * wb;
+        }
+    }
+
+    fn damp_springs(&self, work: &mut Workspace, h: f32) {
+        if self.damping <= 0.0 {
+            return;
+        }
+        let (x, v, w) = (&work.x, &mut work.v, &work.inv_mass);
+        for s in &self.springs {
+            let (a, b) = (s.a as usize, s.b as usize);
+            let wsum = w[a] + w[b];
+            if wsum <= 0.0 {
+                continue;
+            }
+            let d = x[a] - x[b];
+            let len = d.length();
+            if len < 1e-9 {
+                continue;
+            }
+            let dir = d / len;
+            let rel = (v[a] - v[b]).dot(dir);
+            // Implicit damping of the relative velocity, never past zero.
+            let dv = rel * (self.damping * h * wsum).min(1.0) / wsum;
+            v[a] -= dir * (dv * w[a]);
+            v[b] += dir * (dv * w[b]);
+        }
+    }
+
+    fn gather_plane_contacts(&self, work: &mut Workspace) {
+        work.planes.clear();
+        let margin = self.radius + self.contact_margin(work);
+        for (_, collider) in self.rigid.colliders.iter() {
+            let aabb = collider.compute_aabb();
+            let pose: &Pose = collider.position();
+            for (i, x) in work.x.iter().enumerate() {
+                if x.x < aabb.mins.x - margin
+                    || x.y < aabb.mins.y - margin
+                    || x.z < aabb.mins.z - margin
+                    || x.x > aabb.maxs.x + margin
+                    || x.y > aabb.maxs.y + margin
+                    || x.z > aabb.maxs.z + margin
+                {
+                    continue;
+                }
+                let proj = collider.shape().project_point(pose, *x, false);
+                let offset = *x - proj.point;
+                let dist = offset.length();
+                if dist > margin && !proj.is_inside {
+                    continue;
+                }
+                let normal = if dist < 1e-9 {
+                    Vector::Z
+                } else if proj.is_inside {
+                    -offset / dist
+                } else {
+                    offset / dist
+                };
+                work.planes.push(PlaneContact {
+                    particle: i as u32,
+                    point: proj.point.into(),
+                    normal: normal.into(),
+                    friction: collider.friction(),
+                });
+            }
+        }
+    }
+
+    /// How far a particle may travel in one step (plus slack), so contacts gathered at the start
+    /// of a step stay valid through it.
+    fn contact_margin(&self, work: &Workspace) -> f32 {
+        let vmax = work.v.iter().map(|v| v.length()).fold(0.0, f32::max);
+        let gravity_drift = 0.5 * self.gravity.abs() * self.dt * self.dt;
+        2.0 * (vmax * self.dt + gravity_drift) + 0.5 * self.radius
+    }
+
+    fn solve_plane_contacts(&self, work: &mut Workspace) {
+        for c in &work.planes {
+            let i = c.particle as usize;
+            if work.inv_mass[i] == 0.0 {
+                continue;
+            }
+            let (p, nrm) = (v3(c.point), v3(c.normal));
+            let pen = self.radius - (work.x[i] - p).dot(nrm);
+            if pen <= 0.0 {
+                continue;
+            }
+            work.x[i] += nrm * pen;
+            // Coulomb friction on this substep's tangential displacement.
+            let dx = work.x[i] - work.prev[i];
+            let tangential = dx - nrm * dx.dot(nrm);
+            let t = tangential.length();
+            if t > 0.0 {
+                let limit = c.friction * pen;
+                work.x[i] -= tangential * if t <= limit { 1.0 } else { limit / t };
+            }
+        }
+    }
+
+    fn gather_self_pairs(&self, work: &mut Workspace) {
+        let reach = 2.0 * self.radius + self.contact_margin(work);
+        let exclusion2 = self.exclusion * self.exclusion;
+        let rest = &self.rest;
+        let excluded = |a: usize, b: usize| {
+            let (p, q) = (rest[a], rest[b]);
+            (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) < exclusion2
+        };
+        work.grid.build(&work.x, reach);
+        work.self_pairs.clear();
+        let reach2 = reach * reach;
+        let Workspace { grid, x, self_pairs, .. } = work;
+        grid.for_each_pair(x, |a, b| {
+            if (x[a] - x[b]).length_squared() < reach2 && !excluded(a, b) {
+                self_pairs.push([a as u32, b as u32]);
+            }
+        });
+    }
+
+    fn solve_self_contacts(&self, work: &mut Workspace) {
+        let diameter = 2.0 * self.radius;
+        let (x, prev, w) = (&mut work.x, &work.prev, &work.inv_mass);
+        for pair in &work.self_pairs {
+            let (a, b) = (pair[0] as usize, pair[1] as usize);
+            let wsum = w[a] + w[b];
+            if wsum <= 0.0 {
+                continue;
+            }
+            let d = x[a] - x[b];
+            let len = d.length();
+            if len >= diameter || len < 1e-9 {
+                continue;
+            }
+            let nrm = d / len;
+            let pen = diameter - len;
+            x[a] += nrm * (pen * w[a] / wsum);
+            x[b] -= nrm * (pen * w[b] / wsum);
+            // Friction on the relative tangential displacement of this substep.
+            let rel = (x[a] - prev[a]) - (x[b] - prev[b]);
+            let tangential = rel - nrm * rel.dot(nrm);
+            let t = tangential.length();
+            if t > 0.0 {
+                let limit = self.friction * pen;
+                let fix = tangential * (if t <= limit { 1.0 } else { limit / t } / wsum);
+                x[a] -= fix * w[a];
+                x[b] += fix * w[b];
+            }
+        }
+    }
+}
+
+/// Scratch buffers of a step, reused between steps so stepping allocates nothing.
+#[derive(Default, Clone)]
+pub struct Workspace {
+    x: Vec<Vector>,
+    v: Vec<Vector>,
+    prev: Vec<Vector>,
+    inv_mass: Vec<f32>,
+    planes: Vec<PlaneContact>,
+    self_pairs: Vec<[u32; 2]>,
+    grid: Grid,
+}
+
+impl Workspace {
+    fn load(&mut self, state: &ClothState) {
+        let n = state.positions.len();
+        self.x.clear();
+        self.x.extend(state.positions.iter().map(|p| v3(*p)));
+        self.v.clear();
+        self.v.extend(state.velocities.iter().map(|p| v3(*p)));
+        self.prev.resize(n, Vector::ZERO);
+        self.inv_mass.resize(n, 0.0);
+    }
+
+    fn store(&self, state: &mut ClothState) {
+        for (p, x) in state.positions.iter_mut().zip(&self.x) {
+            *p = (*x).into();
+        }
+        for (p, v) in state.velocities.iter_mut().zip(&self.v) {
+            *p = (*v).into();
+        }
+    }
+}
+
+/// A uniform grid over the particles' bounding box (counting sort, no hashing), for the
+/// self-contact candidates.
+#[derive(Default, Clone)]
+struct Grid {
+    origin: Vector,
+    cell: f32,
+    dims: [usize; 3],
+    starts: Vec<u32>,
+    order: Vec<u32>,
+    keys: Vec<u32>,
+}
+
+impl Grid {
+    fn coords(&self, p: Vector) -> [usize; 3] {
+        let q = (p - self.origin) / self.cell;
+        [
+            (q.x as usize).min(self.dims[0] - 1),
+            (q.y as usize).min(self.dims[1] - 1),
+            (q.z as usize).min(self.dims[2] - 1),
+        ]
+    }
+
+    fn key(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
+    }
+
+    fn build(&mut self, x: &[Vector], cell: f32) {
+        let (mut lo, mut hi) = (Vector::splat(f32::INFINITY), Vector::splat(f32::NEG_INFINITY));
+        for p in x {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        self.origin = lo;
+        // Cap the grid's size: a cloth flung far apart still gets a bounded grid.
+        let extent = (hi - lo).max_element();
+        self.cell = cell.max(extent / 256.0);
+        let d = ((hi - lo) / self.cell).floor();
+        self.dims = [d.x as usize + 1, d.y as usize + 1, d.z as usize + 1];
+        let cells = self.dims.iter().product::<usize>();
+        self.starts.clear();
+        self.starts.resize(cells + 1, 0);
+        self.keys.clear();
+        for p in x {
+            let k = self.key(self.coords(*p)) as u32;
+            self.keys.push(k);
+            self.starts[k as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            self.starts[c + 1] += self.starts[c];
+        }
+        self.order.clear();
+        self.order.resize(x.len(), 0);
+        let mut fill = self.starts.clone();
+        for (i, k) in self.keys.iter().enumerate() {
+            let slot = &mut fill[*k as usize];
+            self.order[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+    }
+
+    /// Calls `f(a, b)` once for every pair a < b in the same or neighbouring cells.
+    fn for_each_pair(&self, x: &[Vector], mut f: impl FnMut(usize, usize)) {
+        for a in 0..x.len() {
+            let c = self.coords(x[a]);
+            for dz in -1i64..=1 {
+                for dy in -1i64..=1 {
+                    for dx in -1i64..=1 {
+                        let n = [c[0] as i64 + dx, c[1] as i64 + dy, c[2] as i64 + dz];
+                        if n.iter().zip(self.dims).any(|(v, d)| *v < 0 || *v >= d as i64) {
+                            continue;
+                        }
+                        let k = self.key([n[0] as usize, n[1] as usize, n[2] as usize]);
+                        for &b in &self.order[self.starts[k] as usize..self.starts[k + 1] as usize] {
+                            if (b as usize) > a {
+                                f(a, b as usize);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A shared, immutable solver (cheap to clone into snapshots and batches).
+pub type SharedSolver = Arc<Solver>;
