@@ -222,13 +222,15 @@ mod tests {
         assert_eq!(count(SpringKind::Bending), 2 * 23 * 25);
         assert_eq!(mesh.triangles.len(), 2 * 24 * 24);
         let corner = mesh.nearest_particle([-1.0, 1.0]);
-        assert_eq!(mesh.rest[corner], [-0.1, 0.1]);
+        let c = mesh.rest[corner];
+        assert!((c[0] + 0.1).abs() < 1e-6 && (c[1] - 0.1).abs() < 1e-6, "{c:?}");
     }
 
     #[test]
     fn pants_polygon_keeps_the_gap_between_the_legs() {
         let mesh = ClothMesh::polygon(&pants_outline(), 25).unwrap();
-        assert!(mesh.len() > 300 && mesh.len() < 625, "{}", mesh.len());
+        // 25 x 29 lattice points in the bounding box, minus the gap between the legs.
+        assert!(mesh.len() > 600 && mesh.len() < 25 * 29, "{}", mesh.len());
         // Nothing between the legs, near the bottom hem.
         assert!(mesh.rest.iter().all(|p| !(p[0].abs() < 0.015 && p[1] < -0.09)));
     }

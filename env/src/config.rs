@@ -23,7 +23,7 @@ pub struct ClothConfig {
     /// Optional outline in the cloth frame (metres, counter-clockwise, simple polygon): the cloth
     /// is the square lattice clipped to it. `None` (default): a `width` x `height` rectangle.
     pub polygon: Option<Vec<[f32; 2]>>,
-    /// Total mass in kg (default 0.05).
+    /// Total mass in kg (default 0.1).
     pub mass: f32,
     /// Stiffness of the structural and shear springs in N/m (PyBullet mass-spring semantics,
     /// default 40; the paper's test cloths span [20, 100]).
@@ -50,7 +50,7 @@ impl Default for ClothConfig {
             height: 0.2,
             resolution: 25,
             polygon: None,
-            mass: 0.05,
+            mass: 0.1,
             elastic: 40.0,
             bending: 60.0,
             damping: 0.02,
@@ -78,7 +78,7 @@ pub struct PoseConfig {
 pub struct SimConfig {
     /// Outer time step in seconds (default 0.01): contacts are gathered once per step.
     pub dt: f32,
-    /// Solver substeps per step (default 10): one constraint pass each (small-steps XPBD).
+    /// Solver substeps per step (default 20): one constraint pass each (small-steps XPBD).
     pub substeps: usize,
     /// Gravity along z in m/s² (default -9.81).
     pub gravity: f32,
@@ -88,7 +88,7 @@ pub struct SimConfig {
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self { dt: 0.01, substeps: 10, gravity: -9.81, air_damping: 0.5 }
+        Self { dt: 0.01, substeps: 20, gravity: -9.81, air_damping: 0.5 }
     }
 }
 

@@ -19,7 +19,7 @@
 #![warn(missing_docs)]
 
 mod batch;
-// pub mod camera; (integrated once complete)
+pub mod camera;
 mod cloth;
 mod config;
 mod error;

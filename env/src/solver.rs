@@ -8,10 +8,8 @@
 //! spring damping. One pass per substep is what "small steps" XPBD prescribes: it converges to
 //! the implicit solution as the substep shrinks, without a tuned iteration count.
 
-use std::sync::Arc;
-
 use rapier3d::geometry::{ColliderBuilder, ColliderSet};
-use rapier3d::math::{Pose, Vector};
+use rapier3d::math::{Pose, Vec3A, Vector};
 use serde::{Deserialize, Serialize};
 
 use crate::cloth::{ClothMesh, SpringKind};
@@ -87,8 +85,8 @@ pub struct ClothState {
     pub time: f64,
 }
 
-fn v3(p: [f32; 3]) -> Vector {
-    Vector::new(p[0], p[1], p[2])
+fn v3(p: [f32; 3]) -> Vec3A {
+    Vec3A::new(p[0], p[1], p[2])
 }
 
 impl Solver {
@@ -157,13 +155,14 @@ impl Solver {
             let end = pin_target.map(v3).unwrap_or(start);
             (p, start, end)
         });
+        self.prepare_springs(work, h);
         self.gather_plane_contacts(work);
         if self.self_collision {
             self.gather_self_pairs(work);
         } else {
             work.self_pairs.clear();
         }
-        let gravity = Vector::new(0.0, 0.0, self.gravity) * h;
+        let gravity = Vec3A::new(0.0, 0.0, self.gravity) * h;
         let air = (1.0 - self.air_damping * h).max(0.0);
         for k in 1..=self.substeps {
             // Predict.
@@ -177,64 +176,66 @@ impl Solver {
             if let Some((p, start, end)) = pin_motion {
                 work.x[p] = start.lerp(end, k as f32 / self.substeps as f32);
             }
-            self.solve_springs(work, h);
+            self.solve_springs(work, k % 2 == 0);
             self.solve_plane_contacts(work);
             self.solve_self_contacts(work);
-            // Velocities from positions, then damping along the springs.
             let inv_h = 1.0 / h;
             for i in 0..n {
                 work.v[i] = (work.x[i] - work.prev[i]) * inv_h;
             }
-            self.damp_springs(work, h);
         }
         work.store(state);
         state.time += self.dt as f64;
     }
 
-    fn solve_springs(&self, work: &mut Workspace, h: f32) {
+    /// The per-step constants of the spring pass: 1 / ((1 + γ)(w_a + w_b) + α/h²) and γ.
+    fn prepare_springs(&self, work: &mut Workspace, h: f32) {
         let inv_h2 = 1.0 / (h * h);
-        let (x, w) = (&mut work.x, &work.inv_mass);
-        for s in &self.springs {
-            let (a, b) = (s.a as usize, s.b as usize);
-            let (wa, wb) = (w[a], w[b]);
-            let d = x[a] - x[b];
-            let len = d.length();
-            let denom = wa + wb + s.compliance * inv_h2;
-            if len < 1e-9 || denom <= 0.0 {
-                continue;
-            }
-            let lambda = -(len - s.rest) / denom;
-            let corr = d * (lambda / len);
-            x[a] += corr * wa;
-            x[b] -= corr * wb;
-        }
+        work.spring_coef.clear();
+        work.spring_coef.extend(self.springs.iter().map(|s| {
+            let wsum = work.inv_mass[s.a as usize] + work.inv_mass[s.b as usize];
+            let gamma = s.compliance * self.damping / h;
+            let denom = (1.0 + gamma) * wsum + s.compliance * inv_h2;
+            [if wsum > 0.0 { 1.0 / denom } else { 0.0 }, gamma]
+        }));
     }
 
-    fn damp_springs(&self, work: &mut Workspace, h: f32) {
-        if self.damping <= 0.0 {
-            return;
-        }
-        let (x, v, w) = (&work.x, &mut work.v, &work.inv_mass);
-        for s in &self.springs {
+    /// One XPBD pass over the springs, with the spring damping folded in (Macklin et al. 2016,
+    /// Eq. 26: γ = α·c / h for compliance α = 1/k and damping c), so damping costs no extra pass.
+    /// Sweeps alternate direction between substeps, so a pull at either end of the lattice
+    /// travels through it within one substep instead of one spring per substep.
+    #[inline(never)]
+    fn solve_springs(&self, work: &mut Workspace, reverse: bool) {
+        let (x, prev, w) = (&mut work.x[..], &work.prev[..], &work.inv_mass[..]);
+        assert!(prev.len() == x.len() && w.len() == x.len());
+        let mut project = |s: &SolverSpring, inv_denom: f32, gamma: f32| {
             let (a, b) = (s.a as usize, s.b as usize);
-            let wsum = w[a] + w[b];
-            if wsum <= 0.0 {
-                continue;
-            }
-            let d = x[a] - x[b];
+            assert!(a < x.len() && b < x.len());
+            // SAFETY: both indices were bounds-checked just above.
+            let (xa, xb, pa, pb) =
+                unsafe { (*x.get_unchecked(a), *x.get_unchecked(b), *prev.get_unchecked(a), *prev.get_unchecked(b)) };
+            let d = xa - xb;
             let len = d.length();
             if len < 1e-9 {
-                continue;
+                return;
             }
-            let dir = d / len;
-            let rel = (v[a] - v[b]).dot(dir);
-            // Implicit damping of the relative velocity, never past zero.
-            let dv = rel * (self.damping * h * wsum).min(1.0) / wsum;
-            v[a] -= dir * (dv * w[a]);
-            v[b] += dir * (dv * w[b]);
+            let n = d / len;
+            let rel = (xa - pa - (xb - pb)).dot(n);
+            let corr = n * (-((len - s.rest) + gamma * rel) * inv_denom);
+            unsafe {
+                *x.get_unchecked_mut(a) = xa + corr * *w.get_unchecked(a);
+                *x.get_unchecked_mut(b) = xb - corr * *w.get_unchecked(b);
+            }
+        };
+        let pairs = self.springs.iter().zip(&work.spring_coef);
+        if reverse {
+            pairs.rev().for_each(|(s, &[c, g])| project(s, c, g));
+        } else {
+            pairs.for_each(|(s, &[c, g])| project(s, c, g));
         }
     }
 
+    #[inline(never)]
     fn gather_plane_contacts(&self, work: &mut Workspace) {
         work.planes.clear();
         let margin = self.radius + self.contact_margin(work);
@@ -251,8 +252,8 @@ impl Solver {
                 {
                     continue;
                 }
-                let proj = collider.shape().project_point(pose, *x, false);
-                let offset = *x - proj.point;
+                let proj = collider.shape().project_point(pose, Vector::from(*x), false);
+                let offset = Vector::from(*x) - proj.point;
                 let dist = offset.length();
                 if dist > margin && !proj.is_inside {
                     continue;
@@ -282,6 +283,7 @@ impl Solver {
         2.0 * (vmax * self.dt + gravity_drift) + 0.5 * self.radius
     }
 
+    #[inline(never)]
     fn solve_plane_contacts(&self, work: &mut Workspace) {
         for c in &work.planes {
             let i = c.particle as usize;
@@ -305,6 +307,7 @@ impl Solver {
         }
     }
 
+    #[inline(never)]
     fn gather_self_pairs(&self, work: &mut Workspace) {
         let reach = 2.0 * self.radius + self.contact_margin(work);
         let exclusion2 = self.exclusion * self.exclusion;
@@ -324,6 +327,7 @@ impl Solver {
         });
     }
 
+    #[inline(never)]
     fn solve_self_contacts(&self, work: &mut Workspace) {
         let diameter = 2.0 * self.radius;
         let (x, prev, w) = (&mut work.x, &work.prev, &work.inv_mass);
@@ -359,10 +363,11 @@ impl Solver {
 /// Scratch buffers of a step, reused between steps so stepping allocates nothing.
 #[derive(Default, Clone)]
 pub struct Workspace {
-    x: Vec<Vector>,
-    v: Vec<Vector>,
-    prev: Vec<Vector>,
+    x: Vec<Vec3A>,
+    v: Vec<Vec3A>,
+    prev: Vec<Vec3A>,
     inv_mass: Vec<f32>,
+    spring_coef: Vec<[f32; 2]>,
     planes: Vec<PlaneContact>,
     self_pairs: Vec<[u32; 2]>,
     grid: Grid,
@@ -375,7 +380,7 @@ impl Workspace {
         self.x.extend(state.positions.iter().map(|p| v3(*p)));
         self.v.clear();
         self.v.extend(state.velocities.iter().map(|p| v3(*p)));
-        self.prev.resize(n, Vector::ZERO);
+        self.prev.resize(n, Vec3A::ZERO);
         self.inv_mass.resize(n, 0.0);
     }
 
@@ -393,7 +398,7 @@ impl Workspace {
 /// self-contact candidates.
 #[derive(Default, Clone)]
 struct Grid {
-    origin: Vector,
+    origin: Vec3A,
     cell: f32,
     dims: [usize; 3],
     starts: Vec<u32>,
@@ -402,7 +407,7 @@ struct Grid {
 }
 
 impl Grid {
-    fn coords(&self, p: Vector) -> [usize; 3] {
+    fn coords(&self, p: Vec3A) -> [usize; 3] {
         let q = (p - self.origin) / self.cell;
         [
             (q.x as usize).min(self.dims[0] - 1),
@@ -415,8 +420,8 @@ impl Grid {
         (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
     }
 
-    fn build(&mut self, x: &[Vector], cell: f32) {
-        let (mut lo, mut hi) = (Vector::splat(f32::INFINITY), Vector::splat(f32::NEG_INFINITY));
+    fn build(&mut self, x: &[Vec3A], cell: f32) {
+        let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
         for p in x {
             lo = lo.min(*p);
             hi = hi.max(*p);
@@ -450,21 +455,17 @@ impl Grid {
     }
 
     /// Calls `f(a, b)` once for every pair a < b in the same or neighbouring cells.
-    fn for_each_pair(&self, x: &[Vector], mut f: impl FnMut(usize, usize)) {
+    fn for_each_pair(&self, x: &[Vec3A], mut f: impl FnMut(usize, usize)) {
         for a in 0..x.len() {
             let c = self.coords(x[a]);
-            for dz in -1i64..=1 {
-                for dy in -1i64..=1 {
-                    for dx in -1i64..=1 {
-                        let n = [c[0] as i64 + dx, c[1] as i64 + dy, c[2] as i64 + dz];
-                        if n.iter().zip(self.dims).any(|(v, d)| *v < 0 || *v >= d as i64) {
-                            continue;
-                        }
-                        let k = self.key([n[0] as usize, n[1] as usize, n[2] as usize]);
-                        for &b in &self.order[self.starts[k] as usize..self.starts[k + 1] as usize] {
-                            if (b as usize) > a {
-                                f(a, b as usize);
-                            }
+            let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(self.dims[0] - 1));
+            for z in c[2].saturating_sub(1)..=(c[2] + 1).min(self.dims[2] - 1) {
+                for y in c[1].saturating_sub(1)..=(c[1] + 1).min(self.dims[1] - 1) {
+                    // The three cells along x are contiguous in the sorted order.
+                    let (k0, k1) = (self.key([x0, y, z]), self.key([x1, y, z]));
+                    for &b in &self.order[self.starts[k0] as usize..self.starts[k1 + 1] as usize] {
+                        if (b as usize) > a {
+                            f(a, b as usize);
                         }
                     }
                 }
@@ -472,6 +473,3 @@ impl Grid {
         }
     }
 }
-
-/// A shared, immutable solver (cheap to clone into snapshots and batches).
-pub type SharedSolver = Arc<Solver>;
