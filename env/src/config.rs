@@ -78,7 +78,7 @@ pub struct PoseConfig {
 pub struct SimConfig {
     /// Outer time step in seconds (default 0.01): contacts are gathered once per step.
     pub dt: f32,
-    /// Solver substeps per step (default 20): one constraint pass each (small-steps XPBD).
+    /// Solver substeps per step (default 10): one constraint pass each (small-steps XPBD).
     pub substeps: usize,
     /// Gravity along z in m/s² (default -9.81).
     pub gravity: f32,
@@ -88,7 +88,7 @@ pub struct SimConfig {
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self { dt: 0.01, substeps: 20, gravity: -9.81, air_damping: 0.5 }
+        Self { dt: 0.01, substeps: 10, gravity: -9.81, air_damping: 0.5 }
     }
 }
 
