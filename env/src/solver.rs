@@ -47,6 +47,8 @@ struct SolverSpring {
 /// The constant part of a cloth simulation: springs, masses, settings and the rigid world.
 pub struct Solver {
     springs: Vec<SolverSpring>,
+    /// Number of particles: every spring index is below it.
+    particles: usize,
     /// Rest layout in the cloth frame, to skip self-contacts between lattice neighbours.
     rest: Vec<[f32; 2]>,
     particle_mass: f32,
@@ -61,6 +63,14 @@ pub struct Solver {
     gravity: f32,
     air_damping: f32,
     rigid: RigidWorld,
+}
+
+/// Per-step constants of one spring (they change only when the grasp does).
+#[derive(Clone, Copy, Debug, Default)]
+struct SpringCoef {
+    scale_a: f32,
+    scale_b: f32,
+    gamma: f32,
 }
 
 /// A contact of a particle with a rigid collider, linearised as a plane for one step.
@@ -103,6 +113,7 @@ impl Solver {
         let spacing = mesh.spacing[0].min(mesh.spacing[1]);
         Self {
             springs,
+            particles: mesh.len(),
             rest: mesh.rest.clone(),
             particle_mass: cloth.mass / mesh.len() as f32,
             radius: 0.5 * cloth.thickness * spacing,
@@ -188,30 +199,30 @@ impl Solver {
         state.time += self.dt as f64;
     }
 
-    /// The per-step constants of the spring pass: 1 / ((1 + γ)(w_a + w_b) + α/h²) and γ.
+    /// The per-step constants of the spring pass: the correction scale of each end,
+    /// w / ((1 + γ)(w_a + w_b) + α/h²), and γ.
     fn prepare_springs(&self, work: &mut Workspace, h: f32) {
         let inv_h2 = 1.0 / (h * h);
         work.spring_coef.clear();
         work.spring_coef.extend(self.springs.iter().map(|s| {
-            let wsum = work.inv_mass[s.a as usize] + work.inv_mass[s.b as usize];
+            let (wa, wb) = (work.inv_mass[s.a as usize], work.inv_mass[s.b as usize]);
             let gamma = s.compliance * self.damping / h;
-            let denom = (1.0 + gamma) * wsum + s.compliance * inv_h2;
-            [if wsum > 0.0 { 1.0 / denom } else { 0.0 }, gamma]
+            let inv_denom = 1.0 / ((1.0 + gamma) * (wa + wb) + s.compliance * inv_h2);
+            SpringCoef { scale_a: wa * inv_denom, scale_b: wb * inv_denom, gamma }
         }));
     }
 
-    /// One XPBD pass over the springs, with the spring damping folded in (Macklin et al. 2016,
-    /// Eq. 26: γ = α·c / h for compliance α = 1/k and damping c), so damping costs no extra pass.
     /// Sweeps alternate direction between substeps, so a pull at either end of the lattice
     /// travels through it within one substep instead of one spring per substep.
     #[inline(never)]
     fn solve_springs(&self, work: &mut Workspace, reverse: bool) {
-        let (x, prev, w) = (&mut work.x[..], &work.prev[..], &work.inv_mass[..]);
-        assert!(prev.len() == x.len() && w.len() == x.len());
-        let mut project = |s: &SolverSpring, inv_denom: f32, gamma: f32| {
+        let (x, prev) = (&mut work.x[..], &work.prev[..]);
+        // One check for the whole pass instead of one per spring.
+        assert!(prev.len() == x.len() && self.particles <= x.len() && work.spring_coef.len() == self.springs.len());
+        let mut project = |s: &SolverSpring, c: &SpringCoef| {
             let (a, b) = (s.a as usize, s.b as usize);
-            assert!(a < x.len() && b < x.len());
-            // SAFETY: both indices were bounds-checked just above.
+            // SAFETY: every spring index is below `self.particles` (built from the mesh), checked
+            // against the buffers' length above.
             let (xa, xb, pa, pb) =
                 unsafe { (*x.get_unchecked(a), *x.get_unchecked(b), *prev.get_unchecked(a), *prev.get_unchecked(b)) };
             let d = xa - xb;
@@ -221,17 +232,17 @@ impl Solver {
             }
             let n = d / len;
             let rel = (xa - pa - (xb - pb)).dot(n);
-            let corr = n * (-((len - s.rest) + gamma * rel) * inv_denom);
+            let corr = n * -((len - s.rest) + c.gamma * rel);
             unsafe {
-                *x.get_unchecked_mut(a) = xa + corr * *w.get_unchecked(a);
-                *x.get_unchecked_mut(b) = xb - corr * *w.get_unchecked(b);
+                *x.get_unchecked_mut(a) = xa + corr * c.scale_a;
+                *x.get_unchecked_mut(b) = xb - corr * c.scale_b;
             }
         };
         let pairs = self.springs.iter().zip(&work.spring_coef);
         if reverse {
-            pairs.rev().for_each(|(s, &[c, g])| project(s, c, g));
+            pairs.rev().for_each(|(s, c)| project(s, c));
         } else {
-            pairs.for_each(|(s, &[c, g])| project(s, c, g));
+            pairs.for_each(|(s, c)| project(s, c));
         }
     }
 
@@ -367,7 +378,7 @@ pub struct Workspace {
     v: Vec<Vec3A>,
     prev: Vec<Vec3A>,
     inv_mass: Vec<f32>,
-    spring_coef: Vec<[f32; 2]>,
+    spring_coef: Vec<SpringCoef>,
     planes: Vec<PlaneContact>,
     self_pairs: Vec<[u32; 2]>,
     grid: Grid,
