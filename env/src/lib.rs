@@ -25,6 +25,7 @@ mod config;
 mod error;
 mod hull;
 mod metric;
+pub mod perception;
 mod solver;
 mod task;
 
@@ -34,6 +35,7 @@ pub use config::{ClothConfig, EnvConfig, JitterConfig, PoseConfig, RandomizeConf
 pub use error::{Error, Result};
 pub use hull::ConvexHull;
 pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
+pub use perception::{CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage};
 pub use solver::{ClothState, RigidWorld, Solver};
 pub use task::{version, HalfFold, PhysicsOverrides, ResetOptions, Snapshot, StepOutcome, ENV_VERSION};
 
