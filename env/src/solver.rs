@@ -331,7 +331,7 @@ impl Solver {
         work.self_pairs.clear();
         let reach2 = reach * reach;
         let Workspace { grid, x, self_pairs, .. } = work;
-        grid.for_each_pair(x, |a, b| {
+        grid.for_each_pair(|a, b| {
             if (x[a] - x[b]).length_squared() < reach2 && !excluded(a, b) {
                 self_pairs.push([a as u32, b as u32]);
             }
@@ -465,20 +465,30 @@ impl Grid {
         }
     }
 
-    /// Calls `f(a, b)` once for every pair a < b in the same or neighbouring cells.
-    fn for_each_pair(&self, x: &[Vec3A], mut f: impl FnMut(usize, usize)) {
-        for a in 0..x.len() {
-            let c = self.coords(x[a]);
-            let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(self.dims[0] - 1));
-            for z in c[2].saturating_sub(1)..=(c[2] + 1).min(self.dims[2] - 1) {
-                for y in c[1].saturating_sub(1)..=(c[1] + 1).min(self.dims[1] - 1) {
-                    // The three cells along x are contiguous in the sorted order.
-                    let (k0, k1) = (self.key([x0, y, z]), self.key([x1, y, z]));
-                    for &b in &self.order[self.starts[k0] as usize..self.starts[k1 + 1] as usize] {
-                        if (b as usize) > a {
-                            f(a, b as usize);
-                        }
-                    }
+    /// Calls `f(a, b)` once for every unordered pair of particles in the same or neighbouring
+    /// cells: each particle looks at the particles after it in its own cell and in the 13
+    /// "forward" neighbour cells, so no pair is visited twice.
+    fn for_each_pair(&self, mut f: impl FnMut(usize, usize)) {
+        let [nx, ny, nz] = self.dims;
+        for (slot, &a) in self.order.iter().enumerate() {
+            let a = a as usize;
+            let key = self.keys[a] as usize;
+            let (cx, cy, cz) = (key % nx, (key / nx) % ny, key / (nx * ny));
+            let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(nx - 1));
+            let mut visit = |range: std::ops::Range<usize>| {
+                for &b in &self.order[range] {
+                    f(a, b as usize);
+                }
+            };
+            // Own row: the rest of its cell and the next cell along x (contiguous in the order).
+            visit(slot + 1..self.starts[self.key([x1, cy, cz]) + 1] as usize);
+            // The next row along y in this layer, and the three rows of the next layer.
+            if cy + 1 < ny {
+                visit(self.starts[self.key([x0, cy + 1, cz])] as usize..self.starts[self.key([x1, cy + 1, cz]) + 1] as usize);
+            }
+            if cz + 1 < nz {
+                for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
+                    visit(self.starts[self.key([x0, y, cz + 1])] as usize..self.starts[self.key([x1, y, cz + 1]) + 1] as usize);
                 }
             }
         }

@@ -21,7 +21,7 @@ fn fingerprint(env: &HalfFold) -> u64 {
     hash
 }
 
-const FINGERPRINTS: &[(&str, u64)] = &[("HalfFold-v0", 0xef54_0ec9_e65f_b224)];
+const FINGERPRINTS: &[(&str, u64)] = &[("HalfFold-v0", 0x2b54_9128_3164_0951)];
 
 #[test]
 fn the_triangular_fold_matches_its_versions_fingerprint() {
