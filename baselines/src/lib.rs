@@ -1,1 +1,29 @@
-//! Scripted baselines (in progress).
+//! # halffold-baselines
+//!
+//! The scripted policies of the AdaFold paper (SPEC §4) over the HalfFold simulator:
+//! Triangular, Random and the reference code's family of fixed shapes (linear, trapezoidal and
+//! 3-D arcs, with their grid-search parameters), plus the [`Policy`] trait and episode loop
+//! that every agent of the project shares.
+//!
+//! ```
+//! use halffold_baselines::prelude::*;
+//! use halffold_env::{EnvConfig, HalfFold, ResetOptions};
+//! let mut env = HalfFold::new(EnvConfig::default()).unwrap();
+//! let episode = run_episode(&mut env, &mut FixedShape::triangular(), Some(0), &ResetOptions::default()).unwrap();
+//! assert!(episode.final_iou > 0.0);
+//! ```
+#![warn(missing_docs)]
+
+mod scripted;
+pub mod trajectories;
+
+pub use scripted::{run_episode, Episode, FixedShape, Policy, RandomPolicy};
+pub use trajectories::{
+    actions_along, constrained_action, interpolate, place_reaching, reference_grid, straight_step, Bounds, FoldGeometry,
+    Shape, Split, REACH_TOLERANCE, TRIANGULAR_HEIGHT,
+};
+
+/// The names most users need.
+pub mod prelude {
+    pub use crate::{run_episode, Episode, FixedShape, FoldGeometry, Policy, RandomPolicy, Shape, Split};
+}

@@ -1,0 +1,165 @@
+//! The simulator as MPPI's model: every candidate is rolled out on a clone of the true state,
+//! in parallel (rayon), until the environment ends the episode; AdaFold-Oracle is MPPI on it.
+//!
+//! A clone shares the solver (an `Arc`) and copies only the episode state, and each rollout is
+//! bit-identical to what stepping the real environment with the same actions would give, so
+//! costs do not depend on the thread pool's size or schedule.
+
+use rayon::prelude::*;
+
+use halffold_baselines::{straight_step, FoldGeometry, Policy};
+use halffold_env::HalfFold;
+
+use crate::cost::CostConfig;
+use crate::error::{Error, Result};
+use crate::mppi::{Mppi, MppiConfig};
+use crate::sampling::Candidates;
+
+/// What one candidate did on the simulator.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rollout {
+    /// Fold IoU after each action; the last one is the final IoU (after release and settling).
+    pub ious: Vec<f32>,
+    /// Gripper position after each action.
+    pub path: Vec<[f32; 3]>,
+    /// The final fold IoU.
+    pub final_iou: f32,
+}
+
+/// Steps a clone of `env` with `actions`, then (if the episode has not ended) straight-line
+/// steps of at most `v` to `aim`, until the environment ends the episode (it does so within
+/// its place tolerance or at its step limit).
+pub fn rollout(env: &HalfFold, actions: &[[f32; 3]], aim: [f32; 3], v: f32) -> Result<Rollout> {
+    if env.is_done() {
+        return Err(Error::Env(halffold_env::Error::EpisodeOver));
+    }
+    let mut sim = env.clone();
+    let mut out = Rollout { ious: Vec::with_capacity(actions.len() + 4), path: Vec::with_capacity(actions.len() + 4), final_iou: 0.0 };
+    let mut queued = actions.iter().copied();
+    while !sim.is_done() {
+        let a = queued.next().unwrap_or_else(|| straight_step(sim.gripper(), aim, v));
+        let outcome = sim.step(a)?;
+        out.ious.push(outcome.final_iou.unwrap_or(outcome.iou));
+        out.path.push(sim.gripper());
+    }
+    out.final_iou = sim.final_iou().unwrap_or(0.0);
+    Ok(out)
+}
+
+/// The cost J of every candidate, rolled out on clones of `env` in parallel.
+pub fn oracle_costs(env: &HalfFold, candidates: &Candidates, cost: &CostConfig, geometry: &FoldGeometry) -> Result<Vec<f32>> {
+    Ok(oracle_costs_counted(env, candidates, cost, geometry)?.0)
+}
+
+/// [`oracle_costs`] and the number of actions simulated (the rollouts' lengths summed).
+pub fn oracle_costs_counted(
+    env: &HalfFold,
+    candidates: &Candidates,
+    cost: &CostConfig,
+    geometry: &FoldGeometry,
+) -> Result<(Vec<f32>, usize)> {
+    let scored: Vec<(f32, usize)> = (0..candidates.count)
+        .into_par_iter()
+        .map(|n| {
+            let r = rollout(env, candidates.actions_of(n), geometry.aim, geometry.action_norm)?;
+            let exits = cost.hull_exits(env.hull(), &r.path);
+            Ok((cost.trajectory_cost(candidates.horizon, &r.ious, exits), r.ious.len()))
+        })
+        .collect::<Result<_>>()?;
+    let simulated = scored.iter().map(|s| s.1).sum();
+    Ok((scored.into_iter().map(|s| s.0).collect(), simulated))
+}
+
+/// AdaFold-Oracle: MPPI whose model is the true simulator, re-planned at every step from the
+/// environment's current state (or once, with `open_loop`). Episode k of a seeded agent uses
+/// its own stream, so a sequence of episodes is reproducible.
+#[derive(Clone, Debug)]
+pub struct OracleAgent {
+    config: MppiConfig,
+    seed: u64,
+    episodes: u64,
+    mppi: Option<Mppi>,
+    simulated: usize,
+}
+
+impl OracleAgent {
+    /// An oracle agent with the given planner settings.
+    pub fn new(config: MppiConfig, seed: u64) -> Result<Self> {
+        config.validate()?;
+        Ok(Self { config, seed, episodes: 0, mppi: None, simulated: 0 })
+    }
+
+    /// Actions simulated by the rollouts this episode (each also ends with release and settling).
+    pub fn simulated_actions(&self) -> usize {
+        self.simulated
+    }
+
+    /// The planner of the current episode.
+    pub fn mppi(&self) -> Option<&Mppi> {
+        self.mppi.as_ref()
+    }
+
+    /// Reseeds: the next episode draws from `seed` itself.
+    pub fn reseed(&mut self, seed: u64) {
+        self.seed = seed;
+        self.episodes = 0;
+    }
+
+    /// One control step: the action for `env`'s current state.
+    pub fn try_act(&mut self, env: &HalfFold) -> Result<[f32; 3]> {
+        if self.mppi.is_none() {
+            self.reset(env);
+        }
+        let mppi = self.mppi.as_mut().expect("reset creates the planner");
+        let gripper = env.gripper();
+        if mppi.horizon() == 0 {
+            return Ok(mppi.straight_step(gripper));
+        }
+        if mppi.config().open_loop && mppi.step_index() > 0 {
+            return Ok(mppi.advance().unwrap_or_else(|| mppi.straight_step(gripper)));
+        }
+        let geometry = *mppi.geometry();
+        let cost = mppi.config().cost;
+        let (costs, simulated) = {
+            let candidates = mppi.ask(gripper)?;
+            oracle_costs_counted(env, candidates, &cost, &geometry)?
+        };
+        self.simulated += simulated;
+        mppi.tell(&costs)
+    }
+}
+
+/// Seed of episode `k` of a stream: a SplitMix64 step, so nearby seeds give unrelated streams.
+pub fn episode_seed(seed: u64, k: u64) -> u64 {
+    let mut z = seed.wrapping_add(k.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl Policy for OracleAgent {
+    fn reset(&mut self, env: &HalfFold) {
+        let geometry = FoldGeometry::of(env);
+        let seed = episode_seed(self.seed, self.episodes);
+        self.episodes += 1;
+        self.simulated = 0;
+        self.mppi = Some(Mppi::new(self.config, geometry, seed).expect("the config was validated in new()"));
+    }
+
+    fn act(&mut self, env: &HalfFold) -> [f32; 3] {
+        // Candidates are finite and `act` is only called on a running episode, so rollouts
+        // cannot fail; if one ever does, fall back to the straight completion.
+        match self.try_act(env) {
+            Ok(a) => a,
+            Err(_) => straight_step(env.gripper(), FoldGeometry::of(env).aim, env.config().task.action_norm),
+        }
+    }
+
+    fn name(&self) -> String {
+        if self.config.open_loop {
+            "adafold-oracle-ol".into()
+        } else {
+            "adafold-oracle".into()
+        }
+    }
+}
