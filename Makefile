@@ -1,0 +1,64 @@
+# HalfFold: one command each for the main job and for the whole test suite, on a fresh machine
+# with Rust and Python >= 3.10:
+#
+#   make demo   # creates .venv, installs what it needs, builds the package, folds two cloths
+#   make test   # the same set-up, then cargo test --workspace, pytest tests/ and the stub check
+#
+# Variables: PYTHON (the interpreter that makes .venv, default python3), VENV (default .venv),
+# TORCH_PIP_ARGS (extra pip arguments for torch when it must be installed, e.g.
+# "--index-url https://download.pytorch.org/whl/cpu" for the small CPU build).
+
+PYTHON ?= python3
+VENV ?= .venv
+TORCH_PIP_ARGS ?=
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip
+DEPS_STAMP := $(VENV)/.halffold-deps
+DEPS := numpy gymnasium stable-baselines3 pytest maturin tqdm imageio pillow mypy
+
+# pyo3 builds against the venv's interpreter, in `cargo test` and in maturin alike.
+export PYO3_PYTHON := $(abspath $(PY))
+export VIRTUAL_ENV := $(abspath $(VENV))
+
+.PHONY: help demo test develop cargo-test pytest stubtest typecheck bench clean
+
+help:
+	@echo "make demo      set up .venv, build, run 'halffold demo' (GIFs in out/)"
+	@echo "make test      set up .venv, build, cargo test --workspace, pytest tests/, stubtest"
+	@echo "make bench     the Python env speed benchmark (bench/bench_env.py)"
+	@echo "make develop   (re)build the package into .venv (maturin develop --release)"
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+# torch is big: installed only when it is not importable already (stable-baselines3 needs it).
+$(DEPS_STAMP): $(PY) Makefile pyproject.toml
+	@$(PY) -c "import torch" 2>/dev/null || $(PIP) install -q torch $(TORCH_PIP_ARGS)
+	$(PIP) install -q $(DEPS)
+	@touch $@
+
+develop: $(DEPS_STAMP)
+	$(VENV)/bin/maturin develop --release -q
+
+demo: develop
+	$(VENV)/bin/halffold demo
+
+cargo-test: $(DEPS_STAMP)
+	cargo test --workspace
+
+pytest: develop
+	$(PY) -m pytest tests/ -q
+
+stubtest: develop
+	$(PY) -m mypy.stubtest halffold._core --allowlist .ci/stubtest-allowlist
+
+typecheck: develop
+	$(PY) -m mypy python/halffold --exclude 'python/halffold/(agents|baselines)/'
+
+test: develop cargo-test pytest stubtest
+
+bench: develop
+	$(PY) bench/bench_env.py
+
+clean:
+	rm -rf out python/halffold/_core*.so

@@ -1,0 +1,260 @@
+"""Agents of the HalfFold benchmark: one protocol, one rollout helper, and the MPPI planner.
+
+Every agent of the project follows :class:`Agent`: ``reset(obs, info)`` after each env reset and
+``act(obs, info)`` for each step, returning an action in the env's units (``Box(-1, 1, (3,))``:
+the gripper moves by ``action * v`` metres). An agent that needs the true simulator state, like
+the oracle, is given the env when it is made.
+
+- :class:`OracleAgent`: AdaFold-Oracle, MPPI on the simulator itself (the leaderboard's upper
+  bound); the planner and every rollout run in Rust, in parallel.
+- :class:`MppiAgent`: the same planner with any Python model of the cloth (e.g. a torch
+  network): ask → predict → cost → tell, without copying the planner.
+- :func:`rollout`: one episode of an agent on an env, with its trajectory.
+
+Example::
+
+    import gymnasium as gym
+    import halffold
+    from halffold.agents import OracleAgent, rollout
+
+    env = gym.make("HalfFold-v0")
+    agent = OracleAgent(env, candidates=32, seed=0)
+    result = rollout(env, agent, seed=0)
+    print(result.final_iou)
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from halffold import _core
+
+__all__ = [
+    "Agent",
+    "Rollout",
+    "rollout",
+    "core_env",
+    "RustAgent",
+    "OracleAgent",
+    "MppiAgent",
+    "Model",
+    "mppi_config",
+    "MPPI_DEFAULTS",
+    "batch_cost",
+    "mppi_weights",
+]
+
+#: The planner's defaults (the paper's: N = 100, H = 12, T = 12, lambda = 0.01, covariance 0.01
+#: in units of (a/v)^2, w1 = 1, w2 = 0.03, beta = 0.5).
+MPPI_DEFAULTS: dict[str, Any] = json.loads(_core.MPPI_DEFAULT_CONFIG)
+
+
+@runtime_checkable
+class Agent(Protocol):
+    """What every agent of the project implements."""
+
+    def reset(self, obs: Any, info: dict[str, Any]) -> None:
+        """Starts an episode (called right after ``env.reset``)."""
+
+    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        """The next action, float32 (3,), in the env's [-1, 1] units."""
+
+
+class Rollout(NamedTuple):
+    """One episode of an agent."""
+
+    #: The final fold IoU (``info["final_iou"]``).
+    final_iou: float
+    #: Actions taken, (K, 3) in the env's units.
+    actions: np.ndarray
+    #: Gripper positions in metres, (K + 1, 3): at reset, then after each action.
+    grippers: np.ndarray
+    #: Fold IoU after each action, (K,) (the last one is the final IoU).
+    ious: np.ndarray
+    #: Rewards, (K,).
+    rewards: np.ndarray
+    #: Actions whose gripper ended outside the flat cloth's hull (the paper's c2).
+    hull_exits: int
+
+
+def rollout(
+    env: Any, agent: Agent, seed: int | None = None, options: Mapping[str, Any] | None = None, max_steps: int = 1000
+) -> Rollout:
+    """Resets ``env`` with ``seed`` (and ``options``), runs ``agent`` until the episode ends, and
+    returns the final IoU and the trajectory."""
+    obs, info = env.reset(seed=seed, options=dict(options) if options is not None else None)
+    agent.reset(obs, info)
+    actions, grippers, ious, rewards = [], [np.asarray(info["gripper"], np.float32)], [], []
+    exits = 0
+    terminated = truncated = False
+    while not (terminated or truncated):
+        if len(actions) >= max_steps:
+            raise RuntimeError(f"the episode did not end within {max_steps} steps")
+        a = np.asarray(agent.act(obs, info), dtype=np.float32)
+        obs, reward, terminated, truncated, info = env.step(a)
+        actions.append(a)
+        grippers.append(np.asarray(info["gripper"], np.float32))
+        ious.append(float(info.get("final_iou", info["iou"])))
+        rewards.append(float(reward))
+        exits += bool(info.get("hull_exit", False))
+    return Rollout(
+        final_iou=float(info.get("final_iou", info["iou"])),
+        actions=np.asarray(actions, np.float32).reshape(-1, 3),
+        grippers=np.asarray(grippers, np.float32).reshape(-1, 3),
+        ious=np.asarray(ious, np.float32),
+        rewards=np.asarray(rewards, np.float32),
+        hull_exits=exits,
+    )
+
+
+def core_env(env: Any) -> Any:
+    """The ``halffold._core.Env`` behind ``env`` (a ``HalfFoldEnv``, a Gymnasium wrapper of one,
+    or a ``_core.Env`` itself)."""
+    if isinstance(env, _core.Env):
+        return env
+    for candidate in (env, getattr(env, "unwrapped", None)):
+        core = getattr(candidate, "core", None)
+        if core is not None:
+            return core() if callable(core) else core
+    raise TypeError(f"not a HalfFold env: {type(env).__name__}")
+
+
+def mppi_config(**overrides: Any) -> dict[str, Any]:
+    """The planner's config: :data:`MPPI_DEFAULTS` with ``overrides`` (``candidates``,
+    ``horizon``, ``planned_steps``, ``temperature``, ``covariance``, ``init`` ("zero", "random",
+    "triangular"), ``open_loop``, ``reach_tolerance``, ``max_tries``; cost weights ``w1``,
+    ``w2``, ``beta``, ``hull_margin`` at the top level or in ``cost``)."""
+    config = json.loads(json.dumps(MPPI_DEFAULTS))
+    cost = dict(config["cost"])
+    for key in ("w1", "w2", "beta", "hull_margin", "cell"):
+        if key in overrides:
+            cost[key] = overrides.pop(key)
+    cost.update(overrides.pop("cost", {}) or {})
+    unknown = set(overrides) - set(config)
+    if unknown:
+        raise TypeError(f"unknown MPPI settings: {sorted(unknown)}")
+    config.update(overrides)
+    config["cost"] = cost
+    return config
+
+
+class RustAgent:
+    """An agent backed by a Rust policy (``halffold._core.Agent``) that reads ``env``'s true
+    state; actions come back in the env's units."""
+
+    def __init__(self, env: Any, core_agent: Any) -> None:
+        self._env = core_env(env)
+        self._agent = core_agent
+        self._v = float(self._env.action_norm)
+
+    @property
+    def name(self) -> str:
+        """The policy's name."""
+        return str(self._agent.name)
+
+    def reset(self, obs: Any = None, info: dict[str, Any] | None = None) -> None:
+        self._agent.reset(self._env)
+
+    def act(self, obs: Any = None, info: dict[str, Any] | None = None) -> np.ndarray:
+        return (np.asarray(self._agent.act(self._env), np.float32) / self._v).astype(np.float32)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name})"
+
+
+class OracleAgent(RustAgent):
+    """AdaFold-Oracle: MPPI whose model is the simulator itself. Each step rolls every candidate
+    out from the env's true state on clones, in parallel (Rust, GIL released), and executes the
+    first action of the updated plan; ``open_loop=True`` plans once at t = 0 (AdaFold-OL).
+
+    Settings as in :func:`mppi_config` (e.g. ``candidates=32``); ``seed`` seeds the planner
+    (episode k of an agent uses its own stream)."""
+
+    def __init__(self, env: Any, *, seed: int = 0, **settings: Any) -> None:
+        self.config = mppi_config(**settings)
+        super().__init__(env, _core.Agent.oracle(core_env(env), json.dumps(self.config), seed))
+
+
+#: A Python model for :class:`MppiAgent`: ``model(obs, info, actions, paths)`` with ``actions``
+#: and ``paths`` (N, L, 3) in metres (the candidates and their gripper positions) returns the
+#: predicted upper half after each action, (N, L, P, 3) float32.
+Model = Callable[[Any, dict[str, Any], np.ndarray, np.ndarray], np.ndarray]
+
+
+class MppiAgent:
+    """MPPI with a Python model of the cloth: at each step ``ask`` (Rust samples N candidates),
+    ``model`` predicts the upper half after every action, the paper's cost scores them (Rust,
+    parallel IoUs), and ``tell`` returns the action. The bottom half is the t = 0 reference
+    (labels 0 at reset), the hull that of the t = 0 cloth.
+
+    ``env`` is read at each reset for the fold's geometry (start, place, workspace) and the
+    bottom reference; the model sees only what the agent is given (obs, info)."""
+
+    def __init__(self, env: Any, model: Model, *, seed: int = 0, **settings: Any) -> None:
+        self._env = core_env(env)
+        self._v = float(self._env.action_norm)
+        self.model = model
+        self.config = mppi_config(**settings)
+        self._seed = int(seed)
+        self._episodes = 0
+        self.planner = _core.Mppi.from_env(self._env, config_json=json.dumps(self.config), seed=self._seed)
+        self._bottom = np.zeros((0, 3), np.float32)
+        self._hull = np.zeros((0, 2), np.float32)
+
+    def reset(self, obs: Any, info: dict[str, Any]) -> None:
+        self.planner.reset(self._seed + 7919 * self._episodes, env=self._env)
+        self._episodes += 1
+        self._bottom = np.asarray(self._env.bottom_reference(), np.float32)
+        self._hull = np.asarray(self._env.hull, np.float32).reshape(-1, 2)
+
+    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        gripper = np.asarray(info["gripper"], np.float32)
+        p = self.planner
+        if p.horizon == 0:
+            a = p.straight_step(gripper)
+        elif self.config["open_loop"] and p.step_index > 0:
+            a = p.advance()
+            if a is None:
+                a = p.straight_step(gripper)
+        else:
+            actions, paths, _lengths, _h = p.ask(gripper)
+            upper = np.ascontiguousarray(self.model(obs, info, actions, paths), dtype=np.float32)
+            costs = p.cost(upper, self._bottom, self._hull)
+            a = p.tell(costs)
+        return (np.asarray(a, np.float32) / self._v).astype(np.float32)
+
+
+def batch_cost(
+    upper: np.ndarray,
+    paths: np.ndarray,
+    lengths: np.ndarray,
+    horizon: int,
+    bottom: np.ndarray,
+    hull: np.ndarray,
+    **cost: float,
+) -> np.ndarray:
+    """The paper's cost J of N candidates (Rust, parallel IoUs): ``upper`` (N, L, P, 3) predicted
+    upper halves, ``paths`` (N, L, 3) gripper positions, ``lengths`` (N,), ``horizon`` H_t,
+    ``bottom`` (B, 3), ``hull`` (V, 2); weights ``w1``, ``w2``, ``beta``, ``hull_margin``."""
+    cfg = dict(MPPI_DEFAULTS["cost"])
+    cfg.update(cost)
+    return np.asarray(
+        _core.mppi_batch_cost(
+            np.ascontiguousarray(upper, np.float32),
+            np.ascontiguousarray(paths, np.float32),
+            np.ascontiguousarray(lengths, np.int64),
+            int(horizon),
+            np.ascontiguousarray(bottom, np.float32),
+            np.ascontiguousarray(hull, np.float32),
+            json.dumps(cfg),
+        )
+    )
+
+
+def mppi_weights(costs: np.ndarray, temperature: float) -> np.ndarray:
+    """The weights of Eq. (3): softmax of ``-(J - min J) / temperature``."""
+    return np.asarray(_core.mppi_weights(np.ascontiguousarray(costs, np.float32), float(temperature)))

@@ -1,0 +1,374 @@
+"""``HalfFold-v0``: fold a square cloth in half, corner onto corner (Gymnasium env)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, NamedTuple, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from halffold import _core
+from halffold.config import EnvConfig, build_config, reset_options_json
+from halffold.exceptions import ActionError, ConfigError, SnapshotError
+from halffold.render import View, render_frame
+
+__all__ = [
+    "HalfFoldEnv",
+    "HalfFoldState",
+    "Rollout",
+    "OBS_MODES",
+    "SUCCESS_IOU",
+    "make_spaces",
+    "flat_slices",
+    "point_bounds",
+    "flatten_obs",
+    "check_seed",
+]
+
+#: Observation modes accepted by ``obs_mode``.
+OBS_MODES = ("particles", "particles_flat")
+#: ``info["is_success"]``: final IoU at least this.
+SUCCESS_IOU = 0.8
+_MAX_SEED = 2**64
+
+
+@dataclass(frozen=True)
+class HalfFoldState:
+    """A picklable snapshot of a :class:`HalfFoldEnv` (``get_state()`` / ``set_state()``).
+
+    ``snapshot`` is the simulator's whole episode state (bincode bytes, tagged with the simulator
+    version); restoring it continues the episode bit-identically.
+    """
+
+    snapshot: bytes
+    np_random_state: Any
+    initial_iou: float
+    config_json: str
+
+
+class Rollout(NamedTuple):
+    """What :meth:`HalfFoldEnv.rollout` returns, for the k steps it took."""
+
+    rewards: np.ndarray  #: (k,) float32
+    iou: np.ndarray  #: (k,) float32, fold IoU after each step
+    terminated: bool  #: whether the episode ended
+    final_iou: float | None  #: the final fold IoU, when it ended
+
+
+def check_seed(seed: Any, name: str = "seed") -> int | None:
+    """``seed`` as an int in [0, 2**64), or None; a :class:`ConfigError` naming ``name`` otherwise."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ConfigError(f"{name} must be None or a non-negative int, got {seed!r}", field=name)
+    seed = int(seed)
+    if not 0 <= seed < _MAX_SEED:
+        raise ConfigError(f"{name} must be in [0, 2**64), got {seed}", field=name)
+    return seed
+
+
+def make_spaces(num_particles: int, config: EnvConfig, obs_mode: str) -> tuple[spaces.Space[Any], spaces.Box]:
+    """The (observation, action) spaces of one env with ``num_particles`` particles."""
+    p = num_particles
+    max_steps = int(config["task"]["max_steps"])
+    ws = np.asarray(config["task"]["workspace"], dtype=np.float32)  # [[lo, hi]] x 3
+    zmin = max(float(ws[2, 0]), float(config["task"]["min_gripper_z"]))
+    g_low = np.array([ws[0, 0], ws[1, 0], zmin], dtype=np.float32)
+    g_high = ws[:, 1].astype(np.float32)
+    action = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+    p_low, p_high = point_bounds(config)
+    if obs_mode == "particles":
+        obs: spaces.Space[Any] = spaces.Dict(
+            {
+                "points": spaces.Box(np.tile(p_low, (p, 1)), np.tile(p_high, (p, 1)), dtype=np.float32),
+                "labels": spaces.Box(0, 1, shape=(p,), dtype=np.int8),
+                "gripper": spaces.Box(g_low, g_high, dtype=np.float32),
+                "place": spaces.Box(p_low, p_high, dtype=np.float32),
+                "step": spaces.Discrete(max_steps + 1),
+            }
+        )
+    else:
+        low = np.concatenate([np.tile(p_low, p), np.zeros(p), g_low, p_low, [0.0]]).astype(np.float32)
+        high = np.concatenate([np.tile(p_high, p), np.ones(p), g_high, p_high, [float(max_steps)]]).astype(np.float32)
+        obs = spaces.Box(low, high, dtype=np.float32)
+    return obs, action
+
+
+def point_bounds(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Generous finite bounds (low, high) of any particle or place position, in metres: the
+    workspace and every pose the config allows (translation within [-1, 1] m), grown by twice the
+    cloth's diagonal."""
+    cloth = config["cloth"]
+    if cloth.get("polygon"):
+        poly = np.asarray(cloth["polygon"], dtype=np.float64)
+        w, h = (poly.max(axis=0) - poly.min(axis=0)).tolist()
+    else:
+        w, h = float(cloth["width"]), float(cloth["height"])
+    margin = 2.0 * float(np.hypot(w, h))
+    ws = np.asarray(config["task"]["workspace"], dtype=np.float64)
+    low = np.array([min(ws[0, 0], -1.0), min(ws[1, 0], -1.0), min(ws[2, 0], 0.0)]) - margin
+    high = np.array([max(ws[0, 1], 1.0), max(ws[1, 1], 1.0), ws[2, 1]]) + margin
+    return low.astype(np.float32), high.astype(np.float32)
+
+
+def flat_slices(num_particles: int) -> dict[str, slice]:
+    """Where each part of the ``particles_flat`` vector lies."""
+    p = num_particles
+    return {
+        "points": slice(0, 3 * p),
+        "labels": slice(3 * p, 4 * p),
+        "gripper": slice(4 * p, 4 * p + 3),
+        "place": slice(4 * p + 3, 4 * p + 6),
+        "step": slice(4 * p + 6, 4 * p + 7),
+    }
+
+
+def flatten_obs(points: np.ndarray, labels: np.ndarray, gripper: np.ndarray, place: np.ndarray, step: Any) -> np.ndarray:
+    """The ``particles_flat`` vector (float32) of one observation, or of a batch (leading N)."""
+    lead = points.shape[:-2]
+    parts = [
+        points.reshape(*lead, -1),
+        labels.astype(np.float32).reshape(*lead, -1),
+        gripper.reshape(*lead, 3),
+        place.reshape(*lead, 3),
+        np.asarray(step, dtype=np.float32).reshape(*lead, 1),
+    ]
+    return np.concatenate(parts, axis=-1).astype(np.float32, copy=False)
+
+
+def default_view(config: EnvConfig) -> View:
+    """A render view that frames the cloth of ``config`` with room for the gripper."""
+    cloth = config["cloth"]
+    if cloth.get("polygon"):
+        poly = np.asarray(cloth["polygon"], dtype=np.float64)
+        span = float(np.max(poly.max(axis=0) - poly.min(axis=0)))
+    else:
+        span = max(float(cloth["width"]), float(cloth["height"]))
+    tx, ty = config["pose"]["translation"]
+    return View(center=(float(tx), float(ty)), half_extent=0.75 * span + 0.03, panel=320, dot=0.45 * span / max(2, cloth["resolution"] - 1))
+
+
+class HalfFoldEnv(gym.Env[Any, np.ndarray]):
+    """Fold a cloth in half by moving the gripper that holds one corner.
+
+    ## Description
+
+    A square cloth (0.20 m, 25 x 25 particles by default) lies flat on a table. A gripper holds the
+    corner at (-0.1, +0.1), lifted 1 cm; the goal is to lay it onto the corner at (-0.1, -0.1),
+    folding the +y half onto the -y half, as in AdaFold (Longhini et al., RA-L 2024). The simulator
+    is written in Rust (``halffold._core``); each step is one call, with the GIL released.
+
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``: the gripper moves by ``action * v`` metres (v = ``task.action_norm``,
+    0.03 m), the displacement's norm capped at v; the target is clipped to the workspace and to
+    ``z >= 0.01``. NaN or infinite actions raise :class:`~halffold.ActionError`.
+
+    ## Observation Space
+
+    ``obs_mode="particles"``: a ``Dict`` (P = number of particles, fixed once made):
+
+    ========  ==================================  ======================================
+    key       space                               meaning
+    ========  ==================================  ======================================
+    points    ``Box(bounds, (P, 3), float32)``     particle positions, metres
+    labels    ``Box(0, 1, (P,), int8)``            1 upper (folded) half, 0 bottom half
+    gripper   ``Box(workspace, (3,), float32)``    gripper position, metres
+    place     ``Box(bounds, (3,), float32)``       place target, metres
+    step      ``Discrete(max_steps + 1)``          actions taken this episode
+    ========  ==================================  ======================================
+
+    ``bounds`` (:func:`point_bounds`) are generous and finite: the workspace and every allowed pose,
+    grown by twice the cloth's diagonal.
+
+    ``obs_mode="particles_flat"``: one ``Box`` float32 vector of length ``4 P + 7``: points
+    (flattened), labels, gripper, place, step (see :func:`flat_slices`). Every array returned is
+    fresh: keep it, the next step does not overwrite it.
+
+    ## Rewards
+
+    The change of fold IoU since the previous step, so the return is final IoU - initial IoU.
+    Fold IoU: the upper half's particles and the bottom half's (frozen at t = 0) projected on the
+    table, 1 cm occupancy grid, intersection over union.
+
+    ## Starting State
+
+    The flat cloth in its pose (``pose``, per-episode ``options["pose"]``), the corner grasped and
+    lifted. ``randomize=True`` draws ``elastic`` and ``bending`` in [20, 100] N/m from the reset
+    seed. ``reset(seed=s)`` seeds the simulator with ``s``; ``reset()`` continues its seed stream.
+
+    ## Episode End
+
+    ``terminated`` when the gripper comes within ``task.place_tolerance`` (3 cm) of the place or after
+    ``max_steps`` actions (25): the gripper then releases, the cloth settles and the fold is scored
+    (``info["final_iou"]``). ``truncated`` is always False. Stepping an ended episode raises
+    :class:`~halffold.EpisodeOverError`.
+
+    ## Info
+
+    ``iou``, ``is_success`` (final IoU >= 0.8; False before the end), ``gripper``, ``place``,
+    ``hull_exit`` (gripper outside the flat cloth's convex hull, the paper's c2), ``performance``
+    (= IoU, SoftGym's name), ``normalized_performance`` ((IoU - IoU_0) / (1 - IoU_0)), ``step``,
+    ``max_stretch``; on the last step ``final_iou``; at reset ``cloth`` (this episode's parameters).
+
+    ## Arguments
+
+    - ``cloth``: dict of cloth fields (``elastic``, ``bending``, ``width``, ``height``, ``resolution``,
+      ``mass``, ``damping``, ``friction``, ``table_friction``, ``polygon``, ...).
+    - ``randomize``: draw ``elastic``, ``bending`` per reset (default False).
+    - ``obs_mode``: ``"particles"`` (default) or ``"particles_flat"``.
+    - ``render_mode``: None or ``"rgb_array"`` (top and side views, drawn without OpenGL).
+    - ``max_steps``: the step limit (default: the task's, 25).
+    - ``preset``: ``"default"`` or ``"reference"`` (the AdaFold reference code's physical values).
+    - ``config``: dict of any other config section (``sim``, ``task``, ``pose``, ``jitter``, ``randomize``).
+
+    ## Version History
+
+    - v0: first release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        cloth: Mapping[str, Any] | None = None,
+        randomize: bool = False,
+        obs_mode: str = "particles",
+        render_mode: str | None = None,
+        max_steps: int | None = None,
+        preset: str = "default",
+        config: Mapping[str, Any] | None = None,
+    ) -> None:
+        if obs_mode not in OBS_MODES:
+            raise ConfigError(f"obs_mode must be one of {list(OBS_MODES)}, got {obs_mode!r}", field="obs_mode")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}",
+                field="render_mode",
+            )
+        self._config: EnvConfig = build_config(
+            preset_name=preset, config=config, cloth=cloth, randomize=randomize, max_steps=max_steps
+        )
+        self._core = _core.Env(json.dumps(self._config))
+        self.obs_mode = obs_mode
+        self.render_mode = render_mode
+        self.num_particles: int = self._core.num_particles
+        self.max_steps: int = self._core.max_steps
+        self.action_norm: float = self._core.action_norm
+        self.observation_space, self.action_space = make_spaces(self.num_particles, self._config, obs_mode)
+        self.flat_slices = flat_slices(self.num_particles)
+        self._view = default_view(self._config)
+        self._initial_iou = float(self._core.iou)
+
+    # -- Gymnasium API -------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        """Starts an episode. ``options``: ``{"cloth": {elastic, bending, mass, damping, friction,
+        table_friction}, "pose": {rotation, translation}}`` for this episode only."""
+        seed = check_seed(seed)
+        options_json = reset_options_json(options)
+        super().reset(seed=seed)
+        raw = self._core.reset(seed, options_json)
+        self._initial_iou = iou = float(self._core.iou)
+        info = self._info(iou, hull_exit=self._core.hull_exit)
+        info["cloth"] = json.loads(self._core.episode_cloth_json)
+        return self._obs(raw), info
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Moves the gripper by ``action * v`` (norm capped at v); one native call, GIL released."""
+        a = np.asarray(action, dtype=np.float32)
+        if a.shape != (3,):
+            raise ActionError(f"action must have shape (3,), got {a.shape}")
+        points, labels, gripper, place, step, reward, terminated, iou, final_iou, hull_exit = self._core.step(
+            np.ascontiguousarray(a)
+        )
+        raw = (points, labels, gripper, place, step)
+        info = self._info(iou, hull_exit=hull_exit, final_iou=final_iou)
+        return self._obs(raw), float(reward), bool(terminated), False, info
+
+    def rollout(self, actions: Any) -> Rollout:
+        """Runs a whole action sequence ((K, 3), [-1, 1] units) in one native call, stopping when
+        the episode ends (open-loop evaluation without per-step Python work). Call
+        :meth:`step` or :meth:`reset` afterwards as usual."""
+        a = np.ascontiguousarray(actions, dtype=np.float32)
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise ActionError(f"actions must have shape (K, 3), got {a.shape}")
+        rewards, iou, terminated, final_iou = self._core.rollout(a)
+        return Rollout(rewards, iou, bool(terminated), final_iou)
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        """The current state as an RGB array (top view left, side view right), or None when
+        ``render_mode`` is None."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None: pass render_mode='rgb_array' to gymnasium.make")
+            return None
+        return self.render_rgb()
+
+    def render_rgb(self, caption: str | None = None) -> np.ndarray:
+        """Draws the current state, whatever the ``render_mode``."""
+        return render_frame(
+            self._core.positions(), self._core.labels(), self._core.gripper, self._core.place, self._view, caption
+        )
+
+    # -- state -----------------------------------------------------------------------------------
+
+    def get_state(self) -> HalfFoldState:
+        """A picklable snapshot of the episode and of ``np_random``."""
+        return HalfFoldState(
+            snapshot=bytes(self._core.snapshot()),
+            np_random_state=self.np_random.bit_generator.state,
+            initial_iou=self._initial_iou,
+            config_json=self._core.config_json,
+        )
+
+    def set_state(self, state: HalfFoldState) -> None:
+        """Restores :meth:`get_state`'s snapshot; the episode continues bit-identically."""
+        if not isinstance(state, HalfFoldState):
+            raise ConfigError(f"state must be a HalfFoldState, got {type(state).__name__}", field="state")
+        if state.config_json != self._core.config_json:
+            raise SnapshotError("state was made by an env with another config; make this env with the same kwargs")
+        self._core.restore(state.snapshot)
+        self.np_random.bit_generator.state = state.np_random_state
+        self._initial_iou = state.initial_iou
+
+    @property
+    def config(self) -> EnvConfig:
+        """The full, validated config of this env (a copy)."""
+        config: EnvConfig = json.loads(self._core.config_json)
+        return config
+
+    @property
+    def core(self) -> _core.Env:
+        """The native environment (``halffold._core.Env``)."""
+        return self._core
+
+    # -- helpers ----------------------------------------------------------------------------------
+
+    def _obs(self, raw: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]) -> Any:
+        points, labels, gripper, place, step = raw
+        if self.obs_mode == "particles_flat":
+            return flatten_obs(points, labels, gripper, place, step)
+        return {"points": points, "labels": labels, "gripper": gripper, "place": place, "step": np.int64(step)}
+
+    def _info(self, iou: float, *, hull_exit: bool, final_iou: float | None = None) -> dict[str, Any]:
+        iou = float(iou)
+        iou0 = self._initial_iou
+        info: dict[str, Any] = {
+            "iou": iou,
+            "is_success": final_iou is not None and final_iou >= SUCCESS_IOU,
+            "gripper": np.asarray(self._core.gripper, dtype=np.float32),
+            "place": np.asarray(self._core.place, dtype=np.float32),
+            "hull_exit": bool(hull_exit),
+            "performance": iou,
+            "normalized_performance": (iou - iou0) / (1.0 - iou0) if iou0 < 1.0 else 0.0,
+            "step": int(self._core.step_index),
+            "max_stretch": float(self._core.max_stretch),
+        }
+        if final_iou is not None:
+            info["final_iou"] = float(final_iou)
+        return info
+

@@ -1,0 +1,86 @@
+//! `halffold._core`: the Python bindings of the HalfFold simulator (`halffold-env`).
+//!
+//! Private to the `halffold` package, which wraps it in Gymnasium's API. Everything exported is
+//! listed in the `#[pymodule]` below; conversions live in `conv.rs`, the error mapping in
+//! `errors.rs`.
+
+mod agents;
+mod conv;
+mod env;
+mod errors;
+mod vector;
+
+use pyo3::prelude::*;
+
+/// PEP 440 spelling of a Cargo version (`0.1.0-alpha.1` -> `0.1.0a1`).
+fn pep440(version: &str) -> String {
+    match version.split_once('-') {
+        None => version.to_string(),
+        Some((base, pre)) => {
+            let pre = pre.replace("alpha", "a").replace("beta", "b").replace('.', "");
+            format!("{base}{pre}")
+        }
+    }
+}
+
+/// The HalfFold simulator (Rust): `Env`, `Batch` and the config presets.
+#[pymodule]
+mod _core {
+    use pyo3::prelude::*;
+
+    #[pymodule_export]
+    use crate::env::Env;
+    #[pymodule_export]
+    use crate::vector::Batch;
+
+    /// The env id and simulator version carried by results and snapshots.
+    #[pymodule_export]
+    const ENV_VERSION: &str = halffold_env::ENV_VERSION;
+
+    /// Names of the config presets.
+    #[pymodule_export]
+    const PRESETS: [&str; 2] = halffold_env::PRESETS;
+
+    /// The full config of a preset (`"default"` or `"reference"`), as JSON.
+    #[pyfunction]
+    fn preset_json(py: Python<'_>, name: &str) -> PyResult<String> {
+        halffold_env::EnvConfig::preset(name).map(|c| c.to_json()).map_err(|e| crate::errors::to_pyerr(py, e))
+    }
+
+    /// Parses and validates a JSON config; returns it with every field filled in.
+    #[pyfunction]
+    fn validate_config(py: Python<'_>, config_json: &str) -> PyResult<String> {
+        halffold_env::EnvConfig::from_json(config_json).map(|c| c.to_json()).map_err(|e| crate::errors::to_pyerr(py, e))
+    }
+
+    /// The simulator's version string (`HalfFold-v0/halffold-env x.y.z`).
+    #[pyfunction]
+    fn simulator_version() -> String {
+        halffold_env::version()
+    }
+
+    /// Panics inside the simulator's call wrapper, for the test suite: the panic must come out
+    /// as `halffold.InternalError`, not as pyo3's `PanicException`.
+    #[pyfunction]
+    fn _panic_for_tests(py: Python<'_>, message: String) -> PyResult<()> {
+        crate::errors::enter(py, move || -> halffold_env::Result<()> { panic!("{message}") })
+    }
+
+    #[pymodule_init]
+    fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
+        m.add("__version__", crate::pep440(env!("CARGO_PKG_VERSION")))?;
+        crate::agents::register(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pep440;
+
+    #[test]
+    fn versions_follow_pep440() {
+        assert_eq!(pep440("0.1.0"), "0.1.0");
+        assert_eq!(pep440("0.1.0-alpha.1"), "0.1.0a1");
+        assert_eq!(pep440("1.2.0-rc.2"), "1.2.0rc2");
+    }
+}

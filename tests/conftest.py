@@ -1,0 +1,44 @@
+"""Shared helpers of the Python test suite (small budgets: the whole run takes a few minutes)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import halffold  # noqa: F401  (registers HalfFold-v0)
+
+#: A cheaper cloth for tests that do not need the default one.
+SMALL: dict[str, Any] = {"cloth": {"resolution": 9}}
+
+
+def toward_place(obs: Any, v: float = 0.03) -> np.ndarray:
+    """An action (in [-1, 1] units) straight toward the place, capped at v."""
+    d = np.asarray(obs["place"], np.float64) - np.asarray(obs["gripper"], np.float64)
+    d[2] += 0.02
+    return (d / max(v, float(np.linalg.norm(d)))).astype(np.float32)
+
+
+def random_actions(seed: int, n: int, shape: tuple[int, ...] = (3,)) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [rng.uniform(-1, 1, size=shape).astype(np.float32) for _ in range(n)]
+
+
+def assert_same(a: Any, b: Any) -> None:
+    """Bit-identical observations (dicts or arrays)."""
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            assert_same(a[k], b[k])
+    else:
+        a, b = np.asarray(a), np.asarray(b)
+        assert a.shape == b.shape and a.dtype == b.dtype
+        assert np.array_equal(a.view(np.uint8) if a.dtype.kind == "f" else a, b.view(np.uint8) if b.dtype.kind == "f" else b)
+
+
+@pytest.fixture
+def small_env() -> Any:
+    env = halffold.HalfFoldEnv(**SMALL)
+    yield env
+    env.close()

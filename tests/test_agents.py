@@ -1,0 +1,143 @@
+"""Smoke and contract tests of halffold.agents: the MPPI ask/tell planner from Python, the
+batched cost, the oracle agent and the rollout helper (small N so the suite stays fast)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import halffold
+from halffold import _core
+from halffold.agents import (
+    MPPI_DEFAULTS,
+    Agent,
+    MppiAgent,
+    OracleAgent,
+    batch_cost,
+    core_env,
+    mppi_config,
+    mppi_weights,
+    rollout,
+)
+from halffold.baselines import Triangular
+
+V = 0.03
+
+
+@pytest.fixture
+def env() -> halffold.HalfFoldEnv:
+    return halffold.HalfFoldEnv()
+
+
+def test_defaults_are_the_papers() -> None:
+    d = MPPI_DEFAULTS
+    assert (d["candidates"], d["horizon"], d["planned_steps"]) == (100, 12, 12)
+    assert d["temperature"] == pytest.approx(0.01)
+    assert d["covariance"] == pytest.approx(0.01)
+    assert (d["cost"]["w1"], d["cost"]["w2"], d["cost"]["beta"]) == pytest.approx((1.0, 0.03, 0.5))
+    assert mppi_config(candidates=8, w2=0.3)["cost"]["w2"] == pytest.approx(0.3)
+    with pytest.raises(TypeError):
+        mppi_config(candidatez=8)
+
+
+def test_ask_samples_constrained_candidates_that_reach_the_place(env: halffold.HalfFoldEnv) -> None:
+    obs, info = env.reset(seed=0)
+    planner = _core.Mppi.from_env(core_env(env), config_json=None, seed=1)
+    actions, paths, lengths, horizon = planner.ask(np.asarray(info["gripper"], np.float32))
+    n, length, _ = actions.shape
+    assert n == 100 and horizon == 12 and paths.shape == actions.shape and lengths.shape == (n,)
+    d_pp = np.asarray(info["place"]) - np.asarray(info["gripper"])
+    d_pp[2] = 0.0
+    sampled = actions[:, :horizon]
+    assert np.allclose(np.linalg.norm(sampled, axis=-1), V, atol=1e-6)
+    assert (sampled @ d_pp >= 0).all()
+    aim = np.array([*info["place"][:2], 0.01])
+    ends = paths[np.arange(n), lengths - 1]
+    assert (np.linalg.norm(ends - aim, axis=-1) <= 0.024 + 1e-6).all()
+    a = planner.tell(np.linspace(0.0, 1.0, n, dtype=np.float32))
+    assert np.linalg.norm(a) == pytest.approx(V, abs=1e-6)
+    assert planner.weights.sum() == pytest.approx(1.0, abs=1e-5)
+    # Warm start: the mean is the un-executed tail of the updated plan.
+    assert np.allclose(planner.mean, planner.plan[1:])
+    assert planner.step_index == 1 and planner.horizon == 11
+    with pytest.raises(RuntimeError):
+        planner.tell(np.zeros(n, np.float32))
+
+
+def test_same_seed_same_plan(env: halffold.HalfFoldEnv) -> None:
+    obs, info = env.reset(seed=0)
+    g = np.asarray(info["gripper"], np.float32)
+
+    def plan(seed: int) -> np.ndarray:
+        p = _core.Mppi.from_env(core_env(env), seed=seed)
+        actions, *_ = p.ask(g)
+        p.tell(actions[:, 0, 0].astype(np.float32))
+        return np.asarray(p.plan)
+
+    assert np.array_equal(plan(3), plan(3))
+    assert not np.array_equal(plan(3), plan(4))
+
+
+def test_weights_sum_to_one_and_survive_huge_costs() -> None:
+    w = mppi_weights(np.array([1e6, 0.0, 1e6, 1e6 + 1], np.float32), 0.01)
+    assert w.sum() == pytest.approx(1.0) and np.isfinite(w).all()
+    assert w[1] == pytest.approx(1.0)
+    w = mppi_weights(np.array([0.0, 0.01], np.float32), 0.01)
+    assert w[1] / w[0] == pytest.approx(np.exp(-1.0), rel=1e-5)
+
+
+def test_batch_cost_rewards_alignment_and_counts_hull_exits(env: halffold.HalfFoldEnv) -> None:
+    env.reset(seed=0)
+    core = core_env(env)
+    labels = core.labels()
+    bottom = np.asarray(core.bottom_reference(), np.float32)
+    upper0 = np.asarray(core.positions(), np.float32)[labels == 1]
+    mirrored = upper0 * np.array([1.0, -1.0, 1.0], np.float32)
+    hull = np.asarray(core.hull, np.float32)
+    n, length = 2, 3
+    upper = np.stack([np.stack([upper0] * length), np.stack([mirrored] * length)])
+    paths = np.zeros((n, length, 3), np.float32)
+    paths[0, 1] = [0.5, 0.0, 0.05]  # outside the hull once
+    costs = batch_cost(upper, paths, np.array([3, 3]), 3, bottom, hull)
+    assert costs[1] < costs[0]
+    # A mirror scores about 0.9 at each of the 3 steps: J = -(0.25 + 0.5 + 1) x IoU.
+    assert -1.75 <= costs[1] < -1.4
+    no_hull = batch_cost(upper, paths, np.array([3, 3]), 3, bottom, hull, w2=0.0)
+    assert costs[0] - no_hull[0] == pytest.approx(0.03, abs=1e-6)
+
+
+def test_rollout_and_protocol(env: halffold.HalfFoldEnv) -> None:
+    agent = Triangular(env)
+    assert isinstance(agent, Agent)
+    r = rollout(env, agent, seed=0)
+    assert 0.0 < r.final_iou <= 1.0
+    assert r.grippers.shape == (len(r.actions) + 1, 3)
+    assert (np.linalg.norm(r.actions, axis=-1) <= 1.0 + 1e-5).all()
+    assert r.final_iou == rollout(env, agent, seed=0).final_iou
+
+
+def test_oracle_agent_folds_reproducibly(env: halffold.HalfFoldEnv) -> None:
+    settings = dict(candidates=4, horizon=3, planned_steps=3)
+    a = rollout(env, OracleAgent(env, seed=5, **settings), seed=1)
+    b = rollout(env, OracleAgent(env, seed=5, **settings), seed=1)
+    assert a.final_iou == b.final_iou and np.array_equal(a.actions, b.actions)
+    assert np.allclose(np.linalg.norm(a.actions[:3], axis=-1), 1.0, atol=1e-5)
+    ol = rollout(env, OracleAgent(env, seed=5, open_loop=True, **settings), seed=1)
+    assert 0.0 <= ol.final_iou <= 1.0
+
+
+def test_mppi_agent_with_a_python_model(env: halffold.HalfFoldEnv) -> None:
+    calls = []
+
+    def model(obs, info, actions, paths):  # type: ignore[no-untyped-def]
+        # A crude model: the upper half translates with the gripper, mirrored at the end.
+        labels = np.asarray(obs["labels"]) == 1
+        upper = np.asarray(obs["points"], np.float32)[labels]
+        shift = paths - np.asarray(info["gripper"], np.float32)
+        calls.append(actions.shape)
+        return upper[None, None] + shift[:, :, None, :]
+
+    agent = MppiAgent(env, model, seed=0, candidates=8, horizon=4, planned_steps=4)
+    r = rollout(env, agent, seed=2)
+    assert 0.0 <= r.final_iou <= 1.0
+    assert len(calls) == 4 and all(c[0] == 8 for c in calls)
