@@ -318,22 +318,31 @@ impl Solver {
         }
     }
 
+    /// Candidate pairs for this step: within one diameter plus how far the two particles can
+    /// close in on each other during the step (their speeds, gravity's drift, a slack). The grid
+    /// is sized for the fastest pair; each pair is then held to its own bound, so the slow
+    /// bottom layer does not pay for the swinging upper half.
     #[inline(never)]
     fn gather_self_pairs(&self, work: &mut Workspace) {
-        let reach = 2.0 * self.radius + self.contact_margin(work);
+        let dt = self.dt;
+        let slack = self.gravity.abs() * dt * dt + 0.5 * self.radius;
+        let diameter = 2.0 * self.radius;
+        work.speed.clear();
+        work.speed.extend(work.v.iter().map(|v| v.length() * dt));
+        let fastest = work.speed.iter().copied().fold(0.0, f32::max);
+        let reach = diameter + 2.0 * fastest + slack;
         let exclusion2 = self.exclusion * self.exclusion;
         let rest = &self.rest;
-        let excluded = |a: usize, b: usize| {
-            let (p, q) = (rest[a], rest[b]);
-            (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) < exclusion2
-        };
         work.grid.build(&work.x, reach);
         work.self_pairs.clear();
-        let reach2 = reach * reach;
-        let Workspace { grid, x, self_pairs, .. } = work;
+        let Workspace { grid, x, self_pairs, speed, .. } = work;
         grid.for_each_pair(|a, b| {
-            if (x[a] - x[b]).length_squared() < reach2 && !excluded(a, b) {
-                self_pairs.push([a as u32, b as u32]);
+            let bound = diameter + speed[a] + speed[b] + slack;
+            if (x[a] - x[b]).length_squared() < bound * bound {
+                let (p, q) = (rest[a], rest[b]);
+                if (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) >= exclusion2 {
+                    self_pairs.push([a as u32, b as u32]);
+                }
             }
         });
     }
@@ -381,6 +390,8 @@ pub struct Workspace {
     spring_coef: Vec<SpringCoef>,
     planes: Vec<PlaneContact>,
     self_pairs: Vec<[u32; 2]>,
+    /// Per-particle travel bound of the current step (speed x dt).
+    speed: Vec<f32>,
     grid: Grid,
 }
 
