@@ -14,7 +14,8 @@ __all__ = ["main"]
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from halffold._scripted import RandomFold, Triangular
+    from halffold.agents import rollout
+    from halffold.baselines import Random, Triangular
     from halffold.env import HalfFoldEnv
     from halffold.render import save_gif
 
@@ -22,25 +23,47 @@ def _demo(args: argparse.Namespace) -> int:
     if not args.no_gif:
         out.mkdir(parents=True, exist_ok=True)
     env = HalfFoldEnv(render_mode=None if args.no_gif else "rgb_array", preset=args.preset)
-    policies: list[Any] = [Triangular(env.action_norm), RandomFold(env.action_norm, seed=args.seed)]
-    for policy in policies:
+    # The paper's scripted baselines (Rust, halffold.baselines); Random is seeded like the reset.
+    policies: list[tuple[str, Any]] = [("Triangular", Triangular(env)), ("Random", Random(env, seed=args.seed))]
+    for name, agent in policies:
+        recorder = _FrameRecorder(env, name, record=not args.no_gif)
         start = time.perf_counter()
-        obs, info = env.reset(seed=args.seed)
-        policy.reset(obs)
-        frames = [] if args.no_gif else [env.render_rgb(f"{policy.name}  step 0  IoU {info['iou']:.2f}")]
-        terminated = False
-        while not terminated:
-            obs, _, terminated, _, info = env.step(policy.act(obs))
-            if not args.no_gif:
-                frames.append(env.render_rgb(f"{policy.name}  step {info['step']}  IoU {info['iou']:.2f}"))
+        result = rollout(recorder, agent, seed=args.seed)
         elapsed = time.perf_counter() - start
-        line = f"{policy.name:<10}  final IoU {info['final_iou']:.3f}  ({info['step']} steps, {elapsed:.2f} s)"
+        steps = len(result.actions)
+        line = f"{name:<10}  final IoU {result.final_iou:.3f}  ({steps} steps, {elapsed:.2f} s)"
         if not args.no_gif:
-            path = out / f"halffold_{policy.name.lower()}.gif"
+            frames = recorder.frames
+            path = out / f"halffold_{name.lower()}.gif"
             save_gif(str(path), frames + [frames[-1]] * 4, fps=env.metadata["render_fps"])
             line += f"  -> {path}"
         print(line)
     return 0
+
+
+class _FrameRecorder:
+    """Wraps the env for :func:`halffold.agents.rollout`: draws a captioned frame (top and side
+    view) after the reset and after each step."""
+
+    def __init__(self, env: Any, name: str, record: bool) -> None:
+        self.env, self.name, self.record = env, name, record
+        self.unwrapped = env
+        self.frames: list[Any] = []
+
+    def _draw(self, info: dict[str, Any]) -> None:
+        if self.record:
+            iou = info.get("final_iou", info["iou"])
+            self.frames.append(self.env.render_rgb(f"{self.name}  step {info['step']}  IoU {iou:.2f}"))
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self._draw(info)
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._draw(info)
+        return obs, reward, terminated, truncated, info
 
 
 def _info(args: argparse.Namespace) -> int:

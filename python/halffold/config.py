@@ -27,11 +27,14 @@ __all__ = [
     "EnvConfig",
     "PhysicsOverrides",
     "ResetOptions",
+    "PerceptionConfig",
     "PRESETS",
     "GEOMETRY_FIELDS",
     "preset",
     "build_config",
     "reset_options_json",
+    "default_perception",
+    "perception_json",
 ]
 
 
@@ -126,6 +129,25 @@ class ResetOptions(TypedDict, total=False):
 
     cloth: PhysicsOverrides
     pose: PoseConfig
+
+
+class PerceptionConfig(TypedDict, total=False):
+    """The camera observation (``perception=`` of ``gymnasium.make``, camera obs modes only).
+
+    Missing fields take their defaults (:func:`default_perception`); the simulator checks every
+    range and names the field on error (``perception.voxel_size``)."""
+
+    cameras: list[dict[str, Any]]  #: 1 to 8 cameras: {intrinsics: {width, height, fx, fy, cx, cy}, eye, target, up}
+    voxel_size: float  #: voxel side of the downsampling, m, [0, 0.1] (0.008; 0 keeps every pixel)
+    depth_noise_std: float  #: Gaussian depth noise, m, [0, 0.05] (0)
+    outlier_radius: float  #: neighbour radius of the outlier filter, m, (0, 0.1] (0.01)
+    outlier_min_neighbours: int  #: fewer neighbours drop a point, 0..=64 (4; 0: no filter)
+    max_points: int  #: M, size of the padded cloud, 1..=65536 (1024)
+    label_noise: dict[str, float] | None  #: tracker errors {boundary_distance, flip_probability} (None)
+    polygon_vertices: int | None  #: vertices of the t = 0 polygon fit (None: the cloth's)
+    polygon_fit: dict[str, Any]  #: {cell, closing, refine}
+    render: dict[str, Any]  #: {table_half_extent, gripper_radius}
+    iou_cell: float  #: cell of the IoU estimate's grid, m, (0, 0.1] (0.01)
 
 
 #: Names of the presets (``preset=`` of ``gymnasium.make``).
@@ -267,3 +289,40 @@ def _number(value: Any, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ConfigError(f"{field} must be a finite number, got {value!r}", field=field)
     return float(value)
+
+
+def default_perception() -> PerceptionConfig:
+    """The default perception config (every field filled in)."""
+    config: PerceptionConfig = json.loads(_core.perception_default_json())
+    return config
+
+
+def perception_json(perception: Mapping[str, Any] | None) -> str | None:
+    """Checks ``perception=`` (unknown keys are caught here, naming ``perception.<key>``) and
+    merges it onto the defaults, as the simulator's JSON; ``None`` stays None (the defaults).
+    The values are validated by the simulator."""
+    if perception is None:
+        return None
+    defaults: dict[str, Any] = dict(default_perception())
+    merged = copy.deepcopy(defaults)
+    # ``render.rgb`` is set by the mode; the other sections merge field by field.
+    _merge(merged, perception, "perception")
+    _check_types(defaults, perception, "perception")
+    return json.dumps(merged)
+
+
+def _check_types(defaults: Mapping[str, Any], override: Mapping[str, Any], path: str) -> None:
+    """Names the field of a scalar of the wrong type (the simulator's parser would not)."""
+    for key, value in override.items():
+        where, default = f"{path}.{key}", defaults[key]
+        if isinstance(default, Mapping):
+            _check_types(default, value, where)
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{where} must be a bool, got {value!r}", field=where)
+        elif isinstance(default, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"{where} must be an int, got {value!r}", field=where)
+        elif isinstance(default, float):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"{where} must be a number, got {value!r}", field=where)

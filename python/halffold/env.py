@@ -5,14 +5,14 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, NamedTuple, SupportsFloat
+from typing import Any, NamedTuple, SupportsFloat, cast
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from halffold import _core
-from halffold.config import EnvConfig, build_config, reset_options_json
+from halffold.config import EnvConfig, PerceptionConfig, build_config, default_perception, perception_json, reset_options_json
 from halffold.exceptions import ActionError, ConfigError, SnapshotError
 from halffold.render import View, render_frame
 
@@ -21,16 +21,21 @@ __all__ = [
     "HalfFoldState",
     "Rollout",
     "OBS_MODES",
+    "CAMERA_OBS_MODES",
     "SUCCESS_IOU",
     "make_spaces",
     "flat_slices",
     "point_bounds",
+    "depth_bound",
+    "camera_mode",
     "flatten_obs",
     "check_seed",
 ]
 
 #: Observation modes accepted by ``obs_mode``.
-OBS_MODES = ("particles", "particles_flat")
+OBS_MODES = ("particles", "particles_flat", "camera", "camera_nolabel", "rgbd")
+#: The camera modes (observed through the simulator's perception pipeline, ``perception=``).
+CAMERA_OBS_MODES = ("camera", "camera_nolabel", "rgbd")
 #: ``info["is_success"]``: final IoU at least this.
 SUCCESS_IOU = 0.8
 _MAX_SEED = 2**64
@@ -48,6 +53,9 @@ class HalfFoldState:
     np_random_state: Any
     initial_iou: float
     config_json: str
+    #: The perceiver's state in camera modes (its noise stream, tracker labels, last cloud), so
+    #: that camera observations continue identically; None for the particle modes.
+    perceiver: bytes | None = None
 
 
 class Rollout(NamedTuple):
@@ -71,8 +79,29 @@ def check_seed(seed: Any, name: str = "seed") -> int | None:
     return seed
 
 
-def make_spaces(num_particles: int, config: EnvConfig, obs_mode: str) -> tuple[spaces.Space[Any], spaces.Box]:
-    """The (observation, action) spaces of one env with ``num_particles`` particles."""
+def camera_mode(
+    obs_mode: Any, perception: Mapping[str, Any] | None
+) -> tuple[str | None, str | None]:
+    """Checks ``obs_mode`` and ``perception``: the core's ``(obs_mode, perception_json)``, both
+    None for the particle modes. Raises :class:`ConfigError` naming the argument or field."""
+    if not isinstance(obs_mode, str) or obs_mode not in OBS_MODES:
+        raise ConfigError(f"obs_mode must be one of {list(OBS_MODES)}, got {obs_mode!r}", field="obs_mode")
+    if obs_mode not in CAMERA_OBS_MODES:
+        if perception is not None:
+            raise ConfigError(
+                f"perception is only used with a camera obs_mode ({', '.join(CAMERA_OBS_MODES)}), "
+                f"not with obs_mode={obs_mode!r}",
+                field="perception",
+            )
+        return None, None
+    return obs_mode, perception_json(perception)
+
+
+def make_spaces(
+    num_particles: int, config: EnvConfig, obs_mode: str, perception: PerceptionConfig | None = None
+) -> tuple[spaces.Space[Any], spaces.Box]:
+    """The (observation, action) spaces of one env with ``num_particles`` particles;
+    ``perception`` (the full config, default: the defaults) sizes the camera modes' arrays."""
     p = num_particles
     max_steps = int(config["task"]["max_steps"])
     ws = np.asarray(config["task"]["workspace"], dtype=np.float32)  # [[lo, hi]] x 3
@@ -81,6 +110,29 @@ def make_spaces(num_particles: int, config: EnvConfig, obs_mode: str) -> tuple[s
     g_high = ws[:, 1].astype(np.float32)
     action = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
     p_low, p_high = point_bounds(config)
+    if obs_mode in CAMERA_OBS_MODES:
+        perception = perception if perception is not None else default_perception()
+        common = {
+            "gripper": spaces.Box(g_low, g_high, dtype=np.float32),
+            "place": spaces.Box(p_low, p_high, dtype=np.float32),
+            "step": spaces.Discrete(max_steps + 1),
+        }
+        if obs_mode == "rgbd":
+            cams = perception["cameras"]
+            c, h, w = len(cams), int(cams[0]["intrinsics"]["height"]), int(cams[0]["intrinsics"]["width"])
+            images: dict[str, spaces.Space[Any]] = {
+                "depth": spaces.Box(0.0, depth_bound(config, perception), shape=(c, h, w), dtype=np.float32),
+                "rgb": spaces.Box(0, 255, shape=(c, h, w, 3), dtype=np.uint8),
+            }
+            return spaces.Dict({**images, **common}), action
+        m = int(perception["max_points"])
+        low, high = np.minimum(p_low, 0.0), np.maximum(p_high, 0.0)  # padding is (0, 0, 0)
+        cloud: dict[str, spaces.Space[Any]] = {
+            "points": spaces.Box(np.tile(low, (m, 1)), np.tile(high, (m, 1)), dtype=np.float32),
+            "labels": spaces.Box(-1, 1, shape=(m,), dtype=np.int8),
+            "valid": spaces.MultiBinary(m),
+        }
+        return spaces.Dict({**cloud, **common}), action
     if obs_mode == "particles":
         obs: spaces.Space[Any] = spaces.Dict(
             {
@@ -113,6 +165,19 @@ def point_bounds(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
     low = np.array([min(ws[0, 0], -1.0), min(ws[1, 0], -1.0), min(ws[2, 0], 0.0)]) - margin
     high = np.array([max(ws[0, 1], 1.0), max(ws[1, 1], 1.0), ws[2, 1]]) + margin
     return low.astype(np.float32), high.astype(np.float32)
+
+
+def depth_bound(config: EnvConfig, perception: PerceptionConfig) -> float:
+    """A finite upper bound of any depth a camera reports, in metres: the farthest corner, from
+    any camera, of the box holding the table and every point :func:`point_bounds` allows (depth
+    is the camera-frame z, at most the distance)."""
+    p_low, p_high = point_bounds(config)
+    t = float(perception["render"]["table_half_extent"])
+    lo = np.minimum(p_low.astype(np.float64), [-t, -t, 0.0])
+    hi = np.maximum(p_high.astype(np.float64), [t, t, 0.0])
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    eyes = np.asarray([c["eye"] for c in perception["cameras"]], dtype=np.float64)
+    return float(np.ceil(np.linalg.norm(corners[None] - eyes[:, None], axis=-1).max() * 100.0) / 100.0)
 
 
 def flat_slices(num_particles: int) -> dict[str, slice]:
@@ -185,6 +250,37 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
     ``bounds`` (:func:`point_bounds`) are generous and finite: the workspace and every allowed pose,
     grown by twice the cloth's diagonal.
 
+    Camera modes (the simulator's perception pipeline: calibrated RGB-D cameras, the cloth mask
+    back-projected into a point cloud, outlier-filtered and voxel-downsampled; the t = 0 polygon
+    fit and fold segment label it, then an ideal tracker, or ``label_noise``, follows the
+    particles; see ``perception=``). Only what a camera sees enters the cloud: the bottom layer
+    under the fold is missing. M = ``perception["max_points"]`` (1024), C cameras (2) of H x W
+    pixels (240 x 320); ``gripper``, ``place`` and ``step`` as above.
+
+    ``obs_mode="camera"`` (AdaFold) and ``"camera_nolabel"`` (AdaFold-NL), a ``Dict``:
+
+    ========  ==================================  ==================================================
+    key       space                               meaning
+    ========  ==================================  ==================================================
+    points    ``Box(bounds, (M, 3), float32)``     cloud points, metres; padding (0, 0, 0)
+    labels    ``Box(-1, 1, (M,), int8)``           1 upper, 0 bottom; -1 padding (all -1 in nolabel)
+    valid     ``MultiBinary(M)`` (int8)            1 for real points, 0 for padding
+    ========  ==================================  ==================================================
+
+    A larger cloud keeps an evenly strided subset of M points (``info["points_dropped"]``).
+
+    ``obs_mode="rgbd"``, a ``Dict``:
+
+    ========  ====================================  ============================================
+    key       space                                 meaning
+    ========  ====================================  ============================================
+    depth     ``Box(0, far, (C, H, W), float32)``    camera-frame depth, metres; 0 = nothing seen
+    rgb       ``Box(0, 255, (C, H, W, 3), uint8)``   colour images (upper orange, bottom blue)
+    ========  ====================================  ============================================
+
+    Camera noise (depth noise, label noise) is seeded from the reset: the same ``reset(seed=s)``
+    gives the same camera observations.
+
     ``obs_mode="particles_flat"``: one ``Box`` float32 vector of length ``4 P + 7``: points
     (flattened), labels, gripper, place, step (see :func:`flat_slices`). Every array returned is
     fresh: keep it, the next step does not overwrite it.
@@ -214,14 +310,23 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
     ``hull_exit`` (gripper outside the flat cloth's convex hull, the paper's c2), ``performance``
     (= IoU, SoftGym's name), ``normalized_performance`` ((IoU - IoU_0) / (1 - IoU_0)), ``step``,
     ``max_stretch``; on the last step ``final_iou``; at reset ``cloth`` (this episode's parameters).
+    Camera modes add ``estimated_iou`` (the perceiver's estimate from the observed cloud: upper
+    points against the t = 0 cloud's bottom part, or, without labels, split by the fold line) and
+    ``points_dropped`` (points beyond ``max_points``).
 
     ## Arguments
 
     - ``cloth``: dict of cloth fields (``elastic``, ``bending``, ``width``, ``height``, ``resolution``,
       ``mass``, ``damping``, ``friction``, ``table_friction``, ``polygon``, ...).
     - ``randomize``: draw ``elastic``, ``bending`` per reset (default False).
-    - ``obs_mode``: ``"particles"`` (default) or ``"particles_flat"``.
-    - ``render_mode``: None or ``"rgb_array"`` (top and side views, drawn without OpenGL).
+    - ``obs_mode``: ``"particles"`` (default), ``"particles_flat"``, ``"camera"``,
+      ``"camera_nolabel"`` or ``"rgbd"``.
+    - ``perception``: camera modes only, dict of perception fields (``cameras``, ``voxel_size``,
+      ``depth_noise_std``, ``outlier_radius``, ``outlier_min_neighbours``, ``max_points``,
+      ``label_noise``, ``polygon_vertices``, ``polygon_fit``, ``render``, ``iou_cell``; see
+      :class:`~halffold.config.PerceptionConfig`); None: the defaults.
+    - ``render_mode``: None or ``"rgb_array"`` (top and side views, drawn without OpenGL; in camera
+      modes the camera views and a top-down panel of the labelled cloud).
     - ``max_steps``: the step limit (default: the task's, 25).
     - ``preset``: ``"default"`` or ``"reference"`` (the AdaFold reference code's physical values).
     - ``config``: dict of any other config section (``sim``, ``task``, ``pose``, ``jitter``, ``randomize``).
@@ -242,9 +347,9 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         max_steps: int | None = None,
         preset: str = "default",
         config: Mapping[str, Any] | None = None,
+        perception: Mapping[str, Any] | None = None,
     ) -> None:
-        if obs_mode not in OBS_MODES:
-            raise ConfigError(f"obs_mode must be one of {list(OBS_MODES)}, got {obs_mode!r}", field="obs_mode")
+        core_mode, core_perception = camera_mode(obs_mode, perception)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}",
@@ -253,13 +358,20 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         self._config: EnvConfig = build_config(
             preset_name=preset, config=config, cloth=cloth, randomize=randomize, max_steps=max_steps
         )
-        self._core = _core.Env(json.dumps(self._config))
+        self._core = _core.Env(json.dumps(self._config), core_mode, core_perception)
         self.obs_mode = obs_mode
+        self._camera = core_mode is not None
+        #: The full perception config in camera modes (None for particles).
+        self.perception: PerceptionConfig | None = (
+            json.loads(self._core.perception_json) if self._core.perception_json is not None else None
+        )
         self.render_mode = render_mode
         self.num_particles: int = self._core.num_particles
         self.max_steps: int = self._core.max_steps
         self.action_norm: float = self._core.action_norm
-        self.observation_space, self.action_space = make_spaces(self.num_particles, self._config, obs_mode)
+        self.observation_space, self.action_space = make_spaces(
+            self.num_particles, self._config, obs_mode, self.perception
+        )
         self.flat_slices = flat_slices(self.num_particles)
         self._view = default_view(self._config)
         self._initial_iou = float(self._core.iou)
@@ -276,16 +388,25 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         self._initial_iou = iou = float(self._core.iou)
         info = self._info(iou, hull_exit=self._core.hull_exit)
         info["cloth"] = json.loads(self._core.episode_cloth_json)
-        return self._obs(raw), info
+        if self._camera:
+            info["estimated_iou"] = float(cast(float, self._core.estimated_iou))
+            info["points_dropped"] = int(cast(int, self._core.points_dropped))
+            return self._camera_obs(cast(dict[str, Any], raw)), info
+        return self._obs(cast("_core._Obs", raw)), info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Moves the gripper by ``action * v`` (norm capped at v); one native call, GIL released."""
         a = np.asarray(action, dtype=np.float32)
         if a.shape != (3,):
             raise ActionError(f"action must have shape (3,), got {a.shape}")
-        points, labels, gripper, place, step, reward, terminated, iou, final_iou, hull_exit = self._core.step(
-            np.ascontiguousarray(a)
-        )
+        out = self._core.step(np.ascontiguousarray(a))
+        if self._camera:
+            obs, reward, terminated, iou, final_iou, hull_exit, estimated, dropped = cast("_core._CameraStep", out)
+            info = self._info(iou, hull_exit=hull_exit, final_iou=final_iou)
+            info["estimated_iou"] = float(estimated)
+            info["points_dropped"] = int(dropped)
+            return self._camera_obs(obs), float(reward), bool(terminated), False, info
+        points, labels, gripper, place, step, reward, terminated, iou, final_iou, hull_exit = cast("_core._Step", out)
         raw = (points, labels, gripper, place, step)
         info = self._info(iou, hull_exit=hull_exit, final_iou=final_iou)
         return self._obs(raw), float(reward), bool(terminated), False, info
@@ -293,7 +414,8 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
     def rollout(self, actions: Any) -> Rollout:
         """Runs a whole action sequence ((K, 3), [-1, 1] units) in one native call, stopping when
         the episode ends (open-loop evaluation without per-step Python work). Call
-        :meth:`step` or :meth:`reset` afterwards as usual."""
+        :meth:`step` or :meth:`reset` afterwards as usual. Camera modes: the steps are not
+        observed (no camera noise is drawn), so the next observation differs from a stepped one."""
         a = np.ascontiguousarray(actions, dtype=np.float32)
         if a.ndim != 2 or a.shape[1] != 3:
             raise ActionError(f"actions must have shape (K, 3), got {a.shape}")
@@ -301,12 +423,25 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         return Rollout(rewards, iou, bool(terminated), final_iou)
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
-        """The current state as an RGB array (top view left, side view right), or None when
-        ``render_mode`` is None."""
+        """The current state as an RGB array (top view left, side view right; in camera modes
+        :meth:`render_camera`), or None when ``render_mode`` is None."""
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None: pass render_mode='rgb_array' to gymnasium.make")
             return None
+        if self._camera:
+            return self.render_camera()
         return self.render_rgb()
+
+    def render_camera(self) -> np.ndarray:
+        """Camera modes: every camera's view side by side, then a top-down panel of the last
+        observed cloud (upper orange, bottom blue, unlabelled grey, the fitted t = 0 polygon
+        white, the fold line green), (H, W, 3) uint8. Does not change the observations."""
+        if not self._camera:
+            raise ConfigError(
+                f"render_camera() needs a camera obs_mode ({', '.join(CAMERA_OBS_MODES)}), got {self.obs_mode!r}",
+                field="obs_mode",
+            )
+        return self._core.render_camera()
 
     def render_rgb(self, caption: str | None = None) -> np.ndarray:
         """Draws the current state, whatever the ``render_mode``."""
@@ -323,6 +458,7 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
             np_random_state=self.np_random.bit_generator.state,
             initial_iou=self._initial_iou,
             config_json=self._core.config_json,
+            perceiver=None if (p := self._core.perceiver_snapshot()) is None else bytes(p),
         )
 
     def set_state(self, state: HalfFoldState) -> None:
@@ -331,6 +467,11 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
             raise ConfigError(f"state must be a HalfFoldState, got {type(state).__name__}", field="state")
         if state.config_json != self._core.config_json:
             raise SnapshotError("state was made by an env with another config; make this env with the same kwargs")
+        if (state.perceiver is None) != (not self._camera):
+            made = "a camera obs_mode" if state.perceiver is not None else "a particle obs_mode"
+            raise SnapshotError(f"state was made by an env with {made}; this one has obs_mode={self.obs_mode!r}")
+        if state.perceiver is not None:  # first: it checks the perception config
+            self._core.restore_perceiver(state.perceiver)
         self._core.restore(state.snapshot)
         self.np_random.bit_generator.state = state.np_random_state
         self._initial_iou = state.initial_iou
@@ -353,6 +494,11 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         if self.obs_mode == "particles_flat":
             return flatten_obs(points, labels, gripper, place, step)
         return {"points": points, "labels": labels, "gripper": gripper, "place": place, "step": np.int64(step)}
+
+    @staticmethod
+    def _camera_obs(obs: dict[str, Any]) -> dict[str, Any]:
+        obs["step"] = np.int64(obs["step"])
+        return obs
 
     def _info(self, iou: float, *, hull_exit: bool, final_iou: float | None = None) -> dict[str, Any]:
         iou = float(iou)

@@ -4,30 +4,40 @@
 returns a :class:`HalfFoldVectorEnv`. Autoreset is Gymnasium's ``NEXT_STEP``: an env that ended
 on the previous ``step`` is reset on this one and returns its reset observation, reward 0,
 terminated False. ``reset(seed=s)`` seeds env i with ``s + i``; a list of seeds is taken as given.
-Env i then equals a single ``HalfFold-v0`` reset with its seed, step for step, across episodes.
+Env i then equals a single ``HalfFold-v0`` reset with its seed, step for step, across episodes,
+in the camera modes too (one perceiver per env, seeded like the single env's).
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple, Union, cast
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from halffold import _core
-from halffold.config import EnvConfig, build_config, reset_options_json
-from halffold.env import OBS_MODES, SUCCESS_IOU, check_seed, default_view, flat_slices, flatten_obs, make_spaces
+from halffold.config import EnvConfig, PerceptionConfig, build_config, reset_options_json
+from halffold.env import SUCCESS_IOU, camera_mode, check_seed, default_view, flat_slices, flatten_obs, make_spaces
 from halffold.exceptions import ActionError, ConfigError
 from halffold.render import render_frame
 
-__all__ = ["HalfFoldVectorEnv", "BatchRaw"]
+__all__ = ["HalfFoldVectorEnv", "BatchRaw", "CameraRaw"]
+
+
+class CameraRaw(NamedTuple):
+    """A batched camera observation as the core returns it."""
+
+    obs: dict[str, np.ndarray]  #: the observation dict, every entry (N, ...)
+    estimated_iou: np.ndarray  #: (N,) float32, each perceiver's IoU estimate
+    points_dropped: np.ndarray  #: (N,) int64, points beyond ``max_points``
+
 
 #: A batched observation as the core returns it: points (N, P, 3), labels (N, P), gripper (N, 3),
-#: place (N, 3), step (N,).
-BatchRaw = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+#: place (N, 3), step (N,); in camera modes a :class:`CameraRaw`.
+BatchRaw = Union[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], CameraRaw]
 
 
 def _check_num_envs(num_envs: Any) -> int:
@@ -75,10 +85,10 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         max_steps: int | None = None,
         preset: str = "default",
         config: Mapping[str, Any] | None = None,
+        perception: Mapping[str, Any] | None = None,
     ) -> None:
         self.num_envs = _check_num_envs(num_envs)
-        if obs_mode not in OBS_MODES:
-            raise ConfigError(f"obs_mode must be one of {list(OBS_MODES)}, got {obs_mode!r}", field="obs_mode")
+        core_mode, core_perception = camera_mode(obs_mode, perception)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}",
@@ -87,14 +97,19 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         self._config: EnvConfig = build_config(
             preset_name=preset, config=config, cloth=cloth, randomize=randomize, max_steps=max_steps
         )
-        self._core = _core.Batch(json.dumps(self._config), self.num_envs)
+        self._core = _core.Batch(json.dumps(self._config), self.num_envs, core_mode, core_perception)
         self.obs_mode = obs_mode
+        self._camera = core_mode is not None
+        #: The full perception config in camera modes (None for particles).
+        self.perception: PerceptionConfig | None = (
+            json.loads(self._core.perception_json) if self._core.perception_json is not None else None
+        )
         self.render_mode = render_mode
         self.num_particles: int = self._core.num_particles
         self.max_steps: int = int(self._config["task"]["max_steps"])
         self.action_norm: float = float(self._config["task"]["action_norm"])
         self.single_observation_space, self.single_action_space = make_spaces(
-            self.num_particles, self._config, obs_mode
+            self.num_particles, self._config, obs_mode, self.perception
         )
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -122,6 +137,7 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         options_json = reset_options_json(options or None)
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
         raw, iou, hull_exit = self._core.reset(seeds, options_json, mask)
+        raw = self._raw(raw)
         done = np.ones(self.num_envs, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         self._initial_iou = np.where(done, iou, self._initial_iou).astype(np.float32)
         self._last = raw
@@ -139,9 +155,12 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         return self.observations(raw), reward, terminated, truncated, info
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        """One RGB frame per env (top and side view), or None when ``render_mode`` is None."""
+        """One RGB frame per env (top and side view; in camera modes the camera views and the
+        labelled cloud), or None when ``render_mode`` is None."""
         if self.render_mode is None or self._last is None:
             return None
+        if isinstance(self._last, CameraRaw):
+            return tuple(self._core.render_camera(i) for i in range(self.num_envs))
         points, labels, gripper, place, _ = self._last
         return tuple(render_frame(points[i], labels[i], gripper[i], place[i], self._view) for i in range(self.num_envs))
 
@@ -161,7 +180,8 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         a = np.ascontiguousarray(actions, dtype=np.float32)
         if a.shape != (self.num_envs, 3):
             raise ActionError(f"actions must have shape ({self.num_envs}, 3), got {a.shape}")
-        raw, scalars = self._core.step(a, autoreset)
+        raw_core, scalars = self._core.step(a, autoreset)
+        raw = self._raw(raw_core)
         was_reset = scalars[5]
         if was_reset.any():
             self._initial_iou = np.where(was_reset, scalars[2], self._initial_iou).astype(np.float32)
@@ -170,12 +190,21 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
 
     def reset_raw(self, mask: np.ndarray) -> tuple[BatchRaw, np.ndarray, np.ndarray]:
         """Resets the envs where ``mask`` is set (their seed streams continue, no options)."""
-        raw, iou, hull_exit = self._core.reset([None] * self.num_envs, None, [bool(m) for m in mask])
+        raw_core, iou, hull_exit = self._core.reset([None] * self.num_envs, None, [bool(m) for m in mask])
+        raw = self._raw(raw_core)
         self._initial_iou = np.where(mask, iou, self._initial_iou).astype(np.float32)
         self._last = raw
         return raw, iou, hull_exit
 
+    def _raw(self, raw: Any) -> BatchRaw:
+        if self._camera:
+            obs, estimated_iou, points_dropped = raw
+            return CameraRaw(obs, estimated_iou, points_dropped)
+        return cast(BatchRaw, raw)
+
     def observations(self, raw: BatchRaw) -> Any:
+        if isinstance(raw, CameraRaw):
+            return raw.obs
         points, labels, gripper, place, step = raw
         if self.obs_mode == "particles_flat":
             return flatten_obs(points, labels, gripper, place, step)
@@ -197,16 +226,23 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
             normalized = np.where(iou0 < 1.0, (iou - iou0) / (1.0 - iou0), 0.0).astype(np.float32)
         ended = np.zeros(n, dtype=bool) if terminated is None else np.asarray(terminated, dtype=bool)
         final = np.zeros(n, dtype=np.float32) if final_iou is None else np.where(ended, final_iou, 0.0).astype(np.float32)
+        if isinstance(raw, CameraRaw):
+            gripper, place, step = raw.obs["gripper"], raw.obs["place"], raw.obs["step"]
+        else:
+            gripper, place, step = raw[2], raw[3], raw[4]
         info: dict[str, Any] = {
             "iou": iou,
             "is_success": ended & (final >= SUCCESS_IOU),
-            "gripper": raw[2].copy(),
-            "place": raw[3].copy(),
+            "gripper": gripper.copy(),
+            "place": place.copy(),
             "hull_exit": np.asarray(hull_exit, dtype=bool),
             "performance": iou.copy(),
             "normalized_performance": normalized,
-            "step": raw[4].copy(),
+            "step": step.copy(),
         }
+        if isinstance(raw, CameraRaw):
+            info["estimated_iou"] = np.asarray(raw.estimated_iou, dtype=np.float32).copy()
+            info["points_dropped"] = np.asarray(raw.points_dropped, dtype=np.int64).copy()
         for key in list(info):
             info[f"_{key}"] = all_envs.copy()
         if ended.any():

@@ -1,12 +1,13 @@
 //! `_core.Env`: one HalfFold environment. Python's `HalfFoldEnv` holds one and does the argument
 //! handling; each `step` is one call here, with the GIL released during physics.
 
-use halffold_env::{EnvConfig, HalfFold, Snapshot};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use halffold_env::{EnvConfig, Error, HalfFold, Perceiver, Snapshot};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyType};
+use pyo3::types::{PyBytes, PyDict, PyTuple, PyType};
 
-use crate::conv::{self, ObsData, PyObs};
+use crate::conv::{self, CameraObsData, CameraSpec, ObsData};
 use crate::errors::{enter, internal, to_pyerr};
 
 /// What one `Env.step` returns: the observation `(points, labels, gripper, place, step)` then
@@ -24,13 +25,28 @@ type PyStep<'py> = (
     bool,
 );
 
+/// What `Env.step` returns in a camera mode: the observation dict, then `reward, terminated,
+/// iou, final_iou, hull_exit, estimated_iou, points_dropped`.
+type PyCameraStep<'py> = (Bound<'py, PyDict>, f32, bool, f32, Option<f32>, bool, f32, usize);
+
 /// What `Env.rollout` returns: `(rewards, iou, terminated, final_iou)`.
 type PyRollout<'py> = (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>, bool, Option<f32>);
 
-/// One HalfFold environment, made from a JSON config (see `EnvConfig`).
+/// One HalfFold environment, made from a JSON config (see `EnvConfig`); with a camera
+/// `obs_mode`, it also holds the episode's `Perceiver` (remade at each reset), and `reset` and
+/// `step` return camera observations.
 #[pyclass(module = "halffold._core", name = "Env")]
 pub struct Env {
     inner: HalfFold,
+    camera: Option<Camera>,
+}
+
+/// The camera side of an env: the settings and the perceiver of the current episode.
+struct Camera {
+    spec: CameraSpec,
+    perceiver: Perceiver,
+    /// Points that did not fit in the padded cloud, in the last observation.
+    dropped: usize,
 }
 
 impl Env {
@@ -38,13 +54,59 @@ impl Env {
         let config = EnvConfig::from_json(config_json).map_err(|e| to_pyerr(py, e))?;
         enter(py, move || HalfFold::new(config))
     }
+
+    fn camera_mut(&mut self) -> PyResult<(&HalfFold, &mut Camera)> {
+        match self.camera.as_mut() {
+            Some(c) => Ok((&self.inner, c)),
+            None => Err(PyValueError::new_err("this Env has no camera: make it with a camera obs_mode")),
+        }
+    }
 }
 
 #[pymethods]
 impl Env {
+    /// `obs_mode`: None (particles) or `"camera"`, `"camera_nolabel"`, `"rgbd"`;
+    /// `perception_json`: a `PerceptionConfig` as JSON (missing fields default; camera modes only).
     #[new]
-    fn new(py: Python<'_>, config_json: &str) -> PyResult<Self> {
-        Ok(Self { inner: Self::from_json(py, config_json)? })
+    #[pyo3(signature = (config_json, obs_mode=None, perception_json=None))]
+    fn new(py: Python<'_>, config_json: &str, obs_mode: Option<&str>, perception_json: Option<&str>) -> PyResult<Self> {
+        let spec = CameraSpec::parse(obs_mode, perception_json).map_err(|e| to_pyerr(py, e))?;
+        let inner = Self::from_json(py, config_json)?;
+        let camera = match spec {
+            None => None,
+            Some(spec) => {
+                let env = &inner;
+                let perceiver = enter(py, || spec.perceiver(env))?;
+                let dropped = perceiver.last_cloud().dropped;
+                Some(Camera { spec, perceiver, dropped })
+            }
+        };
+        Ok(Self { inner, camera })
+    }
+
+    /// The camera observation mode (`"camera"`, `"camera_nolabel"`, `"rgbd"`), None for particles.
+    #[getter]
+    fn obs_mode(&self) -> Option<&'static str> {
+        self.camera.as_ref().map(|c| c.spec.mode.name())
+    }
+
+    /// The validated perception config, as JSON (every field filled in); None for particles.
+    #[getter]
+    fn perception_json(&self) -> Option<String> {
+        self.camera.as_ref().map(|c| serde_json::to_string(&c.spec.config).expect("perception configs serialise"))
+    }
+
+    /// The perceiver's fold IoU estimate from the last observed cloud (labelled, or split by the
+    /// fold line without labels); None for particles.
+    #[getter]
+    fn estimated_iou(&self) -> Option<f32> {
+        self.camera.as_ref().map(|c| c.perceiver.estimated_iou())
+    }
+
+    /// Points of the last camera observation that did not fit in `max_points`; None for particles.
+    #[getter]
+    fn points_dropped(&self) -> Option<usize> {
+        self.camera.as_ref().map(|c| c.dropped)
     }
 
     /// The validated config, as JSON (every field filled in).
@@ -73,20 +135,38 @@ impl Env {
 
     /// Starts an episode: `seed=None` continues the env's own seed stream. `options_json`:
     /// `{"cloth": {elastic, bending, mass, damping, friction, table_friction}, "pose": {...}}`.
+    /// Returns the observation: `(points, labels, gripper, place, step)` for particles, the
+    /// observation dict in camera modes (the perceiver is remade for the episode, its noise
+    /// seeded from the reset).
     #[pyo3(signature = (seed=None, options_json=None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>, options_json: Option<&str>) -> PyResult<PyObs<'py>> {
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>, options_json: Option<&str>) -> PyResult<Bound<'py, PyAny>> {
         let options = conv::reset_options(py, options_json)?;
         let env = &mut self.inner;
-        let obs = enter(py, move || {
-            env.reset(seed, &options)?;
-            Ok(ObsData::of(env))
-        })?;
-        Ok(conv::obs_to_py(py, obs))
+        match self.camera.as_mut() {
+            None => {
+                let obs = enter(py, move || {
+                    env.reset(seed, &options)?;
+                    Ok(ObsData::of(env))
+                })?;
+                Ok(conv::obs_to_py(py, obs).into_pyobject(py)?.into_any())
+            }
+            Some(camera) => {
+                let data = enter(py, || {
+                    env.reset(seed, &options)?;
+                    camera.perceiver.reset(env, conv::perceiver_seed(env))?;
+                    CameraObsData::take(env, &mut camera.perceiver, camera.spec.mode)
+                })?;
+                camera.dropped = data.obs.dropped;
+                Ok(conv::camera_obs_to_py(py, data)?.into_any())
+            }
+        }
     }
 
     /// One action in [-1, 1] units (float32, shape (3,)): the gripper moves by `action * v`,
-    /// its norm capped at v.
-    fn step<'py>(&mut self, py: Python<'py>, action: PyReadonlyArray1<'py, f32>) -> PyResult<PyStep<'py>> {
+    /// its norm capped at v. Returns `(points, labels, gripper, place, step, reward, terminated,
+    /// iou, final_iou, hull_exit)` for particles; in camera modes `(obs dict, reward,
+    /// terminated, iou, final_iou, hull_exit, estimated_iou, points_dropped)`.
+    fn step<'py>(&mut self, py: Python<'py>, action: PyReadonlyArray1<'py, f32>) -> PyResult<Bound<'py, PyTuple>> {
         let a = action.as_slice().map_err(|_| internal(py, "action must be contiguous".into()))?;
         if a.len() != 3 {
             return Err(pyo3::exceptions::PyValueError::new_err(format!(
@@ -96,12 +176,62 @@ impl Env {
         }
         let action = conv::scale_action(a, self.inner.config().task.action_norm);
         let env = &mut self.inner;
+        if let Some(camera) = self.camera.as_mut() {
+            let (data, out) = enter(py, || {
+                let out = env.step(action)?;
+                Ok((CameraObsData::take(env, &mut camera.perceiver, camera.spec.mode)?, out))
+            })?;
+            camera.dropped = data.obs.dropped;
+            let estimated = data.estimated_iou;
+            let obs = conv::camera_obs_to_py(py, data)?;
+            let t: PyCameraStep<'py> =
+                (obs, out.reward, out.terminated, out.iou, out.final_iou, out.hull_exit, estimated, camera.dropped);
+            return t.into_pyobject(py);
+        }
         let (obs, out) = enter(py, move || {
             let out = env.step(action)?;
             Ok((ObsData::of(env), out))
         })?;
         let (points, labels, gripper, place, step) = conv::obs_to_py(py, obs);
-        Ok((points, labels, gripper, place, step, out.reward, out.terminated, out.iou, out.final_iou, out.hull_exit))
+        let t: PyStep<'py> =
+            (points, labels, gripper, place, step, out.reward, out.terminated, out.iou, out.final_iou, out.hull_exit);
+        t.into_pyobject(py)
+    }
+
+    /// The camera picture for `render_mode="rgb_array"` (H, W, 3) u8: every camera's view side
+    /// by side, then a top-down panel of the last observed cloud (upper orange, bottom blue,
+    /// unlabelled grey, the t = 0 polygon white, the fold line green). Camera modes only.
+    fn render_camera<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let (env, camera) = self.camera_mut()?;
+        let perceiver = &mut camera.perceiver;
+        let image = enter(py, || perceiver.render_rgb(env))?;
+        Ok(conv::rgb_image_to_py(py, image))
+    }
+
+    /// The perceiver's whole state as bytes (None for particles); `restore_perceiver` continues
+    /// its observations identically.
+    fn perceiver_snapshot<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyBytes>> {
+        self.camera.as_ref().map(|c| PyBytes::new(py, &c.perceiver.to_bytes()))
+    }
+
+    /// Restores bytes from `perceiver_snapshot` (same perception config and cloth).
+    fn restore_perceiver(&mut self, py: Python<'_>, state: &[u8]) -> PyResult<()> {
+        let n = self.inner.positions().len();
+        let (_, camera) = self.camera_mut()?;
+        let snapshot_err = |m: String| to_pyerr(py, Error::InvalidSnapshot(m));
+        let perceiver = Perceiver::from_bytes(state).map_err(|e| snapshot_err(e.to_string()))?;
+        if perceiver.config() != &camera.spec.config {
+            return Err(snapshot_err("the perception state was made with another perception config".into()));
+        }
+        if perceiver.particle_labels().len() != n {
+            return Err(snapshot_err(format!(
+                "the perception state is for {} particles, this env has {n}",
+                perceiver.particle_labels().len()
+            )));
+        }
+        camera.dropped = perceiver.last_cloud().dropped;
+        camera.perceiver = perceiver;
+        Ok(())
     }
 
     /// Runs actions (float32 (K, 3), [-1, 1] units) in one call, stopping when the episode ends.
@@ -239,18 +369,37 @@ impl Env {
         self.inner.restore(&snapshot).map_err(|e| to_pyerr(py, e))
     }
 
-    /// Pickles as (config, snapshot).
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyType>, (String,), Bound<'py, PyBytes>)> {
+    /// Pickles as `(config, obs_mode, perception), (snapshot, perceiver snapshot or None)`.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(
+        Bound<'py, PyType>,
+        (String, Option<&'static str>, Option<String>),
+        (Bound<'py, PyBytes>, Option<Bound<'py, PyBytes>>),
+    )> {
         let py = slf.py();
         let this = slf.borrow();
-        Ok((slf.get_type(), (this.config_json(),), this.snapshot(py)))
+        let args = (this.config_json(), this.obs_mode(), this.perception_json());
+        Ok((slf.get_type(), args, (this.snapshot(py), this.perceiver_snapshot(py))))
     }
 
-    fn __setstate__(&mut self, py: Python<'_>, state: &[u8]) -> PyResult<()> {
-        self.restore(py, state)
+    fn __setstate__(&mut self, py: Python<'_>, state: (Vec<u8>, Option<Vec<u8>>)) -> PyResult<()> {
+        self.restore(py, &state.0)?;
+        match (state.1, self.camera.is_some()) {
+            (Some(p), true) => self.restore_perceiver(py, &p),
+            (None, false) => Ok(()),
+            _ => Err(to_pyerr(py, Error::InvalidSnapshot("the pickled perceiver does not match the obs_mode".into()))),
+        }
     }
 
     fn __repr__(&self) -> String {
-        format!("Env(particles={}, step={}, done={})", self.num_particles(), self.inner.step_index(), self.inner.is_done())
+        let mode = self.obs_mode().map(|m| format!(", obs_mode={m}")).unwrap_or_default();
+        format!(
+            "Env(particles={}, step={}, done={}{mode})",
+            self.num_particles(),
+            self.inner.step_index(),
+            self.inner.is_done()
+        )
     }
 }

@@ -23,7 +23,7 @@ fn pep440(version: &str) -> String {
     }
 }
 
-/// The HalfFold simulator (Rust): `Env`, `Batch` and the config presets.
+/// The HalfFold simulator (Rust): `Env`, `Batch`, the config presets and the planners.
 #[pymodule]
 mod _core {
     use pyo3::prelude::*;
@@ -51,6 +51,12 @@ mod _core {
     #[pyfunction]
     fn validate_config(py: Python<'_>, config_json: &str) -> PyResult<String> {
         halffold_env::EnvConfig::from_json(config_json).map(|c| c.to_json()).map_err(|e| crate::errors::to_pyerr(py, e))
+    }
+
+    /// The default perception config of the camera observation modes, as JSON (every field).
+    #[pyfunction]
+    fn perception_default_json() -> String {
+        serde_json::to_string(&halffold_env::PerceptionConfig::default()).expect("perception configs serialise")
     }
 
     /// The simulator's version string (`HalfFold-v0/halffold-env x.y.z`).

@@ -2,15 +2,16 @@
 //! `NEXT_STEP` autoreset done here (an env that ended on the previous call is reset on this one
 //! and reports its reset observation with reward 0 and terminated False).
 
-use halffold_env::{Batch as CoreBatch, Error, HalfFold, ResetOptions};
+use halffold_env::{Batch as CoreBatch, Error, HalfFold, Perceiver, ResetOptions};
 use numpy::ndarray::Array1;
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArray3, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
-use crate::conv::{self, BatchObsData, PyBatchObs};
+use crate::conv::{self, BatchObsData, CameraObsData, CameraSpec, PyBatchObs};
 use crate::env::Env;
-use crate::errors::{enter_py, internal, to_pyerr_in};
+use crate::errors::{enter, enter_py, internal, to_pyerr, to_pyerr_in};
 use rayon::prelude::*;
 
 /// Per-env scalars of a batched call.
@@ -24,15 +25,38 @@ type PyScalars<'py> = (
 );
 
 /// What `Batch.reset` returns: the batch observation, then `iou` and `hull_exit` per env.
-type PyReset<'py> = (PyBatchObs<'py>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<bool>>);
+type PyReset<'py> = (Bound<'py, PyAny>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<bool>>);
+
+/// A batch camera observation: the observation dict, then `estimated_iou (N,)` and
+/// `points_dropped (N,)`.
+type PyCameraBatch<'py> = (Bound<'py, PyDict>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<i64>>);
 
 /// One env's step outcome: `(reward, terminated, iou, final_iou or NaN, hull_exit)`.
 type Outcome = (f32, bool, f32, f32, bool);
 
-/// N environments of one config, stepped in parallel.
+/// N environments of one config, stepped in parallel; with a camera `obs_mode`, one
+/// `Perceiver` per env.
 #[pyclass(module = "halffold._core", name = "Batch")]
 pub struct Batch {
     inner: CoreBatch,
+    camera: Option<BatchCamera>,
+}
+
+/// The camera side of a batch: per env, the episode's perceiver and its last observation (what
+/// a masked reset reports for the envs it leaves alone).
+struct BatchCamera {
+    spec: CameraSpec,
+    perceivers: Vec<Perceiver>,
+    last: Vec<CameraObsData>,
+}
+
+impl BatchCamera {
+    fn to_py<'py>(&self, py: Python<'py>) -> PyResult<PyCameraBatch<'py>> {
+        let obs = conv::batch_camera_obs_to_py(py, &self.last)?;
+        let iou: Vec<f32> = self.last.iter().map(|d| d.estimated_iou).collect();
+        let dropped: Vec<i64> = self.last.iter().map(|d| d.obs.dropped as i64).collect();
+        Ok((obs, Array1::from_vec(iou).into_pyarray(py), Array1::from_vec(dropped).into_pyarray(py)))
+    }
 }
 
 struct Scalars {
@@ -59,14 +83,67 @@ impl Scalars {
 
 #[pymethods]
 impl Batch {
-    /// `n` environments of the config (JSON), each reset with seed 0.
+    /// `n` environments of the config (JSON), each reset with seed 0; `obs_mode` and
+    /// `perception_json` as for `Env`.
     #[new]
-    fn new(py: Python<'_>, config_json: &str, n: usize) -> PyResult<Self> {
+    #[pyo3(signature = (config_json, n, obs_mode=None, perception_json=None))]
+    fn new(
+        py: Python<'_>,
+        config_json: &str,
+        n: usize,
+        obs_mode: Option<&str>,
+        perception_json: Option<&str>,
+    ) -> PyResult<Self> {
         if n == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1, got 0"));
         }
+        let spec = CameraSpec::parse(obs_mode, perception_json).map_err(|e| to_pyerr(py, e))?;
         let env: HalfFold = Env::from_json(py, config_json)?;
-        Ok(Self { inner: CoreBatch::new(env, n) })
+        let inner = CoreBatch::new(env, n);
+        let camera = match spec {
+            None => None,
+            Some(spec) => {
+                let envs = inner.envs();
+                let spec_ref = &spec;
+                let made = enter(py, move || {
+                    let mut perceivers = Vec::with_capacity(envs.len());
+                    let mut last = Vec::with_capacity(envs.len());
+                    for env in envs {
+                        let mut p = spec_ref.perceiver(env)?;
+                        last.push(CameraObsData::take(env, &mut p, spec_ref.mode)?);
+                        perceivers.push(p);
+                    }
+                    Ok((perceivers, last))
+                })?;
+                Some(BatchCamera { spec, perceivers: made.0, last: made.1 })
+            }
+        };
+        Ok(Self { inner, camera })
+    }
+
+    /// The camera observation mode, None for particles.
+    #[getter]
+    fn obs_mode(&self) -> Option<&'static str> {
+        self.camera.as_ref().map(|c| c.spec.mode.name())
+    }
+
+    /// The validated perception config, as JSON; None for particles.
+    #[getter]
+    fn perception_json(&self) -> Option<String> {
+        self.camera.as_ref().map(|c| serde_json::to_string(&c.spec.config).expect("perception configs serialise"))
+    }
+
+    /// Env i's camera picture (H, W, 3) u8, as `Env.render_camera`. Camera modes only.
+    fn render_camera<'py>(&mut self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        self.env(i)?;
+        let env = &self.inner.envs()[i];
+        let camera = self
+            .camera
+            .as_mut()
+            .ok_or_else(|| PyValueError::new_err("this Batch has no camera: make it with a camera obs_mode"))?;
+        let perceiver = &mut camera.perceivers[i];
+        let image = enter(py, || perceiver.render_rgb(env))?;
+        Ok(conv::rgb_image_to_py(py, image))
     }
 
     /// Number of environments N.
@@ -103,21 +180,43 @@ impl Batch {
             return Err(PyValueError::new_err(format!("seed: expected {n} seeds, got {}", seeds.len())));
         }
         let mask = mask.unwrap_or_else(|| vec![true; n]);
+        let camera_mode = self.camera.is_some();
         if mask.len() != n {
             return Err(PyValueError::new_err(format!("reset_mask: expected {n} entries, got {}", mask.len())));
         }
         let options: ResetOptions = conv::reset_options(py, options_json)?;
         let envs = self.inner.envs_mut();
+        let camera = self.camera.as_mut();
         let (results, obs, iou, hull) = enter_py(py, move || {
-            let results: Vec<halffold_env::Result<()>> = envs
-                .par_iter_mut()
-                .zip(seeds.par_iter())
-                .zip(mask.par_iter())
-                .map(|((env, seed), &m)| if m { env.reset(*seed, &options) } else { Ok(()) })
-                .collect();
+            let results: Vec<halffold_env::Result<()>> = match camera {
+                None => envs
+                    .par_iter_mut()
+                    .zip(seeds.par_iter())
+                    .zip(mask.par_iter())
+                    .map(|((env, seed), &m)| if m { env.reset(*seed, &options) } else { Ok(()) })
+                    .collect(),
+                Some(cam) => {
+                    let mode = cam.spec.mode;
+                    envs.par_iter_mut()
+                        .zip(cam.perceivers.par_iter_mut())
+                        .zip(cam.last.par_iter_mut())
+                        .zip(seeds.par_iter())
+                        .zip(mask.par_iter())
+                        .map(|((((env, p), last), seed), &m)| {
+                            if m {
+                                env.reset(*seed, &options)?;
+                                p.reset(env, conv::perceiver_seed(env))?;
+                                *last = CameraObsData::take(env, p, mode)?;
+                            }
+                            Ok(())
+                        })
+                        .collect()
+                }
+            };
             let iou: Vec<f32> = envs.iter().map(|e| e.iou()).collect();
             let hull: Vec<bool> = envs.iter().map(|e| e.hull_exit()).collect();
-            (results, BatchObsData::of(envs), iou, hull)
+            let obs = if camera_mode { None } else { Some(BatchObsData::of(envs)) };
+            (results, obs, iou, hull)
         })?;
         for (i, r) in results.into_iter().enumerate() {
             r.map_err(|e| to_pyerr_in(py, e, Some(i)))?;
@@ -125,7 +224,8 @@ impl Batch {
                 return Err(internal(py, format!("env {i} is done right after reset")));
             }
         }
-        Ok((conv::batch_obs_to_py(py, obs), Array1::from_vec(iou).into_pyarray(py), Array1::from_vec(hull).into_pyarray(py)))
+        let obs = self.obs_to_py(py, obs)?;
+        Ok((obs, Array1::from_vec(iou).into_pyarray(py), Array1::from_vec(hull).into_pyarray(py)))
     }
 
     /// Steps every environment with its action (float32 (N, 3) in [-1, 1] units; env i moves
@@ -139,7 +239,7 @@ impl Batch {
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f32>,
         autoreset: bool,
-    ) -> PyResult<(PyBatchObs<'py>, PyScalars<'py>)> {
+    ) -> PyResult<(Bound<'py, PyAny>, PyScalars<'py>)> {
         let n = self.inner.len();
         let shape = actions.shape();
         if shape != [n, 3] {
@@ -163,22 +263,44 @@ impl Batch {
         let reset: Vec<bool> = self.inner.envs().iter().map(|e| autoreset && e.is_done()).collect();
         let envs = self.inner.envs_mut();
         let reset_flags = reset.clone();
+        let camera = self.camera.as_mut();
+        let camera_mode = camera.is_some();
         let (results, obs) = enter_py(py, move || {
-            let results: Vec<halffold_env::Result<Outcome>> = envs
-                .par_iter_mut()
-                .zip(scaled.par_iter())
-                .zip(reset_flags.par_iter())
-                .map(|((env, a), &r)| {
-                    if r {
-                        env.reset(None, &ResetOptions::default())?;
-                        Ok((0.0, false, env.iou(), f32::NAN, env.hull_exit()))
-                    } else {
-                        let o = env.step(*a)?;
-                        Ok((o.reward, o.terminated, o.iou, o.final_iou.unwrap_or(f32::NAN), o.hull_exit))
-                    }
-                })
-                .collect();
-            (results, BatchObsData::of(envs))
+            let one = |env: &mut HalfFold, a: &[f32; 3], r: bool| -> halffold_env::Result<Outcome> {
+                if r {
+                    env.reset(None, &ResetOptions::default())?;
+                    Ok((0.0, false, env.iou(), f32::NAN, env.hull_exit()))
+                } else {
+                    let o = env.step(*a)?;
+                    Ok((o.reward, o.terminated, o.iou, o.final_iou.unwrap_or(f32::NAN), o.hull_exit))
+                }
+            };
+            let results: Vec<halffold_env::Result<Outcome>> = match camera {
+                None => envs
+                    .par_iter_mut()
+                    .zip(scaled.par_iter())
+                    .zip(reset_flags.par_iter())
+                    .map(|((env, a), &r)| one(env, a, r))
+                    .collect(),
+                Some(cam) => {
+                    let mode = cam.spec.mode;
+                    envs.par_iter_mut()
+                        .zip(cam.perceivers.par_iter_mut())
+                        .zip(cam.last.par_iter_mut())
+                        .zip(scaled.par_iter())
+                        .zip(reset_flags.par_iter())
+                        .map(|((((env, p), last), a), &r)| {
+                            let out = one(env, a, r)?;
+                            if r {
+                                p.reset(env, conv::perceiver_seed(env))?;
+                            }
+                            *last = CameraObsData::take(env, p, mode)?;
+                            Ok(out)
+                        })
+                        .collect()
+                }
+            };
+            (results, if camera_mode { None } else { Some(BatchObsData::of(envs)) })
         })?;
         let mut s = Scalars {
             reward: Vec::with_capacity(n),
@@ -196,7 +318,7 @@ impl Batch {
             s.final_iou.push(final_iou);
             s.hull_exit.push(hull_exit);
         }
-        Ok((conv::batch_obs_to_py(py, obs), s.into_py(py)))
+        Ok((self.obs_to_py(py, obs)?, s.into_py(py)))
     }
 
     /// Env i's whole episode state as bytes.
@@ -220,6 +342,19 @@ impl Batch {
 }
 
 impl Batch {
+    /// The batch observation: the particles' tuple, or in camera modes `(obs dict,
+    /// estimated_iou, points_dropped)` from the perceivers' last observations.
+    fn obs_to_py<'py>(&self, py: Python<'py>, particles: Option<BatchObsData>) -> PyResult<Bound<'py, PyAny>> {
+        match (particles, self.camera.as_ref()) {
+            (Some(obs), _) => {
+                let t: PyBatchObs<'py> = conv::batch_obs_to_py(py, obs);
+                Ok(t.into_pyobject(py)?.into_any())
+            }
+            (None, Some(cam)) => Ok(cam.to_py(py)?.into_pyobject(py)?.into_any()),
+            (None, None) => Err(internal(py, "no observation gathered".into())),
+        }
+    }
+
     fn env(&self, i: usize) -> PyResult<&HalfFold> {
         self.inner
             .envs()
