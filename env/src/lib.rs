@@ -28,6 +28,7 @@ mod metric;
 pub mod perception;
 mod solver;
 mod task;
+mod variation;
 
 pub use batch::Batch;
 pub use cloth::{pants_outline, point_in_polygon, ClothMesh, Spring, SpringKind};
@@ -37,6 +38,7 @@ pub use hull::ConvexHull;
 pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
 pub use perception::{CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage};
 pub use solver::{ClothState, RigidWorld, Solver};
+pub use variation::{Variations, PAPER_SIZES};
 pub use task::{version, HalfFold, PhysicsOverrides, ResetOptions, Snapshot, StepOutcome, ENV_VERSION};
 
 /// The names most users need.
