@@ -214,7 +214,6 @@ impl Solver {
 
     /// Sweeps alternate direction between substeps, so a pull at either end of the lattice
     /// travels through it within one substep instead of one spring per substep.
-    #[inline(never)]
     fn solve_springs(&self, work: &mut Workspace, reverse: bool) {
         let (x, prev) = (&mut work.x[..], &work.prev[..]);
         // One check for the whole pass instead of one per spring.
@@ -246,7 +245,6 @@ impl Solver {
         }
     }
 
-    #[inline(never)]
     fn gather_plane_contacts(&self, work: &mut Workspace) {
         work.planes.clear();
         let margin = self.radius + self.contact_margin(work);
@@ -294,7 +292,6 @@ impl Solver {
         2.0 * (vmax * self.dt + gravity_drift) + 0.5 * self.radius
     }
 
-    #[inline(never)]
     fn solve_plane_contacts(&self, work: &mut Workspace) {
         for c in &work.planes {
             let i = c.particle as usize;
@@ -322,7 +319,6 @@ impl Solver {
     /// close in on each other during the step (their speeds, gravity's drift, a slack). The grid
     /// is sized for the fastest pair; each pair is then held to its own bound, so the slow
     /// bottom layer does not pay for the swinging upper half.
-    #[inline(never)]
     fn gather_self_pairs(&self, work: &mut Workspace) {
         let dt = self.dt;
         let slack = self.gravity.abs() * dt * dt + 0.5 * self.radius;
@@ -347,7 +343,6 @@ impl Solver {
         });
     }
 
-    #[inline(never)]
     fn solve_self_contacts(&self, work: &mut Workspace) {
         let diameter = 2.0 * self.radius;
         let (x, prev, w) = (&mut work.x, &work.prev, &work.inv_mass);
