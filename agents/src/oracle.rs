@@ -1,13 +1,16 @@
 //! The simulator as MPPI's model: every candidate is rolled out on a clone of the true state,
-//! in parallel (rayon), until the environment ends the episode; AdaFold-Oracle is MPPI on it.
+//! in parallel (rayon), up to the state after place reaching; AdaFold-Oracle is MPPI on it.
 //!
 //! A clone shares the solver (an `Arc`) and copies only the episode state, and each rollout is
-//! bit-identical to what stepping the real environment with the same actions would give, so
-//! costs do not depend on the thread pool's size or schedule.
+//! bit-identical to what moving the real environment with the same actions would give, so
+//! costs do not depend on the thread pool's size or schedule. Like AdaFold's learned model, the
+//! oracle scores the states the moves leave, the gripper still holding the cloth: the release
+//! and settling that end a real episode are not simulated per candidate.
 
 use rayon::prelude::*;
 
-use halffold_baselines::{straight_step, FoldGeometry, Policy};
+use halffold_baselines::trajectories::geometry::distance;
+use halffold_baselines::{straight_step, FoldGeometry, Policy, REACH_TOLERANCE};
 use halffold_env::HalfFold;
 
 use crate::cost::CostConfig;
@@ -18,31 +21,36 @@ use crate::sampling::Candidates;
 /// What one candidate did on the simulator.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rollout {
-    /// Fold IoU after each action; the last one is the final IoU (after release and settling).
+    /// Fold IoU after each action; the last one is the state after place reaching.
     pub ious: Vec<f32>,
     /// Gripper position after each action.
     pub path: Vec<[f32; 3]>,
-    /// The final fold IoU.
+    /// The fold IoU after the last action.
     pub final_iou: f32,
 }
 
-/// Steps a clone of `env` with `actions`, then (if the episode has not ended) straight-line
-/// steps of at most `v` to `aim`, until the environment ends the episode (it does so within
-/// its place tolerance or at its step limit).
+/// Moves a clone of `env` through `actions`, then (unless the gripper is already there)
+/// straight-line steps of at most `v` until it is within [`REACH_TOLERANCE`] of `aim` (place
+/// reaching). The rollout stops early where the real episode would end: once the gripper is
+/// within the env's place tolerance, or at its step limit.
 pub fn rollout(env: &HalfFold, actions: &[[f32; 3]], aim: [f32; 3], v: f32) -> Result<Rollout> {
     if env.is_done() {
         return Err(Error::Env(halffold_env::Error::EpisodeOver));
     }
     let mut sim = env.clone();
+    let max_steps = env.config().task.max_steps;
     let mut out = Rollout { ious: Vec::with_capacity(actions.len() + 4), path: Vec::with_capacity(actions.len() + 4), final_iou: 0.0 };
     let mut queued = actions.iter().copied();
-    while !sim.is_done() {
-        let a = queued.next().unwrap_or_else(|| straight_step(sim.gripper(), aim, v));
-        let outcome = sim.step(a)?;
-        out.ious.push(outcome.final_iou.unwrap_or(outcome.iou));
+    while sim.step_index() < max_steps && !sim.is_placed() {
+        let a = match queued.next() {
+            Some(a) => a,
+            None if distance(sim.gripper(), aim) > REACH_TOLERANCE => straight_step(sim.gripper(), aim, v),
+            None => break,
+        };
+        out.ious.push(sim.advance(a)?);
         out.path.push(sim.gripper());
     }
-    out.final_iou = sim.final_iou().unwrap_or(0.0);
+    out.final_iou = out.ious.last().copied().unwrap_or_else(|| env.iou());
     Ok(out)
 }
 
@@ -89,7 +97,7 @@ impl OracleAgent {
         Ok(Self { config, seed, episodes: 0, mppi: None, simulated: 0 })
     }
 
-    /// Actions simulated by the rollouts this episode (each also ends with release and settling).
+    /// Actions simulated by the rollouts this episode.
     pub fn simulated_actions(&self) -> usize {
         self.simulated
     }

@@ -245,28 +245,8 @@ impl HalfFold {
     /// Applies one gripper displacement (metres). Its norm is capped at `task.action_norm`, and
     /// the target is clipped to the workspace and to `task.min_gripper_z`.
     pub fn step(&mut self, action: [f32; 3]) -> Result<StepOutcome> {
-        if self.episode.done {
-            return Err(Error::EpisodeOver);
-        }
-        for (index, value) in action.iter().enumerate() {
-            if !value.is_finite() {
-                return Err(Error::InvalidAction { index, value: *value });
-            }
-        }
-        let task = self.config.task.clone();
-        let norm = (action[0] * action[0] + action[1] * action[1] + action[2] * action[2]).sqrt();
-        let scale = if norm > task.action_norm { task.action_norm / norm } else { 1.0 };
-        let from = self.episode.gripper;
-        let mut target = [0.0f32; 3];
-        for k in 0..3 {
-            let [lo, hi] = task.workspace[k];
-            let lo = if k == 2 { lo.max(task.min_gripper_z) } else { lo };
-            target[k] = (from[k] + action[k] * scale).clamp(lo, hi);
-        }
-        self.move_gripper(from, target);
-        self.episode.gripper = target;
-        self.episode.step += 1;
-
+        let target = self.apply_action(action)?;
+        let task = &self.config.task;
         let previous = self.episode.iou;
         let placed = distance(target, self.episode.place) <= task.place_tolerance;
         let terminated = placed || self.episode.step >= task.max_steps;
@@ -281,6 +261,47 @@ impl HalfFold {
         let iou = self.iou();
         self.episode.iou = iou;
         Ok(StepOutcome { reward: iou - previous, terminated, iou, final_iou, hull_exit: self.hull_exit() })
+    }
+
+    /// Moves the gripper like [`HalfFold::step`] but never ends the episode (no release, no
+    /// score) and returns the fold IoU after the move: for planners that roll candidates out on
+    /// clones and score the state a move leaves, as AdaFold's model predicts it.
+    pub fn advance(&mut self, action: [f32; 3]) -> Result<f32> {
+        self.apply_action(action)?;
+        self.episode.iou = self.iou();
+        Ok(self.episode.iou)
+    }
+
+    /// Whether the gripper is within `task.place_tolerance` of the place, where `step` ends the
+    /// episode.
+    pub fn is_placed(&self) -> bool {
+        distance(self.episode.gripper, self.episode.place) <= self.config.task.place_tolerance
+    }
+
+    /// Checks, caps and clips an action, moves the gripper there and counts the step.
+    fn apply_action(&mut self, action: [f32; 3]) -> Result<[f32; 3]> {
+        if self.episode.done {
+            return Err(Error::EpisodeOver);
+        }
+        for (index, value) in action.iter().enumerate() {
+            if !value.is_finite() {
+                return Err(Error::InvalidAction { index, value: *value });
+            }
+        }
+        let task = &self.config.task;
+        let norm = (action[0] * action[0] + action[1] * action[1] + action[2] * action[2]).sqrt();
+        let scale = if norm > task.action_norm { task.action_norm / norm } else { 1.0 };
+        let from = self.episode.gripper;
+        let mut target = [0.0f32; 3];
+        for k in 0..3 {
+            let [lo, hi] = task.workspace[k];
+            let lo = if k == 2 { lo.max(task.min_gripper_z) } else { lo };
+            target[k] = (from[k] + action[k] * scale).clamp(lo, hi);
+        }
+        self.move_gripper(from, target);
+        self.episode.gripper = target;
+        self.episode.step += 1;
+        Ok(target)
     }
 
     fn move_gripper(&mut self, from: [f32; 3], to: [f32; 3]) {
