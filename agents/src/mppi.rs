@@ -343,8 +343,7 @@ mod tests {
     use halffold_baselines::Bounds;
 
     fn geometry() -> FoldGeometry {
-        let bounds = Bounds { lo: [-0.3, -0.3, 0.01], hi: [0.3, 0.3, 0.3] };
-        FoldGeometry::new([-0.1, 0.1, 0.0137], [-0.1, -0.1, 0.0037], [0.0, 0.0], 0.03, bounds)
+        FoldGeometry::default_square()
     }
 
     #[test]

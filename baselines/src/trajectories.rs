@@ -130,6 +130,13 @@ impl FoldGeometry {
         Self::new(env.gripper(), env.place(), centre, task.action_norm, Bounds { lo, hi })
     }
 
+    /// The default square's geometry at t = 0 (corner lifted 1 cm, the default workspace),
+    /// without building an environment: for tests and examples.
+    pub fn default_square() -> Self {
+        let bounds = Bounds { lo: [-0.3, -0.3, 0.01], hi: [0.3, 0.3, 0.3] };
+        Self::new([-0.1, 0.1, 0.0137], [-0.1, -0.1, 0.0037], [0.0, 0.0], 0.03, bounds)
+    }
+
     /// A geometry from its parts; `centre` is the cloth's centre in the table plane.
     pub fn new(start: [f32; 3], place: [f32; 3], centre: [f32; 2], action_norm: f32, bounds: Bounds) -> Self {
         let aim = [place[0], place[1], place[2].max(bounds.lo[2])];
@@ -350,8 +357,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn geometry() -> FoldGeometry {
-        let bounds = Bounds { lo: [-0.3, -0.3, 0.01], hi: [0.3, 0.3, 0.3] };
-        FoldGeometry::new([-0.1, 0.1, 0.0137], [-0.1, -0.1, 0.0037], [0.0, 0.0], 0.03, bounds)
+        FoldGeometry::default_square()
     }
 
     #[test]
