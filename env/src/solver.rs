@@ -167,9 +167,10 @@ impl Solver {
             (p, start, end)
         });
         self.prepare_springs(work, h);
-        self.gather_plane_contacts(work);
+        let fastest = measure_travel(work, self.dt);
+        self.gather_plane_contacts(work, fastest);
         if self.self_collision {
-            self.gather_self_pairs(work);
+            self.gather_self_pairs(work, fastest);
         } else {
             work.self_pairs.clear();
         }
@@ -245,9 +246,9 @@ impl Solver {
         }
     }
 
-    fn gather_plane_contacts(&self, work: &mut Workspace) {
+    fn gather_plane_contacts(&self, work: &mut Workspace, fastest: f32) {
         work.planes.clear();
-        let margin = self.radius + self.contact_margin(work);
+        let margin = self.radius + self.contact_margin(fastest);
         for (_, collider) in self.rigid.colliders.iter() {
             let aabb = collider.compute_aabb();
             let pose: &Pose = collider.position();
@@ -285,11 +286,10 @@ impl Solver {
     }
 
     /// How far a particle may travel in one step (plus slack), so contacts gathered at the start
-    /// of a step stay valid through it.
-    fn contact_margin(&self, work: &Workspace) -> f32 {
-        let vmax = work.v.iter().map(|v| v.length()).fold(0.0, f32::max);
+    /// of a step stay valid through it; `fastest` is the largest travel at the current speeds.
+    fn contact_margin(&self, fastest: f32) -> f32 {
         let gravity_drift = 0.5 * self.gravity.abs() * self.dt * self.dt;
-        2.0 * (vmax * self.dt + gravity_drift) + 0.5 * self.radius
+        2.0 * (fastest + gravity_drift) + 0.5 * self.radius
     }
 
     fn solve_plane_contacts(&self, work: &mut Workspace) {
@@ -319,13 +319,10 @@ impl Solver {
     /// close in on each other during the step (their speeds, gravity's drift, a slack). The grid
     /// is sized for the fastest pair; each pair is then held to its own bound, so the slow
     /// bottom layer does not pay for the swinging upper half.
-    fn gather_self_pairs(&self, work: &mut Workspace) {
+    fn gather_self_pairs(&self, work: &mut Workspace, fastest: f32) {
         let dt = self.dt;
         let slack = self.gravity.abs() * dt * dt + 0.5 * self.radius;
         let diameter = 2.0 * self.radius;
-        work.speed.clear();
-        work.speed.extend(work.v.iter().map(|v| v.length() * dt));
-        let fastest = work.speed.iter().copied().fold(0.0, f32::max);
         let reach = diameter + 2.0 * fastest + slack;
         let exclusion2 = self.exclusion * self.exclusion;
         let rest = &self.rest;
@@ -373,6 +370,14 @@ impl Solver {
             }
         }
     }
+}
+
+/// Fills `work.speed` with each particle's travel in one step at its current speed (|v| dt)
+/// and returns the largest: both contact gathers size their margins from it.
+fn measure_travel(work: &mut Workspace, dt: f32) -> f32 {
+    work.speed.clear();
+    work.speed.extend(work.v.iter().map(|v| v.length() * dt));
+    work.speed.iter().copied().fold(0.0, f32::max)
 }
 
 /// Scratch buffers of a step, reused between steps so stepping allocates nothing.

@@ -250,16 +250,17 @@ impl HalfFold {
         let previous = self.episode.iou;
         let placed = distance(target, self.episode.place) <= task.place_tolerance;
         let terminated = placed || self.episode.step >= task.max_steps;
-        let mut final_iou = None;
         if terminated {
             self.release_and_settle();
-            let score = self.iou();
-            final_iou = Some(score);
-            self.episode.final_iou = final_iou;
-            self.episode.done = true;
         }
         let iou = self.iou();
         self.episode.iou = iou;
+        // The last step's IoU, after release and settling, is the fold's score.
+        let final_iou = terminated.then_some(iou);
+        if terminated {
+            self.episode.final_iou = final_iou;
+            self.episode.done = true;
+        }
         Ok(StepOutcome { reward: iou - previous, terminated, iou, final_iou, hull_exit: self.hull_exit() })
     }
 
