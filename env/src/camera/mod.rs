@@ -305,19 +305,14 @@ impl Camera {
     pub fn default_pair() -> [Camera; 2] {
         let k = Self::default_intrinsics();
         [
-            Camera {
-                intrinsics: k,
-                eye: [0.20, -0.32, 0.36],
-                target: DEFAULT_TARGET,
-                up: [0.0, 0.0, 1.0],
-            },
-            Camera {
-                intrinsics: k,
-                eye: [-0.20, 0.32, 0.36],
-                target: DEFAULT_TARGET,
-                up: [0.0, 0.0, 1.0],
-            },
+            Self::z_up(k, [0.20, -0.32, 0.36], DEFAULT_TARGET),
+            Self::z_up(k, [-0.20, 0.32, 0.36], DEFAULT_TARGET),
         ]
+    }
+
+    /// A camera at `eye` looking at `target` with z up (every preset pair's orientation).
+    fn z_up(intrinsics: CameraIntrinsics, eye: [f32; 3], target: [f32; 3]) -> Camera {
+        Camera { intrinsics, eye, target, up: [0.0, 0.0, 1.0] }
     }
 
     /// 320x240 intrinsics with a 60° vertical field of view (fx = fy ≈ 207.8 px).
@@ -340,18 +335,8 @@ impl Camera {
         let k = Self::square_720();
         let t = [0.0, 0.0, 0.17];
         [
-            Camera {
-                intrinsics: k,
-                eye: [0.60, 0.0, 0.17],
-                target: t,
-                up: [0.0, 0.0, 1.0],
-            },
-            Camera {
-                intrinsics: k,
-                eye: [-0.15, 0.2, 0.17],
-                target: t,
-                up: [0.0, 0.0, 1.0],
-            },
+            Self::z_up(k, [0.60, 0.0, 0.17], t),
+            Self::z_up(k, [-0.15, 0.2, 0.17], t),
         ]
     }
 
@@ -360,18 +345,8 @@ impl Camera {
     pub fn reference_collection_pair() -> [Camera; 2] {
         let k = Self::square_720();
         [
-            Camera {
-                intrinsics: k,
-                eye: [0.0, -0.60, 0.23],
-                target: [0.0; 3],
-                up: [0.0, 0.0, 1.0],
-            },
-            Camera {
-                intrinsics: k,
-                eye: [0.4, 0.2, 0.23],
-                target: [0.0; 3],
-                up: [0.0, 0.0, 1.0],
-            },
+            Self::z_up(k, [0.0, -0.60, 0.23], [0.0; 3]),
+            Self::z_up(k, [0.4, 0.2, 0.23], [0.0; 3]),
         ]
     }
 
