@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple, SupportsFloat, cast
 
@@ -95,6 +95,45 @@ def camera_mode(
             )
         return None, None
     return obs_mode, perception_json(perception)
+
+
+class EnvArgs(NamedTuple):
+    """The env kwargs, checked: what the native env or batch is made from."""
+
+    config: EnvConfig
+    #: The core's camera mode (None for the particle modes).
+    camera_mode: str | None
+    #: The perception overrides as JSON (None for the particle modes).
+    perception_json: str | None
+
+
+def check_env_args(
+    *,
+    cloth: Mapping[str, Any] | None,
+    randomize: bool,
+    obs_mode: Any,
+    render_mode: str | None,
+    max_steps: int | None,
+    preset: str,
+    config: Mapping[str, Any] | None,
+    perception: Mapping[str, Any] | None,
+    render_modes: Sequence[str],
+) -> EnvArgs:
+    """Checks the kwargs shared by :class:`HalfFoldEnv` and the vector env; a bad one raises
+    :class:`ConfigError` naming it."""
+    core_mode, core_perception = camera_mode(obs_mode, perception)
+    if render_mode is not None and render_mode not in render_modes:
+        raise ConfigError(
+            f"render_mode must be None or one of {list(render_modes)}, got {render_mode!r}",
+            field="render_mode",
+        )
+    env_config = build_config(preset_name=preset, config=config, cloth=cloth, randomize=randomize, max_steps=max_steps)
+    return EnvArgs(env_config, core_mode, core_perception)
+
+
+def core_perception(core: Any) -> PerceptionConfig | None:
+    """The full perception config a native env or batch runs with (None for particles)."""
+    return json.loads(core.perception_json) if core.perception_json is not None else None
 
 
 def make_spaces(
@@ -349,22 +388,16 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         config: Mapping[str, Any] | None = None,
         perception: Mapping[str, Any] | None = None,
     ) -> None:
-        core_mode, core_perception = camera_mode(obs_mode, perception)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}",
-                field="render_mode",
-            )
-        self._config: EnvConfig = build_config(
-            preset_name=preset, config=config, cloth=cloth, randomize=randomize, max_steps=max_steps
+        args = check_env_args(
+            cloth=cloth, randomize=randomize, obs_mode=obs_mode, render_mode=render_mode, max_steps=max_steps,
+            preset=preset, config=config, perception=perception, render_modes=self.metadata["render_modes"],
         )
-        self._core = _core.Env(json.dumps(self._config), core_mode, core_perception)
+        self._config: EnvConfig = args.config
+        self._core = _core.Env(json.dumps(self._config), args.camera_mode, args.perception_json)
         self.obs_mode = obs_mode
-        self._camera = core_mode is not None
+        self._camera = args.camera_mode is not None
         #: The full perception config in camera modes (None for particles).
-        self.perception: PerceptionConfig | None = (
-            json.loads(self._core.perception_json) if self._core.perception_json is not None else None
-        )
+        self.perception: PerceptionConfig | None = core_perception(self._core)
         self.render_mode = render_mode
         self.num_particles: int = self._core.num_particles
         self.max_steps: int = self._core.max_steps

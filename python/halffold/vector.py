@@ -19,8 +19,17 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from halffold import _core
-from halffold.config import EnvConfig, PerceptionConfig, build_config, reset_options_json
-from halffold.env import SUCCESS_IOU, camera_mode, check_seed, default_view, flat_slices, flatten_obs, make_spaces
+from halffold.config import EnvConfig, PerceptionConfig, reset_options_json
+from halffold.env import (
+    SUCCESS_IOU,
+    check_env_args,
+    check_seed,
+    core_perception,
+    default_view,
+    flat_slices,
+    flatten_obs,
+    make_spaces,
+)
 from halffold.exceptions import ActionError, ConfigError
 from halffold.render import render_frame
 
@@ -88,22 +97,16 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         perception: Mapping[str, Any] | None = None,
     ) -> None:
         self.num_envs = _check_num_envs(num_envs)
-        core_mode, core_perception = camera_mode(obs_mode, perception)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}",
-                field="render_mode",
-            )
-        self._config: EnvConfig = build_config(
-            preset_name=preset, config=config, cloth=cloth, randomize=randomize, max_steps=max_steps
+        args = check_env_args(
+            cloth=cloth, randomize=randomize, obs_mode=obs_mode, render_mode=render_mode, max_steps=max_steps,
+            preset=preset, config=config, perception=perception, render_modes=self.metadata["render_modes"],
         )
-        self._core = _core.Batch(json.dumps(self._config), self.num_envs, core_mode, core_perception)
+        self._config: EnvConfig = args.config
+        self._core = _core.Batch(json.dumps(self._config), self.num_envs, args.camera_mode, args.perception_json)
         self.obs_mode = obs_mode
-        self._camera = core_mode is not None
+        self._camera = args.camera_mode is not None
         #: The full perception config in camera modes (None for particles).
-        self.perception: PerceptionConfig | None = (
-            json.loads(self._core.perception_json) if self._core.perception_json is not None else None
-        )
+        self.perception: PerceptionConfig | None = core_perception(self._core)
         self.render_mode = render_mode
         self.num_particles: int = self._core.num_particles
         self.max_steps: int = int(self._config["task"]["max_steps"])

@@ -159,6 +159,11 @@ impl CameraSpec {
         Ok(Some(Self { mode, config }))
     }
 
+    /// The validated perception config as JSON (every field filled in).
+    pub fn config_json(&self) -> String {
+        serde_json::to_string(&self.config).expect("perception configs serialise")
+    }
+
     /// The perceiver of the env's current episode (just reset).
     pub fn perceiver(&self, env: &HalfFold) -> halffold_env::Result<Perceiver> {
         Perceiver::new(env, self.config.clone(), perceiver_seed(env))

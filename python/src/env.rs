@@ -93,7 +93,7 @@ impl Env {
     /// The validated perception config, as JSON (every field filled in); None for particles.
     #[getter]
     fn perception_json(&self) -> Option<String> {
-        self.camera.as_ref().map(|c| serde_json::to_string(&c.spec.config).expect("perception configs serialise"))
+        self.camera.as_ref().map(|c| c.spec.config_json())
     }
 
     /// The perceiver's fold IoU estimate from the last observed cloud (labelled, or split by the

@@ -130,7 +130,7 @@ impl Batch {
     /// The validated perception config, as JSON; None for particles.
     #[getter]
     fn perception_json(&self) -> Option<String> {
-        self.camera.as_ref().map(|c| serde_json::to_string(&c.spec.config).expect("perception configs serialise"))
+        self.camera.as_ref().map(|c| c.spec.config_json())
     }
 
     /// Env i's camera picture (H, W, 3) u8, as `Env.render_camera`. Camera modes only.
