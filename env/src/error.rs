@@ -19,6 +19,16 @@ pub enum Error {
         /// The offending value.
         value: f32,
     },
+    /// An action array has the wrong shape.
+    #[error("invalid action: {what} must have shape {expected}, got {got}")]
+    ActionShape {
+        /// Which argument (`action`, `actions`).
+        what: &'static str,
+        /// The expected shape, e.g. `(3,)`.
+        expected: String,
+        /// The shape received.
+        got: String,
+    },
     /// `step` was called on an episode that has ended (or was never reset).
     #[error("the episode has ended: call reset() before step()")]
     EpisodeOver,
@@ -33,6 +43,14 @@ pub enum Error {
         /// The parser's message.
         message: String,
     },
+    /// An error of one environment of a [`crate::Batch`].
+    #[error("env {index}: {source}")]
+    InEnv {
+        /// The environment's index in the batch.
+        index: usize,
+        /// What went wrong there.
+        source: Box<Error>,
+    },
 }
 
 /// `Result` with the crate's [`Error`].
@@ -42,5 +60,18 @@ impl Error {
     /// Shorthand for [`Error::InvalidConfig`].
     pub fn config(field: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::InvalidConfig { field: field.into(), reason: reason.into() }
+    }
+
+    /// This error as it happened in env `index` of a batch.
+    pub fn in_env(self, index: usize) -> Self {
+        Error::InEnv { index, source: Box::new(self) }
+    }
+
+    /// The error itself, without the batch index of [`Error::InEnv`].
+    pub fn root(&self) -> &Error {
+        match self {
+            Error::InEnv { source, .. } => source.root(),
+            other => other,
+        }
     }
 }

@@ -18,6 +18,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod args;
 mod batch;
 pub mod camera;
 mod cloth;
@@ -25,16 +26,21 @@ mod config;
 mod error;
 mod hull;
 mod metric;
+mod observed;
 pub mod perception;
 mod solver;
 mod task;
 mod variation;
 
-pub use batch::Batch;
+pub use args::{reset_options_from_json, EnvArgs, GEOMETRY_FIELDS};
+pub use batch::{Batch, BatchStep};
 pub use cloth::{pants_outline, point_in_polygon, ClothMesh, Spring, SpringKind};
 pub use config::{ClothConfig, EnvConfig, JitterConfig, PoseConfig, RandomizeConfig, SimConfig, TaskConfig, PRESETS};
 pub use error::{Error, Result};
 pub use hull::ConvexHull;
+pub use observed::{
+    CameraObs, CameraSpec, ObsSpec, Observation, ObservedEnv, ParticleObs, SpaceBounds, StepInfo, StepResult, OBS_MODES, SUCCESS_IOU,
+};
 pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
 pub use perception::{CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage};
 pub use solver::{ClothState, RigidWorld, Solver};
@@ -43,5 +49,5 @@ pub use task::{version, HalfFold, PhysicsOverrides, ResetOptions, Snapshot, Step
 
 /// The names most users need.
 pub mod prelude {
-    pub use crate::{fold_iou, EnvConfig, Error, HalfFold, ResetOptions, Snapshot, StepOutcome};
+    pub use crate::{fold_iou, EnvArgs, EnvConfig, Error, HalfFold, ObsSpec, ObservedEnv, ResetOptions, Snapshot, StepOutcome};
 }

@@ -124,6 +124,9 @@ pub struct HalfFold {
     solver: Arc<Solver>,
     episode: Snapshot,
     work: Workspace,
+    /// Whether a reset has fixed the seed stream (a seed given, or a snapshot restored); until
+    /// then a reset without a seed draws one from entropy, as Gymnasium's envs do.
+    seeded: bool,
 }
 
 impl Clone for HalfFold {
@@ -137,12 +140,15 @@ impl Clone for HalfFold {
             solver: self.solver.clone(),
             episode: self.episode.clone(),
             work: Workspace::default(),
+            seeded: self.seeded,
         }
     }
 }
 
 impl HalfFold {
-    /// A validated environment, reset with seed 0.
+    /// A validated environment, reset with seed 0. Its first reset without a seed draws the
+    /// seed from entropy (so fresh envs and their clones differ); with a seed, every later reset
+    /// without one continues that seed's stream.
     pub fn new(config: EnvConfig) -> Result<Self> {
         config.validate()?;
         let mesh = Arc::new(ClothMesh::build(&config.cloth)?);
@@ -169,16 +175,21 @@ impl HalfFold {
             max_stretch: 1.0,
             seed_stream: ChaCha8Rng::seed_from_u64(0),
         };
-        let mut env = Self { config, mesh, labels, pick, place_particle, solver, episode, work: Workspace::default() };
+        let work = Workspace::default();
+        let mut env = Self { config, mesh, labels, pick, place_particle, solver, episode, work, seeded: false };
         env.reset(Some(0), &ResetOptions::default())?;
+        env.seeded = false;
         Ok(env)
     }
 
     /// Starts an episode. With a seed, every random draw of the episode (and of later resets
-    /// without a seed) follows from it; without one, the seed is drawn from the previous stream.
+    /// without a seed) follows from it; without one, the seed is drawn from the previous stream,
+    /// or from entropy if no seed was ever given. Rejects a pose or config that puts the grasped
+    /// corner or the place outside the workspace (the gripper could not be there).
     pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<()> {
         let mut stream = match seed {
             Some(s) => ChaCha8Rng::seed_from_u64(s),
+            None if !self.seeded => ChaCha8Rng::seed_from_u64(rand::random()),
             None => self.episode.seed_stream.clone(),
         };
         let episode_seed: u64 = stream.random();
@@ -214,6 +225,9 @@ impl HalfFold {
         let radius = self.solver.radius();
         let positions = lay_flat(&self.mesh, &pose, radius);
         let place = positions[self.place_particle];
+        let grasp = positions[self.pick];
+        let lifted = [grasp[0], grasp[1], grasp[2] + self.config.task.lift];
+        self.check_reachable(lifted, place, options.pose.is_some())?;
         let n = positions.len();
         let hull = ConvexHull::of(&positions);
         self.episode = Snapshot {
@@ -233,12 +247,45 @@ impl HalfFold {
             seed_stream: stream,
         };
         // Grasp and lift the corner during one action's time.
-        let grasp = self.episode.state.positions[self.pick];
-        let lifted = [grasp[0], grasp[1], grasp[2] + self.config.task.lift];
         self.move_gripper(grasp, lifted);
         self.episode.gripper = lifted;
         self.episode.bottom_reference = self.bottom_points();
         self.episode.iou = self.iou();
+        self.seeded = true;
+        Ok(())
+    }
+
+    /// Checks that the gripper can be where an episode starts (the lifted grasp) and ends (the
+    /// place): inside the workspace, above `task.min_gripper_z`, so that every gripper position
+    /// the env reports lies in its observation space.
+    fn check_reachable(&self, lifted: [f32; 3], place: [f32; 3], pose_from_options: bool) -> Result<()> {
+        let task = &self.config.task;
+        let pose = if pose_from_options { "options.pose" } else { "pose" };
+        let [wx, wy, wz] = task.workspace;
+        for (what, p) in [("grasped corner", lifted), ("place", place)] {
+            if !(wx[0] <= p[0] && p[0] <= wx[1] && wy[0] <= p[1] && p[1] <= wy[1]) {
+                return Err(Error::config(
+                    format!("{pose}.translation"),
+                    format!(
+                        "puts the {what} at ({:.3}, {:.3}), outside task.workspace (x in [{}, {}], y in [{}, {}])",
+                        p[0], p[1], wx[0], wx[1], wy[0], wy[1]
+                    ),
+                ));
+            }
+        }
+        let z_lo = wz[0].max(task.min_gripper_z);
+        if lifted[2] < z_lo {
+            return Err(Error::config(
+                "task.min_gripper_z",
+                format!("the lifted grasp is at z = {:.4} m, below the gripper's floor {z_lo} m: raise task.lift", lifted[2]),
+            ));
+        }
+        if lifted[2] > wz[1] {
+            return Err(Error::config(
+                "task.lift",
+                format!("lifts the grasp to z = {:.4} m, above task.workspace's top {} m", lifted[2], wz[1]),
+            ));
+        }
         Ok(())
     }
 
@@ -461,6 +508,7 @@ impl HalfFold {
             self.solver = Arc::new(Solver::new(&self.mesh, &snapshot.cloth, &self.config.sim));
         }
         self.episode = snapshot.clone();
+        self.seeded = true;
         Ok(())
     }
 }

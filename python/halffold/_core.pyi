@@ -1,12 +1,13 @@
-"""The HalfFold simulator (Rust): ``Env``, ``Batch``, the config presets and the planners.
+"""The HalfFold simulator (Rust): ``Env``, ``Batch``, the config presets, the exceptions and the
+planners.
 
-Private to the ``halffold`` package: use ``gymnasium.make("HalfFold-v0")`` instead. Configs cross
-as JSON once, when an env is made; every array returned is fresh (the caller's to keep). Errors
-are raised as :mod:`halffold.exceptions` classes.
+Private to the ``halffold`` package: use ``gymnasium.make("HalfFold-v0")`` instead. An env's
+arguments cross as JSON once, when it is made, and each ``reset``/``step`` returns Gymnasium's
+tuple with its info dict; every array returned is fresh (the caller's to keep). Errors are raised
+as the exception classes defined here (re-exported by :mod:`halffold.exceptions`).
 
-The planners (``Mppi``, ``Agent``, ``mppi_batch_cost``, ...) work in metres throughout; the
-Python wrappers in :mod:`halffold.agents` and :mod:`halffold.baselines` convert to the env's
-[-1, 1] action units.
+The planners' ask/tell (``Mppi``, ``mppi_batch_cost``) work in metres; ``Agent.act`` returns the
+env's [-1, 1] action units.
 """
 
 from collections.abc import Sequence
@@ -18,14 +19,23 @@ import numpy.typing as npt
 __all__ = [
     "Env",
     "Batch",
-    "preset_json",
-    "validate_config",
-    "perception_default_json",
+    "preset",
+    "perception_default",
     "simulator_version",
     "_panic_for_tests",
     "ENV_VERSION",
     "PRESETS",
+    "OBS_MODES",
+    "SUCCESS_IOU",
+    "GEOMETRY_FIELDS",
     "__version__",
+    "HalfFoldError",
+    "ConfigError",
+    "ActionError",
+    "EpisodeOverError",
+    "SnapshotError",
+    "PlannerError",
+    "InternalError",
     "Mppi",
     "Agent",
     "mppi_batch_cost",
@@ -38,14 +48,47 @@ __all__ = [
 __version__: str
 ENV_VERSION: str
 PRESETS: list[str]
+OBS_MODES: list[str]
+SUCCESS_IOU: float
+GEOMETRY_FIELDS: list[str]
 #: The MPPI planner's default config (the paper's settings), as JSON.
 MPPI_DEFAULT_CONFIG: str
 
-def preset_json(name: str) -> str:
-    """The full config of a preset (``"default"`` or ``"reference"``), as JSON."""
+class HalfFoldError(Exception):
+    """Base class of every HalfFold error."""
 
-def validate_config(config_json: str) -> str:
-    """Parses and validates a JSON config; returns it with every field filled in."""
+    env: int | None
+
+class ConfigError(HalfFoldError, ValueError):
+    """A configuration value, keyword argument or reset option is invalid."""
+
+    field: str | None
+    reason: str | None
+    def __init__(self, message: str, *, field: str | None = None, reason: str | None = None) -> None: ...
+
+class ActionError(HalfFoldError, ValueError):
+    """An action is not finite or has the wrong shape."""
+
+    index: int | None
+    def __init__(self, message: str, *, index: int | None = None) -> None: ...
+
+class EpisodeOverError(HalfFoldError, RuntimeError):
+    """``step`` was called after the episode ended: call ``reset()`` first."""
+
+class SnapshotError(HalfFoldError, ValueError):
+    """A saved state does not belong to this environment."""
+
+class PlannerError(HalfFoldError, RuntimeError):
+    """A planner was used out of order."""
+
+class InternalError(HalfFoldError, RuntimeError):
+    """The simulator panicked (a bug in HalfFold)."""
+
+def preset(name: str) -> dict[str, Any]:
+    """The full config of a preset (``"default"`` or ``"reference"``), as a dict."""
+
+def perception_default() -> dict[str, Any]:
+    """The default perception config of the camera observation modes (every field)."""
 
 def _panic_for_tests(message: str) -> None:
     """Panics inside the call wrapper (for the test suite): raises ``halffold.InternalError``."""
@@ -53,83 +96,35 @@ def _panic_for_tests(message: str) -> None:
 def simulator_version() -> str:
     """The simulator's version string (``HalfFold-v0/halffold-env x.y.z``)."""
 
-def perception_default_json() -> str:
-    """The default perception config of the camera observation modes, as JSON (every field)."""
-
-_Obs = tuple[
-    npt.NDArray[np.float32],  # points (P, 3)
-    npt.NDArray[np.int8],  # labels (P,)
-    npt.NDArray[np.float32],  # gripper (3,)
-    npt.NDArray[np.float32],  # place (3,)
-    int,  # step
-]
-
-_Step = tuple[
-    npt.NDArray[np.float32],  # points (P, 3)
-    npt.NDArray[np.int8],  # labels (P,)
-    npt.NDArray[np.float32],  # gripper (3,)
-    npt.NDArray[np.float32],  # place (3,)
-    int,  # step
-    float,  # reward
-    bool,  # terminated
-    float,  # iou
-    float | None,  # final_iou
-    bool,  # hull_exit
-]
-
-#: A camera observation dict: ``points`` (M, 3) f32, ``labels`` (M,) i8, ``valid`` (M,) i8 in the
-#: cloud modes, ``depth`` (C, H, W) f32 and ``rgb`` (C, H, W, 3) u8 in rgbd; then ``gripper`` (3,)
-#: f32, ``place`` (3,) f32 and ``step`` (an int; (N,) arrays for a ``Batch``).
-_CameraObs = dict[str, Any]
-
-_CameraStep = tuple[
-    _CameraObs,
-    float,  # reward
-    bool,  # terminated
-    float,  # iou
-    float | None,  # final_iou
-    bool,  # hull_exit
-    float,  # estimated_iou
-    int,  # points_dropped
-]
-
-_BatchObs = tuple[
-    npt.NDArray[np.float32],  # points (N, P, 3)
-    npt.NDArray[np.int8],  # labels (N, P)
-    npt.NDArray[np.float32],  # gripper (N, 3)
-    npt.NDArray[np.float32],  # place (N, 3)
-    npt.NDArray[np.int64],  # step (N,)
-]
-
-_CameraBatchObs = tuple[
-    _CameraObs,  # every entry (N, ...)
-    npt.NDArray[np.float32],  # estimated_iou (N,)
-    npt.NDArray[np.int64],  # points_dropped (N,)
-]
+#: An observation: the particles' dict (``points`` (P, 3) f32, ``labels`` (P,) i8, ``gripper``
+#: (3,) f32, ``place`` (3,) f32, ``step`` np.int64), the ``particles_flat`` vector (4 P + 7,), or
+#: the camera dict (``points``/``labels``/``valid`` (M, ...) or ``depth``/``rgb`` (C, H, W, ...),
+#: then ``gripper``, ``place``, ``step``). A ``Batch`` adds a leading N to every array.
+_Obs = Any
+_Info = dict[str, Any]
 
 @final
 class Env:
-    """One HalfFold environment, made from a JSON config (reset with seed 0). With a camera
-    ``obs_mode`` (``"camera"``, ``"camera_nolabel"``, ``"rgbd"``) it also holds the episode's
-    perceiver (``perception_json``: a perception config, missing fields default), remade at each
-    reset with a seed derived from the reset, and ``reset``/``step`` return camera observations."""
+    """One observed HalfFold environment, made from its arguments as JSON (``{"preset",
+    "config", "cloth", "randomize", "max_steps", "obs_mode", "perception"}``, each optional),
+    reset with seed 0. Actions are in [-1, 1] units."""
 
-    def __new__(cls, config_json: str, obs_mode: str | None = None, perception_json: str | None = None) -> Env: ...
+    def __new__(cls, args_json: str = "{}") -> Env: ...
     @property
-    def obs_mode(self) -> str | None:
-        """The camera observation mode, None for particles."""
+    def obs_mode(self) -> str:
+        """The observation mode."""
     @property
-    def perception_json(self) -> str | None:
-        """The validated perception config, as JSON (every field); None for particles."""
+    def perception(self) -> dict[str, Any] | None:
+        """The full perception config in camera modes; None for particles."""
     @property
-    def estimated_iou(self) -> float | None:
-        """The perceiver's IoU estimate from the last observed cloud; None for particles."""
-    @property
-    def points_dropped(self) -> int | None:
-        """Points of the last camera observation beyond ``max_points``; None for particles."""
+    def config(self) -> dict[str, Any]:
+        """The full, validated config (a fresh dict)."""
     @property
     def config_json(self) -> str:
         """The validated config, as JSON (every field filled in)."""
+    @property
+    def bounds(self) -> dict[str, Any]:
+        """The bounds of the observation space."""
     @property
     def num_particles(self) -> int:
         """Number of particles P (fixed once made)."""
@@ -139,20 +134,14 @@ class Env:
     @property
     def max_steps(self) -> int:
         """The step limit."""
-    def reset(self, seed: int | None = None, options_json: str | None = None) -> _Obs | _CameraObs:
-        """Starts an episode; ``seed=None`` continues the env's own seed stream. Returns
-        ``(points, labels, gripper, place, step)``, or the observation dict in camera modes."""
-    def step(self, action: npt.NDArray[np.float32]) -> _Step | _CameraStep:
+    def reset(self, seed: int | None = None, options_json: str | None = None) -> tuple[_Obs, _Info]:
+        """Starts an episode; ``seed=None`` continues the seed stream (before any seed, draws one
+        from entropy). Returns ``(obs, info)``."""
+    def step(self, action: npt.NDArray[np.float32]) -> tuple[_Obs, float, bool, bool, _Info]:
         """One action in [-1, 1] units (float32 (3,)): the gripper moves by ``action * v``, norm
-        capped at v. Returns ``(points, labels, gripper, place, step, reward, terminated, iou,
-        final_iou, hull_exit)``; in camera modes ``(obs dict, reward, terminated, iou, final_iou,
-        hull_exit, estimated_iou, points_dropped)``."""
+        capped at v. Returns ``(obs, reward, terminated, truncated, info)``."""
     def render_camera(self) -> npt.NDArray[np.uint8]:
         """Camera modes: every camera's view, then a top-down panel of the last cloud, (H, W, 3)."""
-    def perceiver_snapshot(self) -> bytes | None:
-        """The perceiver's whole state as bytes; None for particles."""
-    def restore_perceiver(self, state: bytes) -> None:
-        """Restores bytes from ``perceiver_snapshot`` (same perception config and cloth)."""
     def rollout(
         self, actions: npt.NDArray[np.float32]
     ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], bool, float | None]:
@@ -183,82 +172,64 @@ class Env:
     def final_iou(self) -> float | None:
         """The final fold IoU, once the episode has ended."""
     @property
-    def hull_exit(self) -> bool:
-        """Whether the gripper lies outside the flat cloth's convex hull."""
-    @property
-    def max_stretch(self) -> float:
-        """Largest structural stretch seen this episode."""
-    @property
     def pick_index(self) -> int:
         """The grasped particle's index."""
     @property
     def particle_radius(self) -> float:
         """Contact radius of a particle in metres."""
     @property
-    def episode_cloth_json(self) -> str:
-        """This episode's cloth parameters, as JSON."""
-    @property
     def hull(self) -> list[list[float]]:
         """Convex hull of the flat cloth at t = 0 (xy vertices)."""
     def snapshot(self) -> bytes:
-        """The whole episode state as bytes."""
+        """The whole state as bytes (episode, initial IoU, perceiver)."""
     def restore(self, state: bytes) -> None:
-        """Restores bytes from ``snapshot`` (same config)."""
-    def __reduce__(
-        self,
-    ) -> tuple[type[Env], tuple[str, str | None, str | None], tuple[bytes, bytes | None]]: ...
-    def __setstate__(self, state: tuple[bytes, bytes | None]) -> None: ...
+        """Restores bytes from ``snapshot`` (an env of the same arguments)."""
+    def __reduce__(self) -> tuple[type[Env], tuple[str], bytes]: ...
+    def __setstate__(self, state: bytes) -> None: ...
 
 @final
 class Batch:
-    """N environments of one config, stepped in parallel (rayon), each reset with seed 0; with a
-    camera ``obs_mode``, one perceiver per env (seeded as ``Env``'s)."""
+    """N observed environments of one set of arguments (as ``Env``), stepped in parallel
+    (rayon); the batch owns Gymnasium's NEXT_STEP autoreset and checks every action first."""
 
-    def __new__(
-        cls, config_json: str, n: int, obs_mode: str | None = None, perception_json: str | None = None
-    ) -> Batch: ...
+    def __new__(cls, args_json: str, n: int) -> Batch: ...
     @property
-    def obs_mode(self) -> str | None:
-        """The camera observation mode, None for particles."""
+    def obs_mode(self) -> str:
+        """The observation mode."""
     @property
-    def perception_json(self) -> str | None:
-        """The validated perception config, as JSON; None for particles."""
-    def render_camera(self, i: int) -> npt.NDArray[np.uint8]:
-        """Env i's camera picture (H, W, 3), as ``Env.render_camera``. Camera modes only."""
+    def perception(self) -> dict[str, Any] | None:
+        """The full perception config in camera modes; None for particles."""
+    @property
+    def config(self) -> dict[str, Any]:
+        """The full, validated config (a fresh dict)."""
+    @property
+    def bounds(self) -> dict[str, Any]:
+        """The bounds of one env's observation space."""
     @property
     def num_envs(self) -> int:
         """Number of environments N."""
     @property
     def num_particles(self) -> int:
         """Number of particles P per environment."""
-    @property
-    def config_json(self) -> str:
-        """The validated config, as JSON."""
     def reset(
         self, seeds: list[int | None], options_json: str | None = None, mask: list[bool] | None = None
-    ) -> tuple[_BatchObs | _CameraBatchObs, npt.NDArray[np.float32], npt.NDArray[np.bool_]]:
+    ) -> tuple[_Obs, list[_Info]]:
         """Resets the envs where ``mask`` is true (all when None), env i with ``seeds[i]``.
-        Returns the batch observation (in camera modes ``(obs dict, estimated_iou,
-        points_dropped)``) and ``(iou, hull_exit)``."""
+        Returns the batch observation and one info dict per env."""
     def step(
         self, actions: npt.NDArray[np.float32], autoreset: bool = True
-    ) -> tuple[
-        _BatchObs | _CameraBatchObs,
-        tuple[
-            npt.NDArray[np.float32],  # reward
-            npt.NDArray[np.bool_],  # terminated
-            npt.NDArray[np.float32],  # iou
-            npt.NDArray[np.float32],  # final_iou (NaN where the episode goes on)
-            npt.NDArray[np.bool_],  # hull_exit
-            npt.NDArray[np.bool_],  # reset on this call
-        ],
-    ]:
-        """Steps every env (actions float32 (N, 3) in [-1, 1] units). With ``autoreset``, an env
-        that ended on the previous call is reset instead (NEXT_STEP)."""
+    ) -> tuple[_Obs, npt.NDArray[np.float32], npt.NDArray[np.bool_], list[_Info], npt.NDArray[np.bool_]]:
+        """Steps every env (actions float32 (N, 3) in [-1, 1] units): ``(obs, rewards,
+        terminated, infos, was_reset)``. With ``autoreset``, an env that ended on the previous
+        call is reset instead (NEXT_STEP)."""
+    def render_camera(self, i: int) -> npt.NDArray[np.uint8]:
+        """Env i's camera picture (H, W, 3), as ``Env.render_camera``. Camera modes only."""
+    def particles(
+        self, i: int
+    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int8], list[float], list[float]]:
+        """Env i's positions (P, 3), labels (P,), gripper and place, for rendering."""
     def snapshot(self, i: int) -> bytes:
-        """Env i's whole episode state as bytes."""
-    def episode_cloth_json(self, i: int) -> str:
-        """The cloth parameters of env i's episode, as JSON."""
+        """Env i's whole state as bytes (as ``Env.snapshot``)."""
     def pending_reset(self) -> list[bool]:
         """Whether env i will be reset by the next ``step(autoreset=True)``."""
 
@@ -274,7 +245,7 @@ class Mppi:
     ``Mppi(start, place, *, config_json=None, seed=0, centre=(0, 0), action_norm=0.03,
     bounds=((-0.3, -0.3, 0.01), (0.3, 0.3, 0.3)))``, or ``Mppi.from_env(env, ...)``.
     ``config_json``: the planner's config (see ``MPPI_DEFAULT_CONFIG``); invalid settings raise
-    ``ValueError``.
+    ``halffold.ConfigError``.
     """
 
     def __new__(
@@ -327,7 +298,7 @@ class Mppi:
     ) -> npt.NDArray[np.float32]:
         """The paper's cost of the pending candidates from predicted upper halves ``upper``
         (N, L, P, 3), the bottom reference (B, 3) and the t = 0 hull (V, 2): (N,) costs.
-        Raises ``RuntimeError`` without a pending ``ask()``."""
+        Raises ``halffold.PlannerError`` without a pending ``ask()``."""
     def tell(self, costs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
         """Updates the mean from (N,) costs and returns the action to execute, (3,) metres."""
     def update(self, costs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
@@ -341,8 +312,8 @@ class Mppi:
 class Agent:
     """A Rust policy acting on a ``_core.Env``: ``Agent.triangular(env)``, ``Agent.fixed(env,
     shape_json)``, ``Agent.random(env, seed)``, ``Agent.oracle(env, config_json, seed)``.
-    ``reset(env)`` after each env reset, ``act(env)`` -> (3,) metres; both read the env's true
-    state (through a private mirror synced from ``env.snapshot()``)."""
+    ``reset(env)`` after each env reset, ``act(env)`` -> (3,) in the env's [-1, 1] units; both
+    read the env's true state in place."""
 
     @staticmethod
     def triangular(env: Env) -> Agent:
@@ -360,7 +331,7 @@ class Agent:
     def reset(self, env: Env) -> None:
         """Starts an episode: call after ``env.reset(...)``."""
     def act(self, env: Env) -> npt.NDArray[np.float32]:
-        """The next action for ``env``'s current state, (3,) metres. Raises
+        """The next action for ``env``'s current state, (3,) in [-1, 1] units. Raises
         ``halffold.EpisodeOverError`` once the episode has ended."""
     @property
     def name(self) -> str:

@@ -1,43 +1,42 @@
-"""``HalfFold-v0``: fold a square cloth in half, corner onto corner (Gymnasium env)."""
+"""``HalfFold-v0``: fold a square cloth in half, corner onto corner (Gymnasium env).
+
+The env is a thin face of the simulator's observed environment (``halffold._core.Env``): the
+arguments cross once, as JSON, and each ``reset`` or ``step`` is one native call that returns
+Gymnasium's tuple, observation and info built in Rust."""
 
 from __future__ import annotations
 
-import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, NamedTuple, SupportsFloat, cast
+from typing import Any, NamedTuple, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
 from halffold import _core
-from halffold.config import EnvConfig, PerceptionConfig, build_config, default_perception, perception_json, reset_options_json
+from halffold.config import EnvConfig, PerceptionConfig, to_json
 from halffold.exceptions import ActionError, ConfigError, SnapshotError
 from halffold.render import View, render_frame
+from halffold.spaces import flat_slices, make_spaces
 
 __all__ = [
     "HalfFoldEnv",
     "HalfFoldState",
-    "Rollout",
+    "ActionsRollout",
     "OBS_MODES",
     "CAMERA_OBS_MODES",
     "SUCCESS_IOU",
-    "make_spaces",
-    "flat_slices",
-    "point_bounds",
-    "depth_bound",
-    "camera_mode",
-    "flatten_obs",
     "check_seed",
+    "env_args",
+    "default_view",
 ]
 
 #: Observation modes accepted by ``obs_mode``.
-OBS_MODES = ("particles", "particles_flat", "camera", "camera_nolabel", "rgbd")
+OBS_MODES: tuple[str, ...] = tuple(_core.OBS_MODES)
 #: The camera modes (observed through the simulator's perception pipeline, ``perception=``).
 CAMERA_OBS_MODES = ("camera", "camera_nolabel", "rgbd")
 #: ``info["is_success"]``: final IoU at least this.
-SUCCESS_IOU = 0.8
+SUCCESS_IOU: float = float(_core.SUCCESS_IOU)
 _MAX_SEED = 2**64
 
 
@@ -45,20 +44,17 @@ _MAX_SEED = 2**64
 class HalfFoldState:
     """A picklable snapshot of a :class:`HalfFoldEnv` (``get_state()`` / ``set_state()``).
 
-    ``snapshot`` is the simulator's whole episode state (bincode bytes, tagged with the simulator
+    ``snapshot`` is the simulator's whole state (the episode, its initial IoU and, in camera
+    modes, the perceiver's noise stream and tracker; bincode bytes tagged with the simulator
     version); restoring it continues the episode bit-identically.
     """
 
     snapshot: bytes
     np_random_state: Any
-    initial_iou: float
     config_json: str
-    #: The perceiver's state in camera modes (its noise stream, tracker labels, last cloud), so
-    #: that camera observations continue identically; None for the particle modes.
-    perceiver: bytes | None = None
 
 
-class Rollout(NamedTuple):
+class ActionsRollout(NamedTuple):
     """What :meth:`HalfFoldEnv.rollout` returns, for the k steps it took."""
 
     rewards: np.ndarray  #: (k,) float32
@@ -79,169 +75,18 @@ def check_seed(seed: Any, name: str = "seed") -> int | None:
     return seed
 
 
-def camera_mode(
-    obs_mode: Any, perception: Mapping[str, Any] | None
-) -> tuple[str | None, str | None]:
-    """Checks ``obs_mode`` and ``perception``: the core's ``(obs_mode, perception_json)``, both
-    None for the particle modes. Raises :class:`ConfigError` naming the argument or field."""
-    if not isinstance(obs_mode, str) or obs_mode not in OBS_MODES:
-        raise ConfigError(f"obs_mode must be one of {list(OBS_MODES)}, got {obs_mode!r}", field="obs_mode")
-    if obs_mode not in CAMERA_OBS_MODES:
-        if perception is not None:
-            raise ConfigError(
-                f"perception is only used with a camera obs_mode ({', '.join(CAMERA_OBS_MODES)}), "
-                f"not with obs_mode={obs_mode!r}",
-                field="perception",
-            )
-        return None, None
-    return obs_mode, perception_json(perception)
+def env_args(**kwargs: Any) -> str:
+    """The env's arguments (``cloth``, ``randomize``, ``obs_mode``, ``max_steps``, ``preset``,
+    ``config``, ``perception``) as the simulator's JSON; it merges, parses and validates them."""
+    return to_json({k: v for k, v in kwargs.items() if v is not None})
 
 
-class EnvArgs(NamedTuple):
-    """The env kwargs, checked: what the native env or batch is made from."""
-
-    config: EnvConfig
-    #: The core's camera mode (None for the particle modes).
-    camera_mode: str | None
-    #: The perception overrides as JSON (None for the particle modes).
-    perception_json: str | None
-
-
-def check_env_args(
-    *,
-    cloth: Mapping[str, Any] | None,
-    randomize: bool,
-    obs_mode: Any,
-    render_mode: str | None,
-    max_steps: int | None,
-    preset: str,
-    config: Mapping[str, Any] | None,
-    perception: Mapping[str, Any] | None,
-    render_modes: Sequence[str],
-) -> EnvArgs:
-    """Checks the kwargs shared by :class:`HalfFoldEnv` and the vector env; a bad one raises
-    :class:`ConfigError` naming it."""
-    core_mode, core_perception = camera_mode(obs_mode, perception)
+def check_render_mode(render_mode: str | None, render_modes: list[str]) -> None:
+    """A :class:`ConfigError` unless ``render_mode`` is None or one of ``render_modes``."""
     if render_mode is not None and render_mode not in render_modes:
         raise ConfigError(
-            f"render_mode must be None or one of {list(render_modes)}, got {render_mode!r}",
-            field="render_mode",
+            f"render_mode must be None or one of {list(render_modes)}, got {render_mode!r}", field="render_mode"
         )
-    env_config = build_config(preset_name=preset, config=config, cloth=cloth, randomize=randomize, max_steps=max_steps)
-    return EnvArgs(env_config, core_mode, core_perception)
-
-
-def core_perception(core: Any) -> PerceptionConfig | None:
-    """The full perception config a native env or batch runs with (None for particles)."""
-    return json.loads(core.perception_json) if core.perception_json is not None else None
-
-
-def make_spaces(
-    num_particles: int, config: EnvConfig, obs_mode: str, perception: PerceptionConfig | None = None
-) -> tuple[spaces.Space[Any], spaces.Box]:
-    """The (observation, action) spaces of one env with ``num_particles`` particles;
-    ``perception`` (the full config, default: the defaults) sizes the camera modes' arrays."""
-    p = num_particles
-    max_steps = int(config["task"]["max_steps"])
-    ws = np.asarray(config["task"]["workspace"], dtype=np.float32)  # [[lo, hi]] x 3
-    zmin = max(float(ws[2, 0]), float(config["task"]["min_gripper_z"]))
-    g_low = np.array([ws[0, 0], ws[1, 0], zmin], dtype=np.float32)
-    g_high = ws[:, 1].astype(np.float32)
-    action = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
-    p_low, p_high = point_bounds(config)
-    if obs_mode in CAMERA_OBS_MODES:
-        perception = perception if perception is not None else default_perception()
-        common = {
-            "gripper": spaces.Box(g_low, g_high, dtype=np.float32),
-            "place": spaces.Box(p_low, p_high, dtype=np.float32),
-            "step": spaces.Discrete(max_steps + 1),
-        }
-        if obs_mode == "rgbd":
-            cams = perception["cameras"]
-            c, h, w = len(cams), int(cams[0]["intrinsics"]["height"]), int(cams[0]["intrinsics"]["width"])
-            images: dict[str, spaces.Space[Any]] = {
-                "depth": spaces.Box(0.0, depth_bound(config, perception), shape=(c, h, w), dtype=np.float32),
-                "rgb": spaces.Box(0, 255, shape=(c, h, w, 3), dtype=np.uint8),
-            }
-            return spaces.Dict({**images, **common}), action
-        m = int(perception["max_points"])
-        low, high = np.minimum(p_low, 0.0), np.maximum(p_high, 0.0)  # padding is (0, 0, 0)
-        cloud: dict[str, spaces.Space[Any]] = {
-            "points": spaces.Box(np.tile(low, (m, 1)), np.tile(high, (m, 1)), dtype=np.float32),
-            "labels": spaces.Box(-1, 1, shape=(m,), dtype=np.int8),
-            "valid": spaces.MultiBinary(m),
-        }
-        return spaces.Dict({**cloud, **common}), action
-    if obs_mode == "particles":
-        obs: spaces.Space[Any] = spaces.Dict(
-            {
-                "points": spaces.Box(np.tile(p_low, (p, 1)), np.tile(p_high, (p, 1)), dtype=np.float32),
-                "labels": spaces.Box(0, 1, shape=(p,), dtype=np.int8),
-                "gripper": spaces.Box(g_low, g_high, dtype=np.float32),
-                "place": spaces.Box(p_low, p_high, dtype=np.float32),
-                "step": spaces.Discrete(max_steps + 1),
-            }
-        )
-    else:
-        low = np.concatenate([np.tile(p_low, p), np.zeros(p), g_low, p_low, [0.0]]).astype(np.float32)
-        high = np.concatenate([np.tile(p_high, p), np.ones(p), g_high, p_high, [float(max_steps)]]).astype(np.float32)
-        obs = spaces.Box(low, high, dtype=np.float32)
-    return obs, action
-
-
-def point_bounds(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Generous finite bounds (low, high) of any particle or place position, in metres: the
-    workspace and every pose the config allows (translation within [-1, 1] m), grown by twice the
-    cloth's diagonal."""
-    cloth = config["cloth"]
-    if cloth.get("polygon"):
-        poly = np.asarray(cloth["polygon"], dtype=np.float64)
-        w, h = (poly.max(axis=0) - poly.min(axis=0)).tolist()
-    else:
-        w, h = float(cloth["width"]), float(cloth["height"])
-    margin = 2.0 * float(np.hypot(w, h))
-    ws = np.asarray(config["task"]["workspace"], dtype=np.float64)
-    low = np.array([min(ws[0, 0], -1.0), min(ws[1, 0], -1.0), min(ws[2, 0], 0.0)]) - margin
-    high = np.array([max(ws[0, 1], 1.0), max(ws[1, 1], 1.0), ws[2, 1]]) + margin
-    return low.astype(np.float32), high.astype(np.float32)
-
-
-def depth_bound(config: EnvConfig, perception: PerceptionConfig) -> float:
-    """A finite upper bound of any depth a camera reports, in metres: the farthest corner, from
-    any camera, of the box holding the table and every point :func:`point_bounds` allows (depth
-    is the camera-frame z, at most the distance)."""
-    p_low, p_high = point_bounds(config)
-    t = float(perception["render"]["table_half_extent"])
-    lo = np.minimum(p_low.astype(np.float64), [-t, -t, 0.0])
-    hi = np.maximum(p_high.astype(np.float64), [t, t, 0.0])
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    eyes = np.asarray([c["eye"] for c in perception["cameras"]], dtype=np.float64)
-    return float(np.ceil(np.linalg.norm(corners[None] - eyes[:, None], axis=-1).max() * 100.0) / 100.0)
-
-
-def flat_slices(num_particles: int) -> dict[str, slice]:
-    """Where each part of the ``particles_flat`` vector lies."""
-    p = num_particles
-    return {
-        "points": slice(0, 3 * p),
-        "labels": slice(3 * p, 4 * p),
-        "gripper": slice(4 * p, 4 * p + 3),
-        "place": slice(4 * p + 3, 4 * p + 6),
-        "step": slice(4 * p + 6, 4 * p + 7),
-    }
-
-
-def flatten_obs(points: np.ndarray, labels: np.ndarray, gripper: np.ndarray, place: np.ndarray, step: Any) -> np.ndarray:
-    """The ``particles_flat`` vector (float32) of one observation, or of a batch (leading N)."""
-    lead = points.shape[:-2]
-    parts = [
-        points.reshape(*lead, -1),
-        labels.astype(np.float32).reshape(*lead, -1),
-        gripper.reshape(*lead, 3),
-        place.reshape(*lead, 3),
-        np.asarray(step, dtype=np.float32).reshape(*lead, 1),
-    ]
-    return np.concatenate(parts, axis=-1).astype(np.float32, copy=False)
 
 
 def default_view(config: EnvConfig) -> View:
@@ -286,8 +131,10 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
     step      ``Discrete(max_steps + 1)``          actions taken this episode
     ========  ==================================  ======================================
 
-    ``bounds`` (:func:`point_bounds`) are generous and finite: the workspace and every allowed pose,
-    grown by twice the cloth's diagonal.
+    ``bounds`` (``env.core.bounds``, from the simulator) are generous and finite: the workspace and
+    every allowed pose, grown by twice the cloth's diagonal. A config whose grasped corner or place
+    lies outside the workspace is rejected (:class:`~halffold.ConfigError`), so every observation
+    lies in the space.
 
     Camera modes (the simulator's perception pipeline: calibrated RGB-D cameras, the cloth mask
     back-projected into a point cloud, outlier-filtered and voxel-downsampled; the t = 0 polygon
@@ -334,7 +181,13 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
 
     The flat cloth in its pose (``pose``, per-episode ``options["pose"]``), the corner grasped and
     lifted. ``randomize=True`` draws ``elastic`` and ``bending`` in [20, 100] N/m from the reset
-    seed. ``reset(seed=s)`` seeds the simulator with ``s``; ``reset()`` continues its seed stream.
+    seed.
+
+    Seeding, as in Gymnasium: ``reset(seed=s)`` is reproducible bit for bit (the same seed and
+    actions give the same episode, in this env and in env i of a vector env seeded ``s - i``), and
+    each later ``reset()`` continues that seed's stream, so a seeded sequence of episodes is
+    reproducible too. A first ``reset()`` without any seed draws one from entropy: fresh envs
+    (and the envs of a vector env reset without a seed) then differ, and are not reproducible.
 
     ## Episode End
 
@@ -388,26 +241,21 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         config: Mapping[str, Any] | None = None,
         perception: Mapping[str, Any] | None = None,
     ) -> None:
-        args = check_env_args(
-            cloth=cloth, randomize=randomize, obs_mode=obs_mode, render_mode=render_mode, max_steps=max_steps,
-            preset=preset, config=config, perception=perception, render_modes=self.metadata["render_modes"],
-        )
-        self._config: EnvConfig = args.config
-        self._core = _core.Env(json.dumps(self._config), args.camera_mode, args.perception_json)
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        args = env_args(cloth=cloth, randomize=randomize, obs_mode=obs_mode, max_steps=max_steps, preset=preset, config=config, perception=perception)
+        self._core = _core.Env(args)
         self.obs_mode = obs_mode
-        self._camera = args.camera_mode is not None
+        self._camera = obs_mode in CAMERA_OBS_MODES
+        self._config: EnvConfig = self._core.config
         #: The full perception config in camera modes (None for particles).
-        self.perception: PerceptionConfig | None = core_perception(self._core)
+        self.perception: PerceptionConfig | None = self._core.perception
         self.render_mode = render_mode
         self.num_particles: int = self._core.num_particles
         self.max_steps: int = self._core.max_steps
         self.action_norm: float = self._core.action_norm
-        self.observation_space, self.action_space = make_spaces(
-            self.num_particles, self._config, obs_mode, self.perception
-        )
+        self.observation_space, self.action_space = make_spaces(self._core.bounds, obs_mode)
         self.flat_slices = flat_slices(self.num_particles)
         self._view = default_view(self._config)
-        self._initial_iou = float(self._core.iou)
 
     # -- Gymnasium API -------------------------------------------------------------------------
 
@@ -415,36 +263,19 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         """Starts an episode. ``options``: ``{"cloth": {elastic, bending, mass, damping, friction,
         table_friction}, "pose": {rotation, translation}}`` for this episode only."""
         seed = check_seed(seed)
-        options_json = reset_options_json(options)
+        options_json = None if options is None else to_json(options)
         super().reset(seed=seed)
-        raw = self._core.reset(seed, options_json)
-        self._initial_iou = iou = float(self._core.iou)
-        info = self._info(iou, hull_exit=self._core.hull_exit)
-        info["cloth"] = json.loads(self._core.episode_cloth_json)
-        if self._camera:
-            info["estimated_iou"] = float(cast(float, self._core.estimated_iou))
-            info["points_dropped"] = int(cast(int, self._core.points_dropped))
-            return self._camera_obs(cast(dict[str, Any], raw)), info
-        return self._obs(cast("_core._Obs", raw)), info
+        obs, info = self._core.reset(seed, options_json)
+        return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Moves the gripper by ``action * v`` (norm capped at v); one native call, GIL released."""
         a = np.asarray(action, dtype=np.float32)
         if a.shape != (3,):
             raise ActionError(f"action must have shape (3,), got {a.shape}")
-        out = self._core.step(np.ascontiguousarray(a))
-        if self._camera:
-            obs, reward, terminated, iou, final_iou, hull_exit, estimated, dropped = cast("_core._CameraStep", out)
-            info = self._info(iou, hull_exit=hull_exit, final_iou=final_iou)
-            info["estimated_iou"] = float(estimated)
-            info["points_dropped"] = int(dropped)
-            return self._camera_obs(obs), float(reward), bool(terminated), False, info
-        points, labels, gripper, place, step, reward, terminated, iou, final_iou, hull_exit = cast("_core._Step", out)
-        raw = (points, labels, gripper, place, step)
-        info = self._info(iou, hull_exit=hull_exit, final_iou=final_iou)
-        return self._obs(raw), float(reward), bool(terminated), False, info
+        return self._core.step(np.ascontiguousarray(a))  # type: ignore[no-any-return]
 
-    def rollout(self, actions: Any) -> Rollout:
+    def rollout(self, actions: Any) -> ActionsRollout:
         """Runs a whole action sequence ((K, 3), [-1, 1] units) in one native call, stopping when
         the episode ends (open-loop evaluation without per-step Python work). Call
         :meth:`step` or :meth:`reset` afterwards as usual. Camera modes: the steps are not
@@ -453,7 +284,7 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         if a.ndim != 2 or a.shape[1] != 3:
             raise ActionError(f"actions must have shape (K, 3), got {a.shape}")
         rewards, iou, terminated, final_iou = self._core.rollout(a)
-        return Rollout(rewards, iou, bool(terminated), final_iou)
+        return ActionsRollout(rewards, iou, bool(terminated), final_iou)
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """The current state as an RGB array (top view left, side view right; in camera modes
@@ -469,12 +300,7 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         """Camera modes: every camera's view side by side, then a top-down panel of the last
         observed cloud (upper orange, bottom blue, unlabelled grey, the fitted t = 0 polygon
         white, the fold line green), (H, W, 3) uint8. Does not change the observations."""
-        if not self._camera:
-            raise ConfigError(
-                f"render_camera() needs a camera obs_mode ({', '.join(CAMERA_OBS_MODES)}), got {self.obs_mode!r}",
-                field="obs_mode",
-            )
-        return self._core.render_camera()
+        return self._core.render_camera()  # type: ignore[no-any-return]
 
     def render_rgb(self, caption: str | None = None) -> np.ndarray:
         """Draws the current state, whatever the ``render_mode``."""
@@ -489,9 +315,7 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         return HalfFoldState(
             snapshot=bytes(self._core.snapshot()),
             np_random_state=self.np_random.bit_generator.state,
-            initial_iou=self._initial_iou,
             config_json=self._core.config_json,
-            perceiver=None if (p := self._core.perceiver_snapshot()) is None else bytes(p),
         )
 
     def set_state(self, state: HalfFoldState) -> None:
@@ -500,54 +324,16 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
             raise ConfigError(f"state must be a HalfFoldState, got {type(state).__name__}", field="state")
         if state.config_json != self._core.config_json:
             raise SnapshotError("state was made by an env with another config; make this env with the same kwargs")
-        if (state.perceiver is None) != (not self._camera):
-            made = "a camera obs_mode" if state.perceiver is not None else "a particle obs_mode"
-            raise SnapshotError(f"state was made by an env with {made}; this one has obs_mode={self.obs_mode!r}")
-        if state.perceiver is not None:  # first: it checks the perception config
-            self._core.restore_perceiver(state.perceiver)
         self._core.restore(state.snapshot)
         self.np_random.bit_generator.state = state.np_random_state
-        self._initial_iou = state.initial_iou
 
     @property
     def config(self) -> EnvConfig:
         """The full, validated config of this env (a copy)."""
-        config: EnvConfig = json.loads(self._core.config_json)
+        config: EnvConfig = self._core.config
         return config
 
     @property
     def core(self) -> _core.Env:
         """The native environment (``halffold._core.Env``)."""
         return self._core
-
-    # -- helpers ----------------------------------------------------------------------------------
-
-    def _obs(self, raw: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]) -> Any:
-        points, labels, gripper, place, step = raw
-        if self.obs_mode == "particles_flat":
-            return flatten_obs(points, labels, gripper, place, step)
-        return {"points": points, "labels": labels, "gripper": gripper, "place": place, "step": np.int64(step)}
-
-    @staticmethod
-    def _camera_obs(obs: dict[str, Any]) -> dict[str, Any]:
-        obs["step"] = np.int64(obs["step"])
-        return obs
-
-    def _info(self, iou: float, *, hull_exit: bool, final_iou: float | None = None) -> dict[str, Any]:
-        iou = float(iou)
-        iou0 = self._initial_iou
-        info: dict[str, Any] = {
-            "iou": iou,
-            "is_success": final_iou is not None and final_iou >= SUCCESS_IOU,
-            "gripper": np.asarray(self._core.gripper, dtype=np.float32),
-            "place": np.asarray(self._core.place, dtype=np.float32),
-            "hull_exit": bool(hull_exit),
-            "performance": iou,
-            "normalized_performance": (iou - iou0) / (1.0 - iou0) if iou0 < 1.0 else 0.0,
-            "step": int(self._core.step_index),
-            "max_stretch": float(self._core.max_stretch),
-        }
-        if final_iou is not None:
-            info["final_iou"] = float(final_iou)
-        return info
-

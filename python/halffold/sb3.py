@@ -28,7 +28,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from halffold.exceptions import ConfigError
-from halffold.vector import HalfFoldVectorEnv
+from halffold.config import to_json
+from halffold.vector import HalfFoldVectorEnv, batch_seeds
 
 __all__ = ["HalfFoldSB3VecEnv", "make_vec_env"]
 
@@ -50,9 +51,10 @@ class HalfFoldSB3VecEnv(VecEnv):
         options = [o for o in self._options if o]
         if options and (len(options) != self.num_envs or any(o != options[0] for o in options)):
             raise ConfigError("set_options: HalfFold's batch takes the same options for every env", field="options")
-        seeds: list[int | None] = list(self._seeds)
-        obs, info = self.vec.reset(seed=seeds, options=options[0] if options else None)
-        self.reset_infos = [self._env_info(info, i) for i in range(self.num_envs)]
+        seeds = batch_seeds(list(self._seeds), self.num_envs)
+        options_json = to_json(options[0]) if options else None
+        obs, infos = self.vec.core.reset(seeds, options_json, None)
+        self.reset_infos = list(infos)
         self._reset_seeds()
         self._reset_options()
         return obs
@@ -63,22 +65,18 @@ class HalfFoldSB3VecEnv(VecEnv):
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:
             raise RuntimeError("step_wait() called before step_async()")
-        vec = self.vec
-        raw, (reward, terminated, iou, final_iou, hull_exit, _) = vec.step_raw(self._actions, autoreset=False)
+        # SB3 resets ended envs at once and reports the last observation in the info.
+        obs, reward, terminated, infos, _ = self.vec.step_raw(self._actions, autoreset=False)
         self._actions = None
-        info = vec.infos(raw, iou, hull_exit, terminated=terminated, final_iou=final_iou)
-        infos = [self._env_info(info, i) for i in range(self.num_envs)]
-        obs = vec.observations(raw)
+        infos = list(infos)
         if terminated.any():
-            done = [int(i) for i in np.flatnonzero(terminated)]
-            for i in done:
-                infos[i]["terminal_observation"] = _index(obs, i)
-            raw, reset_iou, _ = vec.reset_raw(terminated)
-            obs = vec.observations(raw)
-            for i in done:
-                self.reset_infos[i] = {"iou": float(reset_iou[i])}
-        for i in range(self.num_envs):
-            infos[i]["TimeLimit.truncated"] = False
+            for i in np.flatnonzero(terminated):
+                infos[i]["terminal_observation"] = _index(obs, int(i))
+            obs, reset_infos = self.vec.core.reset([None] * self.num_envs, None, [bool(t) for t in terminated])
+            for i in np.flatnonzero(terminated):
+                self.reset_infos[int(i)] = reset_infos[int(i)]
+        for info in infos:
+            info["TimeLimit.truncated"] = False
         return obs, reward.astype(np.float32), terminated.copy(), infos
 
     def close(self) -> None:
@@ -100,21 +98,6 @@ class HalfFoldSB3VecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
-
-    # -- helpers ----------------------------------------------------------------------------------
-
-    @staticmethod
-    def _env_info(info: Mapping[str, Any], i: int) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for key, value in info.items():
-            if key.startswith("_"):
-                continue
-            mask = info.get(f"_{key}")
-            if mask is not None and not mask[i]:
-                continue
-            v = value[i]
-            out[key] = v.copy() if isinstance(v, np.ndarray) else v.item() if isinstance(v, np.generic) else v
-        return out
 
 
 def _index(obs: Any, i: int) -> Any:

@@ -1,20 +1,19 @@
 //! Planning agents exposed to Python: the MPPI planner's ask/tell, the paper's batched cost,
 //! and the Rust policies (Triangular, Random, fixed shapes, AdaFold-Oracle) over an `Env`.
 //!
-//! Rust policies read the true state through a private mirror of the caller's `Env`, synced from
-//! its snapshot before each call (a copy of the episode state, tens of kilobytes), so these
-//! bindings need nothing from `Env` beyond its Python methods. Actions cross in metres; the
-//! Python wrappers in `halffold.agents` convert them to the env's [-1, 1] action units.
+//! Rust policies act on the caller's `Env` directly (they borrow its simulator state, no copy)
+//! and return actions in the env's [-1, 1] units. The planner's ask/tell speaks metres, as
+//! models do.
 
 use halffold_agents::{batch_cost, CostConfig, CostInputs, Mppi, MppiConfig, OracleAgent};
 use halffold_baselines::{Bounds, FixedShape, FoldGeometry, Policy, RandomPolicy, Shape, Split};
-use halffold_env::{ConvexHull, EnvConfig, HalfFold, Snapshot};
+use halffold_env::{ConvexHull, Error};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray4, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
-use crate::errors::{enter_py, to_pyerr};
+use crate::env::Env;
+use crate::errors::{enter, BindResult};
 
 /// Adds the agents' classes to `halffold._core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -28,47 +27,17 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-fn agents_err(e: halffold_agents::Error) -> PyErr {
-    match e {
-        halffold_agents::Error::Env(e) => Python::attach(|py| to_pyerr(py, e)),
-        halffold_agents::Error::Protocol(m) => PyRuntimeError::new_err(m.to_string()),
-        other => PyValueError::new_err(other.to_string()),
-    }
-}
-
-fn parse_mppi(json: Option<&str>) -> PyResult<MppiConfig> {
+fn parse_mppi(json: Option<&str>) -> BindResult<MppiConfig> {
     let config: MppiConfig = match json {
         None => MppiConfig::default(),
-        Some(s) => serde_json::from_str(s).map_err(|e| PyValueError::new_err(format!("invalid MPPI config: {e}")))?,
+        Some(s) => serde_json::from_str(s).map_err(|e| Error::config("config", format!("invalid MPPI config: {e}")))?,
     };
-    config.validate().map_err(agents_err)?;
+    config.validate()?;
     Ok(config)
 }
 
-fn parse_shape(json: &str) -> PyResult<Shape> {
-    serde_json::from_str(json).map_err(|e| PyValueError::new_err(format!("invalid shape: {e}")))
-}
-
-/// A private copy of a Python `Env`: built from its `config_json`, synced from its `snapshot()`.
-struct Mirror {
-    sim: HalfFold,
-}
-
-impl Mirror {
-    fn of(py: Python<'_>, env: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let json: String = env.getattr("config_json")?.extract()?;
-        let config = EnvConfig::from_json(&json).map_err(|e| to_pyerr(py, e))?;
-        let sim = enter_py(py, move || HalfFold::new(config))?.map_err(|e| to_pyerr(py, e))?;
-        let mut mirror = Self { sim };
-        mirror.sync(py, env)?;
-        Ok(mirror)
-    }
-
-    fn sync(&mut self, py: Python<'_>, env: &Bound<'_, PyAny>) -> PyResult<()> {
-        let bytes: Vec<u8> = env.call_method0("snapshot")?.extract()?;
-        let snapshot = Snapshot::from_bytes(&bytes).map_err(|e| to_pyerr(py, e))?;
-        self.sim.restore(&snapshot).map_err(|e| to_pyerr(py, e))
-    }
+fn parse_shape(json: &str) -> BindResult<Shape> {
+    Ok(serde_json::from_str(json).map_err(|e| Error::config("shape", format!("invalid shape: {e}")))?)
 }
 
 fn array3(py: Python<'_>, v: [f32; 3]) -> Bound<'_, PyArray1<f32>> {
@@ -79,17 +48,16 @@ fn rows<'py>(py: Python<'py>, v: &[[f32; 3]]) -> Bound<'py, PyArray2<f32>> {
     Array2::from_shape_vec((v.len(), 3), v.as_flattened().to_vec()).expect("n x 3").into_pyarray(py)
 }
 
-fn vec3_of(name: &str, v: &[f32]) -> PyResult<[f32; 3]> {
+fn vec3_of(name: &'static str, v: &[f32]) -> BindResult<[f32; 3]> {
     match v {
         [x, y, z] => Ok([*x, *y, *z]),
-        _ => Err(PyValueError::new_err(format!("{name} must have 3 values, got {}", v.len()))),
+        _ => Err(halffold_agents::Error::shape(name, "3", v.len()).into()),
     }
 }
 
-/// The fold geometry read from a Python `Env` at t = 0 (through its getters).
-fn geometry_of_env(py: Python<'_>, env: &Bound<'_, PyAny>) -> PyResult<FoldGeometry> {
-    let mirror = Mirror::of(py, env)?;
-    Ok(FoldGeometry::of(&mirror.sim))
+/// The fold geometry of `env`'s current episode.
+fn geometry_of_env(env: &Env) -> FoldGeometry {
+    FoldGeometry::of(env.inner.task())
 }
 
 /// MPPI as in AdaFold (Algorithm 1, Eq. 3), ask/tell. Shapes: N candidates, L padded steps
@@ -114,26 +82,25 @@ impl PyMppi {
         centre: (f32, f32),
         action_norm: f32,
         bounds: ([f32; 3], [f32; 3]),
-    ) -> PyResult<Self> {
+    ) -> BindResult<Self> {
         let config = parse_mppi(config_json)?;
         let g = FoldGeometry::new(start, place, [centre.0, centre.1], action_norm, Bounds { lo: bounds.0, hi: bounds.1 });
-        Ok(Self { inner: Mppi::new(config, g, seed).map_err(agents_err)? })
+        Ok(Self { inner: Mppi::new(config, g, seed)? })
     }
 
     /// A planner for the current episode of `env` (a `_core.Env`, just reset).
     #[staticmethod]
     #[pyo3(signature = (env, *, config_json=None, seed=0))]
-    fn from_env(py: Python<'_>, env: &Bound<'_, PyAny>, config_json: Option<&str>, seed: u64) -> PyResult<Self> {
+    fn from_env(env: PyRef<'_, Env>, config_json: Option<&str>, seed: u64) -> BindResult<Self> {
         let config = parse_mppi(config_json)?;
-        let g = geometry_of_env(py, env)?;
-        Ok(Self { inner: Mppi::new(config, g, seed).map_err(agents_err)? })
+        Ok(Self { inner: Mppi::new(config, geometry_of_env(&env), seed)? })
     }
 
     /// Starts a new episode (t = 0, mean re-initialised); with `env`, re-reads the geometry.
     #[pyo3(signature = (seed, env=None))]
-    fn reset(&mut self, py: Python<'_>, seed: u64, env: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    fn reset(&mut self, seed: u64, env: Option<PyRef<'_, Env>>) -> BindResult<()> {
         let g = match env {
-            Some(e) => geometry_of_env(py, e)?,
+            Some(e) => geometry_of_env(&e),
             None => *self.inner.geometry(),
         };
         self.inner.reset(g, seed);
@@ -189,9 +156,9 @@ impl PyMppi {
         &mut self,
         py: Python<'py>,
         gripper: PyReadonlyArray1<'py, f32>,
-    ) -> PyResult<(Bound<'py, PyArray3<f32>>, Bound<'py, PyArray3<f32>>, Bound<'py, PyArray1<i64>>, usize)> {
+    ) -> BindResult<(Bound<'py, PyArray3<f32>>, Bound<'py, PyArray3<f32>>, Bound<'py, PyArray1<i64>>, usize)> {
         let g = vec3_of("gripper", gripper.as_slice()?)?;
-        let c = self.inner.ask(g).map_err(agents_err)?;
+        let c = self.inner.ask(g)?;
         let (n, l) = (c.count, c.max_len);
         let actions = Array3::from_shape_vec((n, l, 3), c.actions.as_flattened().to_vec()).expect("n x l x 3");
         let paths = Array3::from_shape_vec((n, l, 3), c.paths.as_flattened().to_vec()).expect("n x l x 3");
@@ -207,25 +174,26 @@ impl PyMppi {
         upper: PyReadonlyArray4<'py, f32>,
         bottom: PyReadonlyArray2<'py, f32>,
         hull: PyReadonlyArray2<'py, f32>,
-    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let c = self.inner.pending().ok_or_else(|| PyRuntimeError::new_err("cost() needs a pending ask()"))?;
+    ) -> BindResult<Bound<'py, PyArray1<f32>>> {
+        let c = self.inner.pending().ok_or(halffold_agents::Error::Protocol("cost() needs a pending ask()"))?;
         let shape = upper.shape();
         if shape[0] != c.count || shape[1] != c.max_len || shape[3] != 3 {
-            return Err(PyValueError::new_err(format!("upper must have shape ({}, {}, P, 3), got {:?}", c.count, c.max_len, shape)));
+            let expected = format!("({}, {}, P, 3), got {:?}", c.count, c.max_len, shape);
+            return Err(halffold_agents::Error::Shape { what: "upper", expected, got: shape.iter().product() }.into());
         }
         let costs = cost_of(py, &self.inner.config().cost, c.horizon, &c.lengths, c.max_len, &c.paths, &upper, &bottom, &hull)?;
         Ok(costs.into_pyarray(py))
     }
 
     /// Updates the mean from (N,) costs and returns the action to execute, (3,) metres.
-    fn tell<'py>(&mut self, py: Python<'py>, costs: PyReadonlyArray1<'py, f32>) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let a = self.inner.tell(costs.as_slice()?).map_err(agents_err)?;
+    fn tell<'py>(&mut self, py: Python<'py>, costs: PyReadonlyArray1<'py, f32>) -> BindResult<Bound<'py, PyArray1<f32>>> {
+        let a = self.inner.tell(costs.as_slice()?)?;
         Ok(array3(py, a))
     }
 
     /// Eq. (3) without executing (another MPPI iteration at the same t): the updated plan.
-    fn update<'py>(&mut self, py: Python<'py>, costs: PyReadonlyArray1<'py, f32>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let plan = self.inner.update(costs.as_slice()?).map_err(agents_err)?.to_vec();
+    fn update<'py>(&mut self, py: Python<'py>, costs: PyReadonlyArray1<'py, f32>) -> BindResult<Bound<'py, PyArray2<f32>>> {
+        let plan = self.inner.update(costs.as_slice()?)?.to_vec();
         Ok(rows(py, &plan))
     }
 
@@ -235,7 +203,7 @@ impl PyMppi {
     }
 
     /// A straight step of at most v from `gripper` towards the place, (3,) metres.
-    fn straight_step<'py>(&self, py: Python<'py>, gripper: PyReadonlyArray1<'py, f32>) -> PyResult<Bound<'py, PyArray1<f32>>> {
+    fn straight_step<'py>(&self, py: Python<'py>, gripper: PyReadonlyArray1<'py, f32>) -> BindResult<Bound<'py, PyArray1<f32>>> {
         let g = vec3_of("gripper", gripper.as_slice()?)?;
         Ok(array3(py, self.inner.straight_step(g)))
     }
@@ -257,10 +225,13 @@ fn cost_of(
     upper: &PyReadonlyArray4<'_, f32>,
     bottom: &PyReadonlyArray2<'_, f32>,
     hull: &PyReadonlyArray2<'_, f32>,
-) -> PyResult<Vec<f32>> {
+) -> BindResult<Vec<f32>> {
     let points = upper.shape()[2];
-    if bottom.shape()[1] != 3 || hull.shape()[1] != 2 {
-        return Err(PyValueError::new_err("bottom must be (B, 3) and hull (V, 2)"));
+    if bottom.shape()[1] != 3 {
+        return Err(halffold_agents::Error::shape("bottom", "(B, 3)", bottom.shape()[1]).into());
+    }
+    if hull.shape()[1] != 2 {
+        return Err(halffold_agents::Error::shape("hull", "(V, 2)", hull.shape()[1]).into());
     }
     let bottom: Vec<[f32; 3]> = bottom.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
     let hull = ConvexHull { vertices: hull.as_array().rows().into_iter().map(|r| [r[0], r[1]]).collect() };
@@ -275,11 +246,10 @@ fn cost_of(
     };
     let (upper, _) = flat.as_chunks::<3>();
     let cost = *cost;
-    enter_py(py, move || {
+    enter(py, move || {
         let inputs = CostInputs { horizon, lengths, max_len, paths, upper, points, bottom: &bottom, hull: &hull };
         batch_cost(&cost, &inputs)
-    })?
-    .map_err(agents_err)
+    })
 }
 
 /// The paper's batched cost: `upper` (N, L, P, 3) predicted upper halves, `paths` (N, L, 3)
@@ -296,17 +266,18 @@ fn mppi_batch_cost<'py>(
     bottom: PyReadonlyArray2<'py, f32>,
     hull: PyReadonlyArray2<'py, f32>,
     cost_json: Option<&str>,
-) -> PyResult<Bound<'py, PyArray1<f32>>> {
+) -> BindResult<Bound<'py, PyArray1<f32>>> {
     let cost: CostConfig = match cost_json {
         None => CostConfig::default(),
-        Some(s) => serde_json::from_str(s).map_err(|e| PyValueError::new_err(format!("invalid cost config: {e}")))?,
+        Some(s) => serde_json::from_str(s).map_err(|e| Error::config("cost", format!("invalid cost config: {e}")))?,
     };
-    cost.validate().map_err(agents_err)?;
+    cost.validate()?;
     let shape = upper.shape();
     let (n, l) = (shape[0], shape[1]);
     let pshape = paths.shape();
     if pshape != [n, l, 3] || shape[3] != 3 {
-        return Err(PyValueError::new_err(format!("upper must be (N, L, P, 3) and paths (N, L, 3); got {shape:?} and {pshape:?}")));
+        let expected = format!("(N, L, 3) matching upper (N, L, P, 3) = {shape:?}, got {pshape:?}");
+        return Err(halffold_agents::Error::Shape { what: "paths", expected, got: pshape.iter().product() }.into());
     }
     let lengths: Vec<usize> = lengths.as_slice()?.iter().map(|&x| x.max(0) as usize).collect();
     let flat: Vec<f32> = paths.as_array().iter().copied().collect();
@@ -319,7 +290,7 @@ type PyReadonlyArray3Like<'py> = numpy::PyReadonlyArray3<'py, f32>;
 
 /// The MPPI weights of Eq. (3) for (N,) costs at temperature λ (shifted by the minimum).
 #[pyfunction]
-fn mppi_weights<'py>(py: Python<'py>, costs: PyReadonlyArray1<'py, f32>, temperature: f32) -> PyResult<Bound<'py, PyArray1<f32>>> {
+fn mppi_weights<'py>(py: Python<'py>, costs: PyReadonlyArray1<'py, f32>, temperature: f32) -> BindResult<Bound<'py, PyArray1<f32>>> {
     Ok(halffold_agents::mppi_weights(costs.as_slice()?, temperature).into_pyarray(py))
 }
 
@@ -328,9 +299,9 @@ fn mppi_weights<'py>(py: Python<'py>, costs: PyReadonlyArray1<'py, f32>, tempera
 /// reference code does (`int(len / v)` steps).
 #[pyfunction]
 #[pyo3(signature = (env, shape_json, reference_split=false))]
-fn fixed_path<'py>(py: Python<'py>, env: &Bound<'py, PyAny>, shape_json: &str, reference_split: bool) -> PyResult<Bound<'py, PyArray2<f32>>> {
+fn fixed_path<'py>(py: Python<'py>, env: PyRef<'py, Env>, shape_json: &str, reference_split: bool) -> BindResult<Bound<'py, PyArray2<f32>>> {
     let shape = parse_shape(shape_json)?;
-    let g = geometry_of_env(py, env)?;
+    let g = geometry_of_env(&env);
     let split = if reference_split { Split::Reference } else { Split::AtMostV };
     Ok(rows(py, &shape.path(&g, split)))
 }
@@ -341,18 +312,18 @@ fn reference_grid_json() -> String {
     serde_json::to_string(&halffold_baselines::reference_grid()).expect("shapes serialise")
 }
 
-/// A Rust policy acting on a Python `Env`: `Agent.triangular(env)`, `Agent.fixed(env,
+/// A Rust policy acting on a `_core.Env`: `Agent.triangular(env)`, `Agent.fixed(env,
 /// shape_json)`, `Agent.random(env, seed)`, `Agent.oracle(env, config_json, seed)`. `reset(env)`
-/// after each env reset, `act(env)` → (3,) metres; both read the env's true state.
+/// after each env reset, `act(env)` → (3,) in the env's [-1, 1] units; both read the env's
+/// true state in place.
 #[pyclass(module = "halffold._core", name = "Agent")]
 pub struct PyAgent {
     policy: Box<dyn Policy + Send + Sync>,
-    mirror: Mirror,
 }
 
 impl PyAgent {
-    fn make(py: Python<'_>, env: &Bound<'_, PyAny>, policy: Box<dyn Policy + Send + Sync>) -> PyResult<Self> {
-        Ok(Self { policy, mirror: Mirror::of(py, env)? })
+    fn make(_env: PyRef<'_, Env>, policy: Box<dyn Policy + Send + Sync>) -> BindResult<Self> {
+        Ok(Self { policy })
     }
 }
 
@@ -360,49 +331,52 @@ impl PyAgent {
 impl PyAgent {
     /// The paper's Triangular path (apex at the xy midpoint, 0.08 m up).
     #[staticmethod]
-    fn triangular(py: Python<'_>, env: &Bound<'_, PyAny>) -> PyResult<Self> {
-        Self::make(py, env, Box::new(FixedShape::triangular()))
+    fn triangular(env: PyRef<'_, Env>) -> BindResult<Self> {
+        Self::make(env, Box::new(FixedShape::triangular()))
     }
 
     /// A fixed shape (JSON, see `reference_grid_json`).
     #[staticmethod]
     #[pyo3(signature = (env, shape_json, reference_split=false))]
-    fn fixed(py: Python<'_>, env: &Bound<'_, PyAny>, shape_json: &str, reference_split: bool) -> PyResult<Self> {
+    fn fixed(env: PyRef<'_, Env>, shape_json: &str, reference_split: bool) -> BindResult<Self> {
         let split = if reference_split { Split::Reference } else { Split::AtMostV };
-        Self::make(py, env, Box::new(FixedShape::with_split(parse_shape(shape_json)?, split)))
+        Self::make(env, Box::new(FixedShape::with_split(parse_shape(shape_json)?, split)))
     }
 
     /// The Random baseline: `steps` (T = 12) constrained random actions, then straight to the place.
     #[staticmethod]
     #[pyo3(signature = (env, seed=0, steps=12))]
-    fn random(py: Python<'_>, env: &Bound<'_, PyAny>, seed: u64, steps: usize) -> PyResult<Self> {
-        Self::make(py, env, Box::new(RandomPolicy::with_steps(seed, steps)))
+    fn random(env: PyRef<'_, Env>, seed: u64, steps: usize) -> BindResult<Self> {
+        Self::make(env, Box::new(RandomPolicy::with_steps(seed, steps)))
     }
 
     /// AdaFold-Oracle: MPPI with the simulator itself as the model (rollouts in parallel).
     #[staticmethod]
     #[pyo3(signature = (env, config_json=None, seed=0))]
-    fn oracle(py: Python<'_>, env: &Bound<'_, PyAny>, config_json: Option<&str>, seed: u64) -> PyResult<Self> {
-        let agent = OracleAgent::new(parse_mppi(config_json)?, seed).map_err(agents_err)?;
-        Self::make(py, env, Box::new(agent))
+    fn oracle(env: PyRef<'_, Env>, config_json: Option<&str>, seed: u64) -> BindResult<Self> {
+        let agent = OracleAgent::new(parse_mppi(config_json)?, seed)?;
+        Self::make(env, Box::new(agent))
     }
 
     /// Starts an episode: call after `env.reset(...)`.
-    fn reset(&mut self, py: Python<'_>, env: &Bound<'_, PyAny>) -> PyResult<()> {
-        self.mirror.sync(py, env)?;
-        let (policy, sim) = (&mut self.policy, &self.mirror.sim);
-        enter_py(py, move || policy.reset(sim))
+    fn reset(&mut self, py: Python<'_>, env: PyRef<'_, Env>) -> BindResult<()> {
+        let (policy, task) = (&mut self.policy, env.inner.task());
+        enter(py, move || {
+            policy.reset(task);
+            Ok::<_, Error>(())
+        })
     }
 
-    /// The next action for `env`'s current state, (3,) metres.
-    fn act<'py>(&mut self, py: Python<'py>, env: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        self.mirror.sync(py, env)?;
-        if self.mirror.sim.is_done() {
-            return Err(to_pyerr(py, halffold_env::Error::EpisodeOver));
+    /// The next action for `env`'s current state, (3,) in [-1, 1] units.
+    fn act<'py>(&mut self, py: Python<'py>, env: PyRef<'py, Env>) -> BindResult<Bound<'py, PyArray1<f32>>> {
+        let task = env.inner.task();
+        if task.is_done() {
+            return Err(Error::EpisodeOver.into());
         }
-        let (policy, sim) = (&mut self.policy, &self.mirror.sim);
-        let a = enter_py(py, move || policy.act(sim))?;
-        Ok(array3(py, a))
+        let v = task.config().task.action_norm;
+        let policy = &mut self.policy;
+        let a = enter(py, move || Ok::<_, Error>(policy.act(task)))?;
+        Ok(array3(py, a.map(|x| x / v)))
     }
 
     /// The policy's name.

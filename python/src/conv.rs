@@ -1,299 +1,247 @@
-//! Every conversion between simulator data and numpy arrays. Arrays handed to Python are fresh
-//! (they own their buffer, built from a `Vec` without a copy): the caller may keep them.
+//! Every conversion from simulator results to Python objects. Arrays handed to Python are
+//! fresh (they own their buffer, built from a `Vec` without a copy): the caller may keep them.
 
-use halffold_env::{HalfFold, ResetOptions};
-use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
+use halffold_env::{CameraObs, Observation, ParticleObs, RgbImage, StepInfo, StepResult};
+use numpy::ndarray::{Array1, Array2, Array3, Array4, Array5};
+use numpy::IntoPyArray;
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyList, PyType};
+use serde_json::Value;
 
-use crate::errors::to_pyerr;
-
-/// One environment's observation, gathered with the GIL released.
-pub struct ObsData {
-    pub points: Vec<f32>,
-    pub labels: Vec<i8>,
-    pub gripper: [f32; 3],
-    pub place: [f32; 3],
-    pub step: i64,
-}
-
-impl ObsData {
-    pub fn of(env: &HalfFold) -> Self {
-        Self {
-            points: env.positions().as_flattened().to_vec(),
-            labels: labels_i8(env),
-            gripper: env.gripper(),
-            place: env.place(),
-            step: env.step_index() as i64,
-        }
-    }
-}
-
-/// Python's view of one observation: `(points (P, 3) f32, labels (P,) i8, gripper (3,) f32,
-/// place (3,) f32, step int)`.
-pub type PyObs<'py> =
-    (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<i8>>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>, i64);
-
-pub fn obs_to_py(py: Python<'_>, obs: ObsData) -> PyObs<'_> {
-    let n = obs.labels.len();
-    let points = Array2::from_shape_vec((n, 3), obs.points).expect("positions are n x 3").into_pyarray(py);
-    (points, obs.labels.into_pyarray(py), vec3(py, obs.gripper), vec3(py, obs.place), obs.step)
-}
-
-pub fn vec3(py: Python<'_>, v: [f32; 3]) -> Bound<'_, PyArray1<f32>> {
-    v.to_vec().into_pyarray(py)
-}
-
-pub fn labels_i8(env: &HalfFold) -> Vec<i8> {
-    env.labels().iter().map(|&l| l as i8).collect()
-}
-
-/// A batch of observations, `[N, ...]`.
-pub struct BatchObsData {
-    pub n: usize,
-    pub p: usize,
-    pub points: Vec<f32>,
-    pub labels: Vec<i8>,
-    pub gripper: Vec<f32>,
-    pub place: Vec<f32>,
-    pub step: Vec<i64>,
-}
-
-impl BatchObsData {
-    pub fn of(envs: &[HalfFold]) -> Self {
-        let n = envs.len();
-        let p = envs.first().map_or(0, |e| e.positions().len());
-        let mut out = Self {
-            n,
-            p,
-            points: Vec::with_capacity(n * p * 3),
-            labels: Vec::with_capacity(n * p),
-            gripper: Vec::with_capacity(n * 3),
-            place: Vec::with_capacity(n * 3),
-            step: Vec::with_capacity(n),
-        };
-        for env in envs {
-            out.points.extend_from_slice(env.positions().as_flattened());
-            out.labels.extend(env.labels().iter().map(|&l| l as i8));
-            out.gripper.extend_from_slice(&env.gripper());
-            out.place.extend_from_slice(&env.place());
-            out.step.push(env.step_index() as i64);
-        }
-        out
-    }
-}
-
-/// Python's view of a batch of observations: `(points (N, P, 3), labels (N, P), gripper (N, 3),
-/// place (N, 3), step (N,) i64)`.
-pub type PyBatchObs<'py> = (
-    Bound<'py, PyArray3<f32>>,
-    Bound<'py, PyArray2<i8>>,
-    Bound<'py, PyArray2<f32>>,
-    Bound<'py, PyArray2<f32>>,
-    Bound<'py, PyArray1<i64>>,
-);
-
-pub fn batch_obs_to_py(py: Python<'_>, b: BatchObsData) -> PyBatchObs<'_> {
-    let (n, p) = (b.n, b.p);
-    (
-        Array3::from_shape_vec((n, p, 3), b.points).expect("n x p x 3").into_pyarray(py),
-        Array2::from_shape_vec((n, p), b.labels).expect("n x p").into_pyarray(py),
-        Array2::from_shape_vec((n, 3), b.gripper).expect("n x 3").into_pyarray(py),
-        Array2::from_shape_vec((n, 3), b.place).expect("n x 3").into_pyarray(py),
-        Array1::from_vec(b.step).into_pyarray(py),
-    )
-}
-
-/// Parses reset options (`{"cloth": {...}, "pose": {...}}` as JSON); `None` is no options.
-pub fn reset_options(py: Python<'_>, json: Option<&str>) -> PyResult<ResetOptions> {
-    match json {
-        None => Ok(ResetOptions::default()),
-        Some(json) => serde_json::from_str(json).map_err(|e| {
-            to_pyerr(py, halffold_env::Error::Parse { what: "reset options", message: e.to_string() })
-        }),
-    }
-}
-
-/// An action scaled from [-1, 1] units to metres (`a * v`); the simulator caps its norm at `v`.
-pub fn scale_action(action: &[f32], action_norm: f32) -> [f32; 3] {
-    [action[0] * action_norm, action[1] * action_norm, action[2] * action_norm]
-}
-
-// -- camera observations ---------------------------------------------------------------------
-
-use halffold_env::{CameraObservation, ObsMode, PerceptionConfig, Perceiver};
-use numpy::ndarray::{Array4, Array5};
-use pyo3::types::PyDict;
-
-/// The camera settings of an env: the observation mode and the validated perception config.
-#[derive(Clone, Debug)]
-pub struct CameraSpec {
-    pub mode: ObsMode,
-    pub config: PerceptionConfig,
-}
-
-impl CameraSpec {
-    /// Parses `obs_mode` (None: particles, no camera) and `perception_json` (None: defaults).
-    /// Errors name the argument or the field (`obs_mode`, `perception.voxel_size`, ...).
-    pub fn parse(obs_mode: Option<&str>, perception_json: Option<&str>) -> halffold_env::Result<Option<Self>> {
-        let Some(name) = obs_mode else {
-            if perception_json.is_some() {
-                return Err(halffold_env::Error::config("perception", "is only used with a camera obs_mode"));
+/// A JSON value as the Python object `json.loads` would make.
+pub fn json_to_py<'py>(py: Python<'py>, value: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match value {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        Value::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => i.into_pyobject(py)?.into_any(),
+            (None, Some(f)) => f.into_pyobject(py)?.into_any(),
+            _ => n.to_string().into_pyobject(py)?.into_any(),
+        },
+        Value::String(s) => s.into_pyobject(py)?.into_any(),
+        Value::Array(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(json_to_py(py, item)?)?;
             }
-            return Ok(None);
-        };
-        let mode = ObsMode::parse(name)?;
-        let config = match perception_json {
-            None => PerceptionConfig::default(),
-            Some(json) => PerceptionConfig::from_json(json)?,
-        };
-        if mode == ObsMode::Rgbd {
-            let first = config.cameras[0].intrinsics;
-            if config.cameras.iter().any(|c| (c.intrinsics.width, c.intrinsics.height) != (first.width, first.height)) {
-                return Err(halffold_env::Error::config(
-                    "perception.cameras",
-                    "obs_mode 'rgbd' stacks the images: every camera needs the same width and height",
-                ));
+            list.into_any()
+        }
+        Value::Object(map) => {
+            let d = PyDict::new(py);
+            for (k, v) in map {
+                d.set_item(k, json_to_py(py, v)?)?;
             }
+            d.into_any()
         }
-        Ok(Some(Self { mode, config }))
-    }
-
-    /// The validated perception config as JSON (every field filled in).
-    pub fn config_json(&self) -> String {
-        serde_json::to_string(&self.config).expect("perception configs serialise")
-    }
-
-    /// The perceiver of the env's current episode (just reset).
-    pub fn perceiver(&self, env: &HalfFold) -> halffold_env::Result<Perceiver> {
-        Perceiver::new(env, self.config.clone(), perceiver_seed(env))
-    }
+    })
 }
 
-/// The seed of an episode's depth and label noise, derived from the env's seed stream as the
-/// reset left it: a function of the reset's seed (or of the stream it continued), so the same
-/// seed gives the same camera observations, and independent of the simulator's own draws.
-pub fn perceiver_seed(env: &HalfFold) -> u64 {
-    let stream = serde_json::to_vec(&env.snapshot().seed_stream).expect("rng states serialise");
-    // FNV-1a, then a splitmix64 finaliser, salted so that the value is not any of the env's.
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ 0x7065_7263_6569_7665; // "perceive"
-    for b in stream {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    h ^ (h >> 31)
+/// Any serialisable value (a config) as a Python dict.
+pub fn to_py<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+    json_to_py(py, &serde_json::to_value(value).expect("configs serialise"))
 }
 
-/// One camera observation gathered with the GIL released, plus the perceiver's IoU estimate.
-pub struct CameraObsData {
-    pub mode: ObsMode,
-    pub obs: CameraObservation,
-    pub gripper: [f32; 3],
-    pub place: [f32; 3],
-    pub step: i64,
-    pub estimated_iou: f32,
+/// `numpy.int64(v)`: the observation's `step`, as Gymnasium's `Discrete` samples it.
+fn int64(py: Python<'_>, v: usize) -> PyResult<Bound<'_, PyAny>> {
+    static INT64: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+    INT64.import(py, "numpy", "int64")?.call1((v as i64,))
 }
 
-impl CameraObsData {
-    /// Observes `env` through `perceiver` (draws the perceiver's noise).
-    pub fn take(env: &HalfFold, perceiver: &mut Perceiver, mode: ObsMode) -> halffold_env::Result<Self> {
-        let obs = perceiver.observe(env, mode)?;
-        Ok(Self {
-            mode,
-            obs,
-            gripper: env.gripper(),
-            place: env.place(),
-            step: env.step_index() as i64,
-            estimated_iou: perceiver.estimated_iou(),
-        })
-    }
+fn vec3(py: Python<'_>, v: [f32; 3]) -> Bound<'_, PyAny> {
+    v.to_vec().into_pyarray(py).into_any()
 }
 
-/// A camera observation as the env's observation dict: `points (M, 3) f32, labels (M,) i8,
-/// valid (M,) i8, gripper, place, step` in the cloud modes; `depth (C, H, W) f32, rgb
-/// (C, H, W, 3) u8, gripper, place, step` in rgbd.
-pub fn camera_obs_to_py(py: Python<'_>, data: CameraObsData) -> PyResult<Bound<'_, PyDict>> {
-    let d = PyDict::new(py);
-    let CameraObsData { mode, obs, gripper, place, step, .. } = data;
-    if mode == ObsMode::Rgbd {
-        let images = obs.images.unwrap_or_default();
-        let c = images.len();
-        let (h, w) = images.first().map_or((0, 0), |im| (im.height as usize, im.width as usize));
-        let mut depth = Vec::with_capacity(c * h * w);
-        let mut rgb = Vec::with_capacity(c * h * w * 3);
-        for im in images {
-            depth.extend_from_slice(&im.depth);
-            rgb.extend_from_slice(&im.rgb);
+fn labels_i8(labels: &[u8]) -> Vec<i8> {
+    labels.iter().map(|&l| l as i8).collect()
+}
+
+/// One observation: the particles' dict (or their flat vector), or the camera dict.
+pub fn obs_to_py(py: Python<'_>, obs: Observation, flat: bool) -> PyResult<Bound<'_, PyAny>> {
+    match obs {
+        Observation::Particles(p) if flat => Ok(p.flat().into_pyarray(py).into_any()),
+        Observation::Particles(p) => {
+            let d = PyDict::new(py);
+            let n = p.labels.len();
+            let labels = labels_i8(&p.labels);
+            let points = Array2::from_shape_vec((n, 3), p.points.into_flattened()).expect("n x 3");
+            d.set_item("points", points.into_pyarray(py))?;
+            d.set_item("labels", labels.into_pyarray(py))?;
+            d.set_item("gripper", vec3(py, p.gripper))?;
+            d.set_item("place", vec3(py, p.place))?;
+            d.set_item("step", int64(py, p.step)?)?;
+            Ok(d.into_any())
         }
-        d.set_item("depth", Array3::from_shape_vec((c, h, w), depth).expect("c x h x w").into_pyarray(py))?;
-        d.set_item("rgb", Array4::from_shape_vec((c, h, w, 3), rgb).expect("c x h x w x 3").into_pyarray(py))?;
-    } else {
-        let cloud = obs.cloud;
-        let m = cloud.labels.len();
-        let points = Array2::from_shape_vec((m, 3), cloud.points.as_flattened().to_vec()).expect("m x 3");
-        d.set_item("points", points.into_pyarray(py))?;
-        d.set_item("labels", cloud.labels.into_pyarray(py))?;
-        let valid: Vec<i8> = cloud.valid.iter().map(|&v| i8::from(v)).collect();
-        d.set_item("valid", valid.into_pyarray(py))?;
+        Observation::Camera(c) => camera_obs_to_py(py, c),
     }
-    d.set_item("gripper", vec3(py, gripper))?;
-    d.set_item("place", vec3(py, place))?;
-    d.set_item("step", step)?;
-    Ok(d)
 }
 
-/// A batch of camera observations (every env of one mode and config).
-pub fn batch_camera_obs_to_py<'py>(py: Python<'py>, batch: &[CameraObsData]) -> PyResult<Bound<'py, PyDict>> {
-    let n = batch.len();
-    let mode = batch.first().map_or(ObsMode::Camera, |b| b.mode);
+/// A camera observation: `points (M, 3) f32, labels (M,) i8, valid (M,) i8` in the cloud
+/// modes, `depth (C, H, W) f32, rgb (C, H, W, 3) u8` in rgbd; then `gripper, place, step`.
+fn camera_obs_to_py(py: Python<'_>, obs: CameraObs) -> PyResult<Bound<'_, PyAny>> {
     let d = PyDict::new(py);
-    let mut gripper = Vec::with_capacity(n * 3);
-    let mut place = Vec::with_capacity(n * 3);
-    let mut step = Vec::with_capacity(n);
-    if mode == ObsMode::Rgbd {
-        let first = batch.first().and_then(|b| b.obs.images.as_ref().and_then(|ims| ims.first()));
-        let (h, w) = first.map_or((0, 0), |im| (im.height as usize, im.width as usize));
-        let c = batch.first().and_then(|b| b.obs.images.as_ref()).map_or(0, |ims| ims.len());
-        let mut depth = Vec::with_capacity(n * c * h * w);
-        let mut rgb = Vec::with_capacity(n * c * h * w * 3);
-        for b in batch {
-            for im in b.obs.images.iter().flatten() {
+    let CameraObs { camera, gripper, place, step } = obs;
+    match camera.images {
+        Some(images) => {
+            let c = images.len();
+            let (h, w) = images.first().map_or((0, 0), |im| (im.height as usize, im.width as usize));
+            let mut depth = Vec::with_capacity(c * h * w);
+            let mut rgb = Vec::with_capacity(c * h * w * 3);
+            for im in images {
                 depth.extend_from_slice(&im.depth);
                 rgb.extend_from_slice(&im.rgb);
             }
-            gripper.extend_from_slice(&b.gripper);
-            place.extend_from_slice(&b.place);
-            step.push(b.step);
+            d.set_item("depth", Array3::from_shape_vec((c, h, w), depth).expect("c x h x w").into_pyarray(py))?;
+            d.set_item("rgb", Array4::from_shape_vec((c, h, w, 3), rgb).expect("c x h x w x 3").into_pyarray(py))?;
+        }
+        None => {
+            let cloud = camera.cloud;
+            let m = cloud.labels.len();
+            let points = Array2::from_shape_vec((m, 3), cloud.points.into_flattened()).expect("m x 3");
+            let valid: Vec<i8> = cloud.valid.iter().map(|&v| i8::from(v)).collect();
+            d.set_item("points", points.into_pyarray(py))?;
+            d.set_item("labels", cloud.labels.into_pyarray(py))?;
+            d.set_item("valid", valid.into_pyarray(py))?;
+        }
+    }
+    d.set_item("gripper", vec3(py, gripper))?;
+    d.set_item("place", vec3(py, place))?;
+    d.set_item("step", int64(py, step)?)?;
+    Ok(d.into_any())
+}
+
+/// The `info` dict of one env: `iou, is_success, gripper, place, hull_exit, performance,
+/// normalized_performance, step, max_stretch`, then `final_iou` on the last step, `cloth` at
+/// reset and `estimated_iou, points_dropped` in the camera modes.
+pub fn info_to_py(py: Python<'_>, info: &StepInfo) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    let iou = f64::from(info.iou);
+    d.set_item("iou", iou)?;
+    d.set_item("is_success", info.is_success())?;
+    d.set_item("gripper", vec3(py, info.gripper))?;
+    d.set_item("place", vec3(py, info.place))?;
+    d.set_item("hull_exit", info.hull_exit)?;
+    d.set_item("performance", iou)?;
+    d.set_item("normalized_performance", info.normalized_performance())?;
+    d.set_item("step", info.step)?;
+    d.set_item("max_stretch", f64::from(info.max_stretch))?;
+    if let Some(f) = info.final_iou {
+        d.set_item("final_iou", f64::from(f))?;
+    }
+    if let Some(cloth) = &info.cloth {
+        d.set_item("cloth", to_py(py, cloth)?)?;
+    }
+    if let Some(e) = info.estimated_iou {
+        d.set_item("estimated_iou", f64::from(e))?;
+    }
+    if let Some(n) = info.points_dropped {
+        d.set_item("points_dropped", n)?;
+    }
+    Ok(d)
+}
+
+/// Gymnasium's `(obs, reward, terminated, truncated, info)` of one step.
+pub fn step_to_py(py: Python<'_>, r: StepResult, flat: bool) -> PyResult<Bound<'_, PyAny>> {
+    let info = info_to_py(py, &r.info)?;
+    let obs = obs_to_py(py, r.obs, flat)?;
+    (obs, f64::from(r.reward), r.terminated, false, info).into_pyobject(py).map(|t| t.into_any())
+}
+
+/// Every env's `info` dict, in order.
+pub fn infos_to_py<'py>(py: Python<'py>, results: &[StepResult]) -> PyResult<Bound<'py, PyList>> {
+    let list = PyList::empty(py);
+    for r in results {
+        list.append(info_to_py(py, &r.info)?)?;
+    }
+    Ok(list)
+}
+
+/// A batch of observations, every array with a leading N.
+pub fn batch_obs_to_py(py: Python<'_>, results: Vec<StepResult>, flat: bool) -> PyResult<Bound<'_, PyAny>> {
+    let n = results.len();
+    let mut particles: Vec<ParticleObs> = Vec::with_capacity(n);
+    let mut cameras: Vec<CameraObs> = Vec::with_capacity(n);
+    for r in results {
+        match r.obs {
+            Observation::Particles(p) => particles.push(p),
+            Observation::Camera(c) => cameras.push(c),
+        }
+    }
+    if !cameras.is_empty() {
+        return batch_camera_obs_to_py(py, cameras);
+    }
+    if flat {
+        let len = particles.first().map_or(0, |p| 4 * p.labels.len() + 7);
+        let data: Vec<f32> = particles.iter().flat_map(|p| p.flat()).collect();
+        return Ok(Array2::from_shape_vec((n, len), data).expect("n x len").into_pyarray(py).into_any());
+    }
+    let p = particles.first().map_or(0, |o| o.labels.len());
+    let (mut points, mut labels) = (Vec::with_capacity(n * p * 3), Vec::with_capacity(n * p));
+    let (mut gripper, mut place, mut step) = (Vec::with_capacity(n * 3), Vec::with_capacity(n * 3), Vec::with_capacity(n));
+    for o in &particles {
+        points.extend_from_slice(o.points.as_flattened());
+        labels.extend(o.labels.iter().map(|&l| l as i8));
+        gripper.extend_from_slice(&o.gripper);
+        place.extend_from_slice(&o.place);
+        step.push(o.step as i64);
+    }
+    let d = PyDict::new(py);
+    d.set_item("points", Array3::from_shape_vec((n, p, 3), points).expect("n x p x 3").into_pyarray(py))?;
+    d.set_item("labels", Array2::from_shape_vec((n, p), labels).expect("n x p").into_pyarray(py))?;
+    set_common(py, &d, gripper, place, step)?;
+    Ok(d.into_any())
+}
+
+fn set_common(py: Python<'_>, d: &Bound<'_, PyDict>, gripper: Vec<f32>, place: Vec<f32>, step: Vec<i64>) -> PyResult<()> {
+    let n = step.len();
+    d.set_item("gripper", Array2::from_shape_vec((n, 3), gripper).expect("n x 3").into_pyarray(py))?;
+    d.set_item("place", Array2::from_shape_vec((n, 3), place).expect("n x 3").into_pyarray(py))?;
+    d.set_item("step", Array1::from_vec(step).into_pyarray(py))?;
+    Ok(())
+}
+
+/// A batch of camera observations (every env of one mode and config).
+fn batch_camera_obs_to_py(py: Python<'_>, batch: Vec<CameraObs>) -> PyResult<Bound<'_, PyAny>> {
+    let n = batch.len();
+    let d = PyDict::new(py);
+    let (mut gripper, mut place, mut step) = (Vec::with_capacity(n * 3), Vec::with_capacity(n * 3), Vec::with_capacity(n));
+    for b in &batch {
+        gripper.extend_from_slice(&b.gripper);
+        place.extend_from_slice(&b.place);
+        step.push(b.step as i64);
+    }
+    if batch.first().is_some_and(|b| b.camera.images.is_some()) {
+        let first = batch[0].camera.images.as_ref().and_then(|ims| ims.first());
+        let (h, w) = first.map_or((0, 0), |im| (im.height as usize, im.width as usize));
+        let c = batch[0].camera.images.as_ref().map_or(0, Vec::len);
+        let mut depth = Vec::with_capacity(n * c * h * w);
+        let mut rgb = Vec::with_capacity(n * c * h * w * 3);
+        for b in &batch {
+            for im in b.camera.images.iter().flatten() {
+                depth.extend_from_slice(&im.depth);
+                rgb.extend_from_slice(&im.rgb);
+            }
         }
         d.set_item("depth", Array4::from_shape_vec((n, c, h, w), depth).expect("n x c x h x w").into_pyarray(py))?;
         d.set_item("rgb", Array5::from_shape_vec((n, c, h, w, 3), rgb).expect("n x c x h x w x 3").into_pyarray(py))?;
     } else {
-        let m = batch.first().map_or(0, |b| b.obs.cloud.labels.len());
-        let mut points = Vec::with_capacity(n * m * 3);
-        let mut labels = Vec::with_capacity(n * m);
-        let mut valid = Vec::with_capacity(n * m);
-        for b in batch {
-            points.extend_from_slice(b.obs.cloud.points.as_flattened());
-            labels.extend_from_slice(&b.obs.cloud.labels);
-            valid.extend(b.obs.cloud.valid.iter().map(|&v| i8::from(v)));
-            gripper.extend_from_slice(&b.gripper);
-            place.extend_from_slice(&b.place);
-            step.push(b.step);
+        let m = batch.first().map_or(0, |b| b.camera.cloud.labels.len());
+        let (mut points, mut labels, mut valid) = (Vec::with_capacity(n * m * 3), Vec::with_capacity(n * m), Vec::with_capacity(n * m));
+        for b in &batch {
+            points.extend_from_slice(b.camera.cloud.points.as_flattened());
+            labels.extend_from_slice(&b.camera.cloud.labels);
+            valid.extend(b.camera.cloud.valid.iter().map(|&v| i8::from(v)));
         }
         d.set_item("points", Array3::from_shape_vec((n, m, 3), points).expect("n x m x 3").into_pyarray(py))?;
         d.set_item("labels", Array2::from_shape_vec((n, m), labels).expect("n x m").into_pyarray(py))?;
         d.set_item("valid", Array2::from_shape_vec((n, m), valid).expect("n x m").into_pyarray(py))?;
     }
-    d.set_item("gripper", Array2::from_shape_vec((n, 3), gripper).expect("n x 3").into_pyarray(py))?;
-    d.set_item("place", Array2::from_shape_vec((n, 3), place).expect("n x 3").into_pyarray(py))?;
-    d.set_item("step", Array1::from_vec(step).into_pyarray(py))?;
-    Ok(d)
+    set_common(py, &d, gripper, place, step)?;
+    Ok(d.into_any())
 }
 
-/// An RGB image `(H, W, 3)` u8 of [`Perceiver::render_rgb`].
-pub fn rgb_image_to_py(py: Python<'_>, image: halffold_env::RgbImage) -> Bound<'_, PyArray3<u8>> {
+/// An RGB image `(H, W, 3)` u8.
+pub fn rgb_image_to_py(py: Python<'_>, image: RgbImage) -> Bound<'_, PyAny> {
     let (h, w) = (image.height as usize, image.width as usize);
-    Array3::from_shape_vec((h, w, 3), image.data).expect("h x w x 3").into_pyarray(py)
+    Array3::from_shape_vec((h, w, 3), image.data).expect("h x w x 3").into_pyarray(py).into_any()
 }

@@ -1,8 +1,9 @@
 //! `halffold._core`: the Python bindings of the HalfFold simulator (`halffold-env`).
 //!
 //! Private to the `halffold` package, which wraps it in Gymnasium's API. Everything exported is
-//! listed in the `#[pymodule]` below; conversions live in `conv.rs`, the error mapping in
-//! `errors.rs`.
+//! listed in the `#[pymodule]` below; conversions live in `conv.rs`, the error mapping (and the
+//! exception classes) in `errors.rs`. The work itself is `halffold_env::ObservedEnv` and
+//! `halffold_env::Batch`: these files only convert.
 
 mod agents;
 mod conv;
@@ -41,22 +42,29 @@ mod _core {
     #[pymodule_export]
     const PRESETS: [&str; 2] = halffold_env::PRESETS;
 
-    /// The full config of a preset (`"default"` or `"reference"`), as JSON.
+    /// The observation modes.
+    #[pymodule_export]
+    const OBS_MODES: [&str; 5] = halffold_env::OBS_MODES;
+
+    /// `info["is_success"]`: the final IoU is at least this.
+    #[pymodule_export]
+    const SUCCESS_IOU: f32 = halffold_env::SUCCESS_IOU;
+
+    /// The cloth fields a reset cannot change (they fix the observation space).
+    #[pymodule_export]
+    const GEOMETRY_FIELDS: [&str; 6] = halffold_env::GEOMETRY_FIELDS;
+
+    /// The full config of a preset (`"default"` or `"reference"`), as a dict.
     #[pyfunction]
-    fn preset_json(py: Python<'_>, name: &str) -> PyResult<String> {
-        halffold_env::EnvConfig::preset(name).map(|c| c.to_json()).map_err(|e| crate::errors::to_pyerr(py, e))
+    fn preset(py: Python<'_>, name: &str) -> crate::errors::BindResult<Bound<'_, PyAny>> {
+        let config = halffold_env::EnvConfig::preset(name)?;
+        Ok(crate::conv::to_py(py, &config)?)
     }
 
-    /// Parses and validates a JSON config; returns it with every field filled in.
+    /// The default perception config of the camera observation modes, as a dict.
     #[pyfunction]
-    fn validate_config(py: Python<'_>, config_json: &str) -> PyResult<String> {
-        halffold_env::EnvConfig::from_json(config_json).map(|c| c.to_json()).map_err(|e| crate::errors::to_pyerr(py, e))
-    }
-
-    /// The default perception config of the camera observation modes, as JSON (every field).
-    #[pyfunction]
-    fn perception_default_json() -> String {
-        serde_json::to_string(&halffold_env::PerceptionConfig::default()).expect("perception configs serialise")
+    fn perception_default(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
+        crate::conv::to_py(py, &halffold_env::PerceptionConfig::default())
     }
 
     /// The simulator's version string (`HalfFold-v0/halffold-env x.y.z`).
@@ -68,13 +76,14 @@ mod _core {
     /// Panics inside the simulator's call wrapper, for the test suite: the panic must come out
     /// as `halffold.InternalError`, not as pyo3's `PanicException`.
     #[pyfunction]
-    fn _panic_for_tests(py: Python<'_>, message: String) -> PyResult<()> {
+    fn _panic_for_tests(py: Python<'_>, message: String) -> crate::errors::BindResult<()> {
         crate::errors::enter(py, move || -> halffold_env::Result<()> { panic!("{message}") })
     }
 
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", crate::pep440(env!("CARGO_PKG_VERSION")))?;
+        crate::errors::register(m)?;
         crate::agents::register(m)
     }
 }

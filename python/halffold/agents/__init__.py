@@ -149,7 +149,6 @@ class RustAgent:
     def __init__(self, env: Any, core_agent: Any) -> None:
         self._env = core_env(env)
         self._agent = core_agent
-        self._v = float(self._env.action_norm)
 
     @property
     def name(self) -> str:
@@ -160,7 +159,7 @@ class RustAgent:
         self._agent.reset(self._env)
 
     def act(self, obs: Any = None, info: dict[str, Any] | None = None) -> np.ndarray:
-        return (np.asarray(self._agent.act(self._env), np.float32) / self._v).astype(np.float32)
+        return np.asarray(self._agent.act(self._env), np.float32)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name})"
