@@ -1,0 +1,277 @@
+"""AdaFold's learned model: the forward model f_θ and the adaptation module g_ψ (SPEC §4).
+
+- :class:`ForwardModel` (f_θ): PointNet++ segmentation branch. Per point it sees the position
+  relative to the gripper and the absolute position; per sample (shared by all points) the
+  gripper, the action and the latent z. SA (ratio 0.5, r 0.025 m), SA (0.25, r 0.05 m), global
+  SA, FP with k = 1 / 3 / 3, a head to 3, residual output: ``p_next = p + v * head(...)``.
+- :class:`AdaptationModule` (g_ψ): the classification branch (SA, SA, global SA) on each of the
+  last K + 1 frames (the current frame's action zeroed), a tanh RNN over the frames, then an
+  MLP to z.
+- :class:`AdaFoldModel`: both, with :meth:`AdaFoldModel.encode`, :meth:`AdaFoldModel.step`,
+  :meth:`AdaFoldModel.unroll` (M autoregressive steps) and :meth:`AdaFoldModel.predict_candidates`
+  (all N candidates of a plan, one batch per horizon step, farthest-point indices computed once).
+
+Sizes (:data:`SIZES`): ``paper`` has the reference code's widths (SA 64-64-128 / 128-128-256 /
+256-512-1024, FP 256-256 / 256-128 / 128-128-128, head 128-128-3, 64 neighbours, RNN 256, z 32);
+``small`` a quarter of the widths and 8 neighbours, sized for planning on a CPU.
+
+Checkpoints are a safetensors file of the weights and a JSON file of the config (and the
+training record); loading never unpickles.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from halffold.learn.pointnet import (
+    FeaturePropagation, GlobalAbstraction, SetAbstraction, ball_query, farthest_point_sample, gather, knn, mlp,
+)
+
+__all__ = ["SIZES", "model_config", "ForwardModel", "AdaptationModule", "AdaFoldModel", "save", "load"]
+
+_PAPER: dict[str, Any] = {
+    "sa1": [64, 64, 128], "sa2": [128, 128, 256], "global": [256, 512, 1024],
+    "fp3": [256, 256], "fp2": [256, 128], "fp1": [128, 128, 128], "head": [128, 128],
+    "k": 64, "rnn": 256, "z_mlp": 128,
+}
+_SMALL: dict[str, Any] = {
+    "sa1": [16, 16, 32], "sa2": [32, 32, 64], "global": [64, 128, 256],
+    "fp3": [64, 64], "fp2": [64, 32], "fp1": [32, 32, 32], "head": [32, 32],
+    "k": 8, "rnn": 64, "z_mlp": 64,
+}
+#: The model sizes.
+SIZES: dict[str, dict[str, Any]] = {"paper": _PAPER, "small": _SMALL}
+
+_COMMON: dict[str, Any] = {
+    "ratios": [0.5, 0.25], "radii": [0.025, 0.05], "fp_k": [1, 3, 3], "z_dim": 32, "history": 3,
+    "action_norm": 0.03, "labels": True, "adaptation": True,
+}
+
+
+def model_config(size: str = "small", **overrides: Any) -> dict[str, Any]:
+    """The full config of a size (``small`` or ``paper``) with ``overrides`` (e.g.
+    ``labels=False`` for AdaFold-NL, ``adaptation=False`` for a model without g_ψ)."""
+    if size not in SIZES:
+        raise ValueError(f"unknown model size {size!r}; expected one of {sorted(SIZES)}")
+    cfg = {"size": size, **copy.deepcopy(_COMMON), **copy.deepcopy(SIZES[size])}
+    unknown = set(overrides) - set(cfg)
+    if unknown:
+        raise TypeError(f"unknown model settings: {sorted(unknown)}")
+    cfg.update(overrides)
+    return cfg
+
+
+class Graph(NamedTuple):
+    """Indices of one cloud's PointNet++ graph (batch B, or 1 shared by a batch)."""
+
+    c1: Tensor  #: farthest points of the first set abstraction (B, M1)
+    c2: Tensor  #: farthest points of the second, into the first's (B, M2)
+    nb1: Tensor  #: ball of each first-level centre (B, M1, k)
+    nb2: Tensor  #: ball of each second-level centre (B, M2, k)
+    up2: Tensor  #: nearest second-level centres of each first-level one (B, M1, 3)
+    up1: Tensor  #: nearest first-level centres of each point (B, P, 3)
+
+    def expand(self, b: int) -> Graph:
+        return Graph(*(t.expand(b, *t.shape[1:]) for t in self))
+
+
+_POS_SCALE = 10.0  # metres -> decimetres: the cloth's coordinates become O(1)
+
+
+class ForwardModel(nn.Module):
+    """f_θ: the cloud after one action (see the module docstring)."""
+
+    def __init__(self, cfg: Mapping[str, Any]) -> None:
+        super().__init__()
+        self.v = float(cfg["action_norm"])
+        z = int(cfg["z_dim"]) if cfg["adaptation"] else 0
+        point_in, sample_in = 6, 6 + z  # [p - g, p] per point; [g, a / v, z] per sample
+        self.sample_in = sample_in
+        k, (r1, r2), (q1, q2) = int(cfg["k"]), cfg["radii"], cfg["ratios"]
+        self.sa1 = SetAbstraction(q1, r1, k, point_in, cfg["sa1"])
+        self.sample_bias = nn.Linear(sample_in, cfg["sa1"][0])
+        self.sa2 = SetAbstraction(q2, r2, k, self.sa1.out_features, cfg["sa2"])
+        self.glob = GlobalAbstraction(self.sa2.out_features, cfg["global"])
+        k3, k2, k1 = cfg["fp_k"]
+        self.fp3 = FeaturePropagation(k3, self.glob.out_features, self.sa2.out_features, cfg["fp3"])
+        self.fp2 = FeaturePropagation(k2, self.fp3.out_features, self.sa1.out_features, cfg["fp2"])
+        self.fp1 = FeaturePropagation(k1, self.fp2.out_features, point_in + sample_in, cfg["fp1"])
+        self.head = nn.Sequential(mlp([self.fp1.out_features, *cfg["head"]]), nn.Linear(cfg["head"][-1], 3))
+
+    def graph(self, pos: Tensor) -> Graph:
+        """The sampling and neighbourhood indices of ``pos`` (B, P, 3): farthest points of both
+        set abstractions, their ball queries and the interpolation neighbours. For tracked
+        points they are computed on the observed frame and reused by every predicted step."""
+        c1 = farthest_point_sample(pos, self.sa1.num_centres(pos.shape[1]))
+        p1 = gather(pos, c1)
+        c2 = farthest_point_sample(p1, self.sa2.num_centres(p1.shape[1]))
+        p2 = gather(p1, c2)
+        nb1 = ball_query(pos, p1, self.sa1.radius, self.sa1.k)
+        nb2 = ball_query(p1, p2, self.sa2.radius, self.sa2.k)
+        up2 = knn(p2, p1, self.fp2.k)[1]
+        up1 = knn(p1, pos, self.fp1.k)[1]
+        return Graph(c1, c2, nb1, nb2, up2, up1)
+
+    def forward(
+        self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None, graph: Graph | None = None,
+    ) -> Tensor:
+        """``pos`` (B, P, 3) m, ``gripper`` (B, 3) m, ``action`` (B, 3) m, ``z`` (B, Z) or None;
+        ``graph`` from :meth:`graph` (batch B or 1; computed from ``pos`` when None).
+        Returns the next positions (B, P, 3)."""
+        if graph is None:
+            graph = self.graph(pos)
+        s = _POS_SCALE
+        point = torch.cat([(pos - gripper.unsqueeze(1)) * s, pos * s], dim=-1)
+        parts = [gripper * s, action / self.v]
+        if z is not None and self.sample_in > 6:
+            parts.append(z)
+        sample = torch.cat(parts, dim=-1)
+        p1, f1, _ = self.sa1(pos, point, graph.c1, feat_bias=self.sample_bias(sample), neighbours=graph.nb1)
+        p2, f2, _ = self.sa2(p1, f1, graph.c2, neighbours=graph.nb2)
+        g = self.glob(p2, f2).unsqueeze(1)
+        h2 = self.fp3(g, p2[:, :1], f2, p2)
+        h1 = self.fp2(h2, p2, f1, p1, graph.up2)
+        skip0 = torch.cat([point, sample.unsqueeze(1).expand(-1, pos.shape[1], -1)], dim=-1)
+        h0 = self.fp1(h1, p1, skip0, pos, graph.up1)
+        return pos + self.v * self.head(h0)
+
+
+class AdaptationModule(nn.Module):
+    """g_ψ: z from the last K + 1 frames (see the module docstring)."""
+
+    def __init__(self, cfg: Mapping[str, Any]) -> None:
+        super().__init__()
+        self.v = float(cfg["action_norm"])
+        k, (r1, r2), (q1, q2) = int(cfg["k"]), cfg["radii"], cfg["ratios"]
+        self.sa1 = SetAbstraction(q1, r1, k, 6, cfg["sa1"])
+        self.sample_bias = nn.Linear(6, cfg["sa1"][0])
+        self.sa2 = SetAbstraction(q2, r2, k, self.sa1.out_features, cfg["sa2"])
+        self.glob = GlobalAbstraction(self.sa2.out_features, cfg["global"])
+        self.rnn = nn.RNN(self.glob.out_features + 6, int(cfg["rnn"]), nonlinearity="tanh", batch_first=True)
+        self.out = nn.Sequential(mlp([int(cfg["rnn"]), int(cfg["z_mlp"])]), nn.Linear(int(cfg["z_mlp"]), int(cfg["z_dim"])))
+
+    def forward(self, points: Tensor, gripper: Tensor, action: Tensor) -> Tensor:
+        """``points`` (B, F, P, 3), ``gripper`` (B, F, 3), ``action`` (B, F, 3) (the last
+        frame's action zero) -> z (B, Z)."""
+        b, f, p, _ = points.shape
+        pos = points.reshape(b * f, p, 3)
+        g = gripper.reshape(b * f, 3)
+        s = _POS_SCALE
+        point = torch.cat([(pos - g.unsqueeze(1)) * s, pos * s], dim=-1)
+        sample = torch.cat([g * s, action.reshape(b * f, 3) / self.v], dim=-1)
+        p1, f1, _ = self.sa1(pos, point, None, feat_bias=self.sample_bias(sample))
+        p2, f2, _ = self.sa2(p1, f1)
+        e = self.glob(p2, f2).reshape(b, f, -1)
+        h, _ = self.rnn(torch.cat([e, sample.reshape(b, f, 6)], dim=-1))
+        return self.out(h[:, -1])
+
+
+class AdaFoldModel(nn.Module):
+    """f_θ and g_ψ with the config they were built from (``self.config``)."""
+
+    def __init__(self, cfg: Mapping[str, Any] | None = None, **overrides: Any) -> None:
+        super().__init__()
+        cfg = dict(cfg) if cfg is not None else model_config(**overrides)
+        self.config = cfg
+        self.forward_model = ForwardModel(cfg)
+        self.adaptation = AdaptationModule(cfg) if cfg["adaptation"] else None
+
+    @property
+    def z_dim(self) -> int:
+        return int(self.config["z_dim"])
+
+    def encode(self, points: Tensor, gripper: Tensor, action: Tensor) -> Tensor | None:
+        """z (B, Z) from a history (B, K+1, P, 3) (None without adaptation)."""
+        if self.adaptation is None:
+            return None
+        return self.adaptation(points, gripper, action)
+
+    def step(self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None,
+             graph: Graph | None = None) -> Tensor:
+        """One forward step (:meth:`ForwardModel.forward`)."""
+        return self.forward_model(pos, gripper, action, z, graph)
+
+    def unroll(self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None) -> Tensor:
+        """M autoregressive steps: ``pos`` (B, P, 3), ``gripper`` (B, M+1, 3) (before each
+        action, then after the last), ``action`` (B, M, 3) -> (B, M, P, 3). The graph of the
+        first frame is reused by every step (the points are tracked)."""
+        graph = self.forward_model.graph(pos)
+        out = []
+        x = pos
+        for m in range(action.shape[1]):
+            x = self.step(x, gripper[:, m], action[:, m], z, graph)
+            out.append(x)
+        return torch.stack(out, dim=1)
+
+    def forward(self, hist_points: Tensor, hist_gripper: Tensor, hist_action: Tensor, pos: Tensor,
+                gripper: Tensor, action: Tensor) -> Tensor:
+        """Training: z from the history, then :meth:`unroll`."""
+        z = self.encode(hist_points, hist_gripper, hist_action)
+        return self.unroll(pos, gripper, action, z)
+
+    @torch.no_grad()
+    def predict_candidates(self, pos: Tensor, gripper: Tensor, actions: Tensor, paths: Tensor,
+                           lengths: Tensor, z: Tensor | None) -> Tensor:
+        """All N candidates of a plan from one observation: ``pos`` (P, 3), ``gripper`` (3,),
+        ``actions``/``paths`` (N, L, 3), ``lengths`` (N,), ``z`` (1, Z) or None ->
+        (N, L, P, 3). Horizon step l runs one batch of the candidates still moving; padded
+        steps repeat the last prediction. The observation's graph is computed once."""
+        n, steps = actions.shape[0], actions.shape[1]
+        graph = self.forward_model.graph(pos.unsqueeze(0))
+        out = pos.new_empty(n, steps, pos.shape[0], 3)
+        x = pos.unsqueeze(0).expand(n, -1, -1).contiguous()
+        g = gripper.unsqueeze(0).expand(n, -1)
+        zz = z.expand(n, -1) if z is not None else None
+        for l in range(steps):
+            active = torch.nonzero(lengths > l).flatten()
+            if active.numel() > 0:
+                xa = self.step(x[active], g[active], actions[active, l], zz[active] if zz is not None else None, graph)
+                x = x.clone()
+                x[active] = xa
+            out[:, l] = x
+            g = paths[:, l]
+        return out
+
+
+def save(model: AdaFoldModel, path: str | Path, extra: Mapping[str, Any] | None = None) -> tuple[Path, Path]:
+    """Writes ``path`` (``.safetensors``, the weights) and the JSON config next to it
+    (``.json``: ``{"model": config, ...extra}``). Returns both paths."""
+    from safetensors.torch import save_file
+
+    path = Path(path)
+    if path.suffix != ".safetensors":
+        path = path.with_suffix(".safetensors")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    save_file(state, str(path), metadata={"config": json.dumps(model.config, sort_keys=True)})
+    meta = {"model": model.config, **dict(extra or {})}
+    cfg_path = path.with_suffix(".json")
+    cfg_path.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    return path, cfg_path
+
+
+def load(path: str | Path, device: str | torch.device = "cpu") -> AdaFoldModel:
+    """A model from a safetensors checkpoint (the config from the JSON file next to it, or from
+    the file's own metadata). Never unpickles. The model is in eval mode."""
+    from safetensors import safe_open
+    from safetensors.torch import load_file
+
+    path = Path(path)
+    if path.suffix != ".safetensors":
+        path = path.with_suffix(".safetensors")
+    cfg_path = path.with_suffix(".json")
+    if cfg_path.exists():
+        cfg = json.loads(cfg_path.read_text())["model"]
+    else:
+        with safe_open(str(path), framework="pt") as f:
+            cfg = json.loads((f.metadata() or {})["config"])
+    model = AdaFoldModel(cfg)
+    model.load_state_dict(load_file(str(path), device="cpu"))
+    return model.to(device).eval()

@@ -1,0 +1,192 @@
+"""PointNet++ (Qi et al. 2017) in plain torch: no CUDA-only extension, no torch_geometric, the
+same results on a CPU and a GPU, and the same results on every run.
+
+Batches are dense: ``pos`` (B, N, 3), features (B, N, C). Unlike the reference code's PyG ops,
+every choice is deterministic:
+
+- :func:`farthest_point_sample` starts from the point farthest from the cloud's centroid (ties:
+  the lowest index), not from a random point;
+- :func:`ball_query` returns the ``k`` nearest points within the radius, nearest first (the
+  centre itself comes first), padded with the nearest one where fewer lie within the radius, so
+  that a max over neighbours is the max over the ball;
+- :func:`knn_interpolate` is PyG's inverse-squared-distance interpolation over the ``k``
+  nearest coarse points.
+
+The first layer of a set abstraction's MLP is linear in [x_j - x_i, f_j], so it is applied to
+the N points once and gathered (k times fewer multiplications than on every neighbour).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor, nn
+
+__all__ = [
+    "gather",
+    "farthest_point_sample",
+    "ball_query",
+    "knn",
+    "knn_interpolate",
+    "mlp",
+    "SetAbstraction",
+    "GlobalAbstraction",
+    "FeaturePropagation",
+]
+
+
+def gather(x: Tensor, idx: Tensor) -> Tensor:
+    """``x`` (B, N, C) gathered at ``idx`` (B, ...) of indices into N: (B, ..., C). An ``idx``
+    of batch size 1 is shared by all B samples."""
+    b = x.shape[0]
+    if idx.shape[0] == 1 and b > 1:
+        return x[:, idx[0]]
+    flat = idx.reshape(b, -1)
+    out = torch.gather(x, 1, flat.unsqueeze(-1).expand(-1, -1, x.shape[-1]))
+    return out.reshape(*idx.shape, x.shape[-1])
+
+
+@torch.no_grad()
+def farthest_point_sample(pos: Tensor, m: int) -> Tensor:
+    """Indices (B, m) of ``m`` points of ``pos`` (B, N, 3) by farthest point sampling, starting
+    from the point farthest from the centroid; ties go to the lowest index."""
+    b, n, _ = pos.shape
+    m = int(min(max(m, 1), n))
+    p = pos.detach()
+    centroid = p.mean(dim=1, keepdim=True)
+    first = ((p - centroid) ** 2).sum(-1).argmax(dim=1)
+    idx = torch.empty(b, m, dtype=torch.long, device=pos.device)
+    idx[:, 0] = first
+    dist = torch.full((b, n), float("inf"), dtype=p.dtype, device=pos.device)
+    rows = torch.arange(b, device=pos.device)
+    last = first
+    for i in range(1, m):
+        d = ((p - p[rows, last].unsqueeze(1)) ** 2).sum(-1)
+        dist = torch.minimum(dist, d)
+        last = dist.argmax(dim=1)
+        idx[:, i] = last
+    return idx
+
+
+def _sqdist(a: Tensor, b: Tensor) -> Tensor:
+    """Squared distances (B, M, N) between ``a`` (B, M, 3) and ``b`` (B, N, 3)."""
+    return ((a.unsqueeze(2) - b.unsqueeze(1)) ** 2).sum(-1)
+
+
+@torch.no_grad()
+def ball_query(pos: Tensor, centres: Tensor, radius: float, k: int) -> Tensor:
+    """Indices (B, M, k) into ``pos`` (B, N, 3) of the ``k`` points nearest to each of
+    ``centres`` (B, M, 3) within ``radius``, nearest first; where fewer lie within the radius
+    the row is padded with the nearest one."""
+    k = int(min(k, pos.shape[1]))
+    d = _sqdist(centres.detach(), pos.detach())
+    d = d.masked_fill(d > radius * radius, float("inf"))
+    val, idx = torch.topk(d, k, dim=-1, largest=False, sorted=True)
+    return torch.where(torch.isinf(val), idx[..., :1], idx)
+
+
+@torch.no_grad()
+def knn(pos: Tensor, queries: Tensor, k: int) -> tuple[Tensor, Tensor]:
+    """The ``k`` nearest points of ``pos`` (B, N, 3) to each of ``queries`` (B, M, 3):
+    (squared distances, indices), both (B, M, k), nearest first."""
+    k = int(min(k, pos.shape[1]))
+    d = _sqdist(queries.detach(), pos.detach())
+    val, idx = torch.topk(d, k, dim=-1, largest=False, sorted=True)
+    return val, idx
+
+
+def knn_interpolate(feat: Tensor, pos: Tensor, queries: Tensor, k: int, idx: Tensor | None = None) -> Tensor:
+    """Features (B, M, C) at ``queries`` (B, M, 3): the inverse-squared-distance weighted mean
+    of ``feat`` (B, N, C) at the ``k`` nearest points of ``pos`` (B, N, 3) (PyG's
+    ``knn_interpolate``). ``idx`` (B or 1, M, k): neighbours found earlier (the weights are
+    recomputed from the current positions)."""
+    if idx is None:
+        d2, idx = knn(pos, queries, k)
+    else:
+        d2 = ((gather(pos, idx) - queries.unsqueeze(2)) ** 2).sum(-1)
+    w = 1.0 / d2.clamp_min(1e-16)
+    w = w / w.sum(-1, keepdim=True)
+    return (gather(feat, idx) * w.unsqueeze(-1)).sum(-2)
+
+
+def mlp(dims: Sequence[int], last_relu: bool = True) -> nn.Sequential:
+    """Linear layers ``dims[0] -> dims[1] -> ...`` with ReLU between (and after the last one
+    when ``last_relu``)."""
+    layers: list[nn.Module] = []
+    for i in range(len(dims) - 1):
+        layers.append(nn.Linear(dims[i], dims[i + 1]))
+        if i < len(dims) - 2 or last_relu:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+class SetAbstraction(nn.Module):
+    """PointNet++ set abstraction: ``ratio`` of the points by farthest point sampling, a ball of
+    ``radius`` with at most ``k`` neighbours around each, ``h([x_j - x_i] / radius, f_j)`` max
+    over the ball. ``dims`` are the MLP's widths after its input (``in_features + 3``)."""
+
+    def __init__(self, ratio: float, radius: float, k: int, in_features: int, dims: Sequence[int]) -> None:
+        super().__init__()
+        self.ratio, self.radius, self.k = float(ratio), float(radius), int(k)
+        self.first_pos = nn.Linear(3, dims[0])
+        self.first_feat = nn.Linear(in_features, dims[0], bias=False)
+        self.rest = mlp([dims[0], *dims[1:]]) if len(dims) > 1 else nn.Identity()
+        self.out_features = int(dims[-1])
+
+    def num_centres(self, n: int) -> int:
+        return max(1, int(round(self.ratio * n)))
+
+    def forward(
+        self, pos: Tensor, feat: Tensor, centres: Tensor | None = None, feat_bias: Tensor | None = None,
+        neighbours: Tensor | None = None,
+    ) -> tuple[Tensor, Tensor, Tensor]:
+        """``pos`` (B, N, 3), ``feat`` (B, N, C), optional precomputed ``centres`` indices (B or
+        1, M), a per-sample term ``feat_bias`` (B, dims[0]) of the first layer (features shared
+        by all points) and precomputed ``neighbours`` (B or 1, M, k) (a ball query made earlier
+        on the same tracked points). Returns (centre positions (B, M, 3), features (B, M, out),
+        centres)."""
+        if centres is None:
+            centres = farthest_point_sample(pos, self.num_centres(pos.shape[1]))
+        cpos = gather(pos, centres)
+        nb = ball_query(pos, cpos, self.radius, self.k) if neighbours is None else neighbours  # (B, M, k)
+        f = self.first_feat(feat)  # (B, N, d0)
+        if feat_bias is not None:
+            f = f + feat_bias.unsqueeze(1)
+        rel = (gather(pos, nb) - cpos.unsqueeze(2)) / self.radius  # (B, M, k, 3)
+        h = torch.relu(gather(f, nb) + self.first_pos(rel))
+        h = self.rest(h)
+        return cpos, h.amax(dim=2), centres
+
+
+class GlobalAbstraction(nn.Module):
+    """The global set abstraction: ``h([x_j * scale], f_j)`` max over all points."""
+
+    def __init__(self, in_features: int, dims: Sequence[int], scale: float = 10.0) -> None:
+        super().__init__()
+        self.scale = float(scale)
+        self.net = mlp([in_features + 3, *dims])
+        self.out_features = int(dims[-1])
+
+    def forward(self, pos: Tensor, feat: Tensor) -> Tensor:
+        return self.net(torch.cat([feat, pos * self.scale], dim=-1)).amax(dim=1)
+
+
+class FeaturePropagation(nn.Module):
+    """PointNet++ feature propagation: features of the coarse level interpolated (``k``
+    nearest) onto the fine level, concatenated with its skip features, then an MLP."""
+
+    def __init__(self, k: int, in_features: int, skip_features: int, dims: Sequence[int]) -> None:
+        super().__init__()
+        self.k = int(k)
+        self.net = mlp([in_features + skip_features, *dims])
+        self.out_features = int(dims[-1])
+
+    def forward(self, feat: Tensor, pos: Tensor, skip: Tensor, skip_pos: Tensor, idx: Tensor | None = None) -> Tensor:
+        """Coarse ``feat`` (B, N, C) at ``pos`` (B, N, 3) onto ``skip_pos`` (B, M, 3) with its
+        ``skip`` features; ``idx`` (B or 1, M, k): the coarse neighbours found earlier."""
+        if pos.shape[1] == 1:
+            up = feat.expand(-1, skip_pos.shape[1], -1)
+        else:
+            up = knn_interpolate(feat, pos, skip_pos, self.k, idx)
+        return self.net(torch.cat([up, skip], dim=-1))

@@ -1,0 +1,156 @@
+"""PointNet++ building blocks against brute-force references; model shapes, gradients and
+checkpoints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("safetensors")
+
+from halffold.learn import pointnet as pn  # noqa: E402
+from halffold.learn.model import AdaFoldModel, load, model_config, save  # noqa: E402
+
+torch.set_num_threads(1)
+
+
+def _cloud(seed: int, b: int = 2, n: int = 60) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    return torch.rand(b, n, 3, generator=g) * torch.tensor([0.2, 0.1, 0.05])
+
+
+def _fps_brute(p: np.ndarray, m: int) -> list[int]:
+    c = p.mean(0)
+    d0 = ((p - c) ** 2).sum(1)
+    idx = [int(np.flatnonzero(d0 == d0.max())[0])]
+    dist = np.full(len(p), np.inf)
+    for _ in range(m - 1):
+        dist = np.minimum(dist, ((p - p[idx[-1]]) ** 2).sum(1))
+        idx.append(int(np.flatnonzero(dist == dist.max())[0]))
+    return idx
+
+
+def test_farthest_point_sample_matches_brute_force_and_is_deterministic() -> None:
+    pos = _cloud(0)
+    idx = pn.farthest_point_sample(pos, 17)
+    for b in range(pos.shape[0]):
+        assert idx[b].tolist() == _fps_brute(pos[b].double().numpy(), 17)
+        assert len(set(idx[b].tolist())) == 17
+    assert torch.equal(idx, pn.farthest_point_sample(pos.clone(), 17))
+
+
+def test_farthest_point_sample_does_not_depend_on_the_other_samples() -> None:
+    pos = _cloud(1, b=3)
+    full = pn.farthest_point_sample(pos, 10)
+    assert torch.equal(full[1], pn.farthest_point_sample(pos[1:2], 10)[0])
+
+
+@pytest.mark.parametrize("radius", [0.02, 0.05, 1.0])
+def test_ball_query_is_nearest_first_and_padded_with_the_nearest(radius: float) -> None:
+    pos = _cloud(2)
+    centres_idx = pn.farthest_point_sample(pos, 8)
+    centres = pn.gather(pos, centres_idx)
+    k = 6
+    got = pn.ball_query(pos, centres, radius, k)
+    p = pos.double().numpy()
+    for b in range(pos.shape[0]):
+        for m in range(centres.shape[1]):
+            c = p[b, centres_idx[b, m]]
+            d = ((p[b] - c) ** 2).sum(1)
+            inside = [i for i in np.argsort(d, kind="stable") if d[i] <= radius * radius][:k]
+            want = inside + [inside[0]] * (k - len(inside))
+            assert want[0] == int(centres_idx[b, m])
+            # equal distances (never for random floats) could swap; compare the distances too
+            assert got[b, m].tolist() == want, (got[b, m].tolist(), want)
+
+
+def test_knn_interpolate_matches_brute_force_and_is_exact_on_the_coarse_points() -> None:
+    fine = _cloud(3, b=1, n=40)
+    coarse_idx = pn.farthest_point_sample(fine, 10)
+    coarse = pn.gather(fine, coarse_idx)
+    feat = torch.randn(1, 10, 4, generator=torch.Generator().manual_seed(0))
+    out = pn.knn_interpolate(feat, coarse, fine, 3)
+    c, f, q = coarse[0].double().numpy(), feat[0].double().numpy(), fine[0].double().numpy()
+    for i in range(len(q)):
+        d = ((c - q[i]) ** 2).sum(1)
+        nn3 = np.argsort(d)[:3]
+        w = 1.0 / np.maximum(d[nn3], 1e-16)
+        want = (f[nn3] * w[:, None]).sum(0) / w.sum()
+        np.testing.assert_allclose(out[0, i].numpy(), want, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(out[0, coarse_idx[0]].numpy(), feat[0].numpy(), rtol=1e-5, atol=1e-6)
+
+
+def test_set_abstraction_is_the_max_over_the_ball() -> None:
+    torch.manual_seed(0)
+    sa = pn.SetAbstraction(0.25, 0.05, 8, 2, [5, 4])
+    pos, feat = _cloud(4, b=1, n=32), torch.randn(1, 32, 2)
+    cpos, out, centres = sa(pos, feat)
+    nb = pn.ball_query(pos, cpos, 0.05, 8)[0]
+    for m in range(cpos.shape[1]):
+        rows = []
+        for j in set(nb[m].tolist()):
+            x = torch.cat([(pos[0, j] - cpos[0, m]) / 0.05, feat[0, j]])
+            h = torch.relu(sa.first_pos(x[:3]) + sa.first_feat(x[3:]))
+            rows.append(sa.rest(h))
+        torch.testing.assert_close(out[0, m], torch.stack(rows).amax(0), rtol=1e-5, atol=1e-6)
+
+
+def _tiny() -> AdaFoldModel:
+    torch.manual_seed(0)
+    return AdaFoldModel(model_config("small", sa1=[8, 8], sa2=[8, 8], **{"global": [16]}, fp3=[8], fp2=[8],
+                                     fp1=[8], head=[8], rnn=8, z_mlp=8, z_dim=4, k=8))
+
+
+def test_model_shapes_and_gradients() -> None:
+    model = _tiny()
+    b, p = 3, 40
+    hist = _cloud(5, b=b * 4, n=p).reshape(b, 4, p, 3)
+    out = model(hist, torch.zeros(b, 4, 3), torch.zeros(b, 4, 3), hist[:, -1], torch.zeros(b, 4, 3), torch.randn(b, 3, 3) * 0.03)
+    assert out.shape == (b, 3, p, 3)
+    out.square().mean().backward()
+    for name, param in model.named_parameters():
+        assert param.grad is not None and torch.isfinite(param.grad).all(), name
+    assert any(param.grad.abs().sum() > 0 for param in model.adaptation.parameters())
+
+
+def test_predict_candidates_matches_one_by_one_steps() -> None:
+    model = _tiny().eval()
+    pos = _cloud(6, b=1, n=30)[0]
+    g = torch.tensor([0.0, 0.05, 0.02])
+    actions = torch.randn(4, 3, 3) * 0.02
+    paths = g + actions.cumsum(1)
+    lengths = torch.tensor([3, 2, 3, 1])
+    z = torch.randn(1, 4)
+    out = model.predict_candidates(pos, g, actions, paths, lengths, z)
+    assert out.shape == (4, 3, 30, 3)
+    with torch.no_grad():
+        cent = model.forward_model.graph(pos.unsqueeze(0))
+        x, gg = pos.unsqueeze(0), g.unsqueeze(0)
+        for step in range(2):
+            x = model.step(x, gg, actions[1:2, step], z, cent)
+            gg = paths[1:2, step]
+        torch.testing.assert_close(out[1, 1], x[0], rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(out[1, 2], out[1, 1])  # padded step repeats
+    torch.testing.assert_close(out[3, 2], out[3, 0])
+
+
+def test_checkpoint_round_trip_gives_identical_predictions(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    model = _tiny().eval()
+    path, cfg = save(model, tmp_path / "m.safetensors", extra={"note": "test"})
+    again = load(path)
+    pos = _cloud(7, b=2, n=30)
+    args = (pos, torch.zeros(2, 3), torch.full((2, 3), 0.01), torch.ones(2, 4))
+    with torch.no_grad():
+        assert torch.equal(model.step(*args), again.step(*args))
+    assert again.config == model.config
+    cfg.unlink()  # the config also travels inside the safetensors metadata
+    with torch.no_grad():
+        assert torch.equal(model.step(*args), load(path).step(*args))
+
+
+@pytest.mark.parametrize("size", ["small", "paper"])
+def test_sizes_build(size: str) -> None:
+    model = AdaFoldModel(size=size)
+    n = sum(p.numel() for p in model.parameters())
+    assert (n < 200_000) if size == "small" else (n > 1_000_000)
