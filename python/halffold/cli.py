@@ -100,6 +100,10 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("--config", action="store_true", help="also print the preset's full config as JSON")
     info.add_argument("--preset", default="default", choices=["default", "reference"], help="config preset")
     info.set_defaults(run=_info)
+
+    from halffold.learn.cli import add_commands
+
+    add_commands(sub)  # collect, train (AdaFold's dataset and model)
     return parser
 
 
