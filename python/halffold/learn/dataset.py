@@ -356,6 +356,20 @@ class Windows:
         else:
             self.select = np.tile(np.arange(data.points.shape[1]), (len(data), 1))
 
+        self.centres: tuple[np.ndarray, np.ndarray] | None = None
+
+    def precompute_centres(self, model: Any) -> None:
+        """Stores each frame's farthest-point indices for ``model`` (an ``AdaFoldModel``), so
+        that ``sample`` returns them (``hist_c1``, ``hist_c2``, ``c1``, ``c2``)."""
+        import torch
+
+        frames = self.data.points  # (F, P, 3); every trajectory has one selection per file geometry
+        sel = self.select[0]
+        if not (self.select == sel).all():
+            return
+        c1, c2 = model.frame_centres(torch.as_tensor(frames[:, sel]))
+        self.centres = (c1.numpy(), c2.numpy())
+
     def __len__(self) -> int:
         return len(self.index)
 
@@ -377,7 +391,12 @@ class Windows:
         hist_action[(t[:, None] + k[None]) < 0] = 0.0  # padding frames carry no action
         hist_action[:, -1] = 0.0  # the current frame's action is not known yet
         fut = start[:, None] + t[:, None] + np.arange(0, self.M + 1)[None]  # (B, M+1)
+        extra = {}
+        if self.centres is not None:
+            c1, c2 = self.centres
+            extra = {"hist_c1": c1[hist_f], "hist_c2": c2[hist_f], "c1": c1[fut[:, 0]], "c2": c2[fut[:, 0]]}
         return {
+            **extra,
             "hist_points": hist_points.astype(np.float32),
             "hist_gripper": hist_gripper.astype(np.float32),
             "hist_action": hist_action.astype(np.float32),

@@ -85,6 +85,12 @@ class Graph(NamedTuple):
 _POS_SCALE = 10.0  # metres -> decimetres: the cloth's coordinates become O(1)
 
 
+def _centres(sa1: SetAbstraction, sa2: SetAbstraction, pos: Tensor) -> tuple[Tensor, Tensor]:
+    c1 = farthest_point_sample(pos, sa1.num_centres(pos.shape[1]))
+    c2 = farthest_point_sample(gather(pos, c1), sa2.num_centres(c1.shape[1]))
+    return c1, c2
+
+
 class ForwardModel(nn.Module):
     """f_θ: the cloud after one action (see the module docstring)."""
 
@@ -105,13 +111,17 @@ class ForwardModel(nn.Module):
         self.fp1 = FeaturePropagation(k1, self.fp2.out_features, point_in + sample_in, cfg["fp1"])
         self.head = nn.Sequential(mlp([self.fp1.out_features, *cfg["head"]]), nn.Linear(cfg["head"][-1], 3))
 
-    def graph(self, pos: Tensor) -> Graph:
+    def centres(self, pos: Tensor) -> tuple[Tensor, Tensor]:
+        """The farthest-point indices of both set abstractions for ``pos`` (B, P, 3)."""
+        return _centres(self.sa1, self.sa2, pos)
+
+    def graph(self, pos: Tensor, centres: tuple[Tensor, Tensor] | None = None) -> Graph:
         """The sampling and neighbourhood indices of ``pos`` (B, P, 3): farthest points of both
-        set abstractions, their ball queries and the interpolation neighbours. For tracked
-        points they are computed on the observed frame and reused by every predicted step."""
-        c1 = farthest_point_sample(pos, self.sa1.num_centres(pos.shape[1]))
+        set abstractions (or ``centres``, found earlier), their ball queries and the
+        interpolation neighbours. For tracked points they are computed on the observed frame
+        and reused by every predicted step."""
+        c1, c2 = self.centres(pos) if centres is None else centres
         p1 = gather(pos, c1)
-        c2 = farthest_point_sample(p1, self.sa2.num_centres(p1.shape[1]))
         p2 = gather(p1, c2)
         nb1 = ball_query(pos, p1, self.sa1.radius, self.sa1.k)
         nb2 = ball_query(p1, p2, self.sa2.radius, self.sa2.k)
@@ -138,8 +148,7 @@ class ForwardModel(nn.Module):
         g = self.glob(p2, f2).unsqueeze(1)
         h2 = self.fp3(g, p2[:, :1], f2, p2)
         h1 = self.fp2(h2, p2, f1, p1, graph.up2)
-        skip0 = torch.cat([point, sample.unsqueeze(1).expand(-1, pos.shape[1], -1)], dim=-1)
-        h0 = self.fp1(h1, p1, skip0, pos, graph.up1)
+        h0 = self.fp1(h1, p1, point, pos, graph.up1, shared=sample)
         return pos + self.v * self.head(h0)
 
 
@@ -157,17 +166,20 @@ class AdaptationModule(nn.Module):
         self.rnn = nn.RNN(self.glob.out_features + 6, int(cfg["rnn"]), nonlinearity="tanh", batch_first=True)
         self.out = nn.Sequential(mlp([int(cfg["rnn"]), int(cfg["z_mlp"])]), nn.Linear(int(cfg["z_mlp"]), int(cfg["z_dim"])))
 
-    def forward(self, points: Tensor, gripper: Tensor, action: Tensor) -> Tensor:
+    def forward(self, points: Tensor, gripper: Tensor, action: Tensor,
+                centres: tuple[Tensor, Tensor] | None = None) -> Tensor:
         """``points`` (B, F, P, 3), ``gripper`` (B, F, 3), ``action`` (B, F, 3) (the last
-        frame's action zero) -> z (B, Z)."""
+        frame's action zero), optional farthest-point ``centres`` of each frame ((B, F, M1),
+        (B, F, M2)) -> z (B, Z)."""
         b, f, p, _ = points.shape
         pos = points.reshape(b * f, p, 3)
         g = gripper.reshape(b * f, 3)
         s = _POS_SCALE
         point = torch.cat([(pos - g.unsqueeze(1)) * s, pos * s], dim=-1)
         sample = torch.cat([g * s, action.reshape(b * f, 3) / self.v], dim=-1)
-        p1, f1, _ = self.sa1(pos, point, None, feat_bias=self.sample_bias(sample))
-        p2, f2, _ = self.sa2(p1, f1)
+        c1, c2 = (None, None) if centres is None else (centres[0].reshape(b * f, -1), centres[1].reshape(b * f, -1))
+        p1, f1, _ = self.sa1(pos, point, c1, feat_bias=self.sample_bias(sample))
+        p2, f2, _ = self.sa2(p1, f1, c2)
         e = self.glob(p2, f2).reshape(b, f, -1)
         h, _ = self.rnn(torch.cat([e, sample.reshape(b, f, 6)], dim=-1))
         return self.out(h[:, -1])
@@ -187,22 +199,36 @@ class AdaFoldModel(nn.Module):
     def z_dim(self) -> int:
         return int(self.config["z_dim"])
 
-    def encode(self, points: Tensor, gripper: Tensor, action: Tensor) -> Tensor | None:
+    def encode(self, points: Tensor, gripper: Tensor, action: Tensor,
+               centres: tuple[Tensor, Tensor] | None = None) -> Tensor | None:
         """z (B, Z) from a history (B, K+1, P, 3) (None without adaptation)."""
         if self.adaptation is None:
             return None
-        return self.adaptation(points, gripper, action)
+        return self.adaptation(points, gripper, action, centres)
+
+    @torch.no_grad()
+    def frame_centres(self, points: Tensor, chunk: int = 2048) -> tuple[Tensor, Tensor]:
+        """Farthest-point indices (F, M1), (F, M2) of many frames (F, P, 3), in chunks. Farthest
+        point sampling commutes with rotations, translations and uniform scaling, so a
+        dataset's indices hold for its augmented samples too."""
+        out1, out2 = [], []
+        for i in range(0, points.shape[0], chunk):
+            c1, c2 = self.forward_model.centres(points[i : i + chunk])
+            out1.append(c1)
+            out2.append(c2)
+        return torch.cat(out1), torch.cat(out2)
 
     def step(self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None,
              graph: Graph | None = None) -> Tensor:
         """One forward step (:meth:`ForwardModel.forward`)."""
         return self.forward_model(pos, gripper, action, z, graph)
 
-    def unroll(self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None) -> Tensor:
+    def unroll(self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None,
+               centres: tuple[Tensor, Tensor] | None = None) -> Tensor:
         """M autoregressive steps: ``pos`` (B, P, 3), ``gripper`` (B, M+1, 3) (before each
         action, then after the last), ``action`` (B, M, 3) -> (B, M, P, 3). The graph of the
         first frame is reused by every step (the points are tracked)."""
-        graph = self.forward_model.graph(pos)
+        graph = self.forward_model.graph(pos, centres)
         out = []
         x = pos
         for m in range(action.shape[1]):
@@ -211,10 +237,12 @@ class AdaFoldModel(nn.Module):
         return torch.stack(out, dim=1)
 
     def forward(self, hist_points: Tensor, hist_gripper: Tensor, hist_action: Tensor, pos: Tensor,
-                gripper: Tensor, action: Tensor) -> Tensor:
-        """Training: z from the history, then :meth:`unroll`."""
-        z = self.encode(hist_points, hist_gripper, hist_action)
-        return self.unroll(pos, gripper, action, z)
+                gripper: Tensor, action: Tensor, hist_centres: tuple[Tensor, Tensor] | None = None,
+                centres: tuple[Tensor, Tensor] | None = None) -> Tensor:
+        """Training: z from the history, then :meth:`unroll` (optional farthest-point indices
+        of the history frames and of the current frame)."""
+        z = self.encode(hist_points, hist_gripper, hist_action, hist_centres)
+        return self.unroll(pos, gripper, action, z, centres)
 
     @torch.no_grad()
     def predict_candidates(self, pos: Tensor, gripper: Tensor, actions: Tensor, paths: Tensor,

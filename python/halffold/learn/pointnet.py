@@ -70,8 +70,10 @@ def farthest_point_sample(pos: Tensor, m: int) -> Tensor:
 
 
 def _sqdist(a: Tensor, b: Tensor) -> Tensor:
-    """Squared distances (B, M, N) between ``a`` (B, M, 3) and ``b`` (B, N, 3)."""
-    return ((a.unsqueeze(2) - b.unsqueeze(1)) ** 2).sum(-1)
+    """Squared distances (B, M, N) between ``a`` (B, M, 3) and ``b`` (B, N, 3), as
+    |a|² + |b|² - 2 a·b (one matrix product; clamped at 0)."""
+    d = (a * a).sum(-1).unsqueeze(2) + (b * b).sum(-1).unsqueeze(1) - 2.0 * torch.bmm(a, b.transpose(1, 2))
+    return d.clamp_min_(0.0)
 
 
 @torch.no_grad()
@@ -150,13 +152,17 @@ class SetAbstraction(nn.Module):
             centres = farthest_point_sample(pos, self.num_centres(pos.shape[1]))
         cpos = gather(pos, centres)
         nb = ball_query(pos, cpos, self.radius, self.k) if neighbours is None else neighbours  # (B, M, k)
-        f = self.first_feat(feat)  # (B, N, d0)
+        # first_pos((x_j - x_i) / r) = W x_j / r - W x_i / r + b: per point, then gathered.
+        w = self.first_pos.weight.t() / self.radius
+        f = self.first_feat(feat) + pos @ w  # (B, N, d0)
+        c = self.first_pos.bias - cpos @ w  # (B, M, d0)
         if feat_bias is not None:
-            f = f + feat_bias.unsqueeze(1)
-        rel = (gather(pos, nb) - cpos.unsqueeze(2)) / self.radius  # (B, M, k, 3)
-        h = torch.relu(gather(f, nb) + self.first_pos(rel))
-        h = self.rest(h)
-        return cpos, h.amax(dim=2), centres
+            c = c + feat_bias.unsqueeze(1)
+        h = torch.relu(gather(f, nb) + c.unsqueeze(2))
+        if isinstance(self.rest, nn.Sequential) and len(self.rest) and isinstance(self.rest[-1], nn.ReLU):
+            # max over the ball before the last ReLU (they commute): one pass less over (B, M, k, C)
+            return cpos, torch.relu(self.rest[:-1](h).amax(dim=2)), centres
+        return cpos, self.rest(h).amax(dim=2), centres
 
 
 class GlobalAbstraction(nn.Module):
@@ -182,11 +188,20 @@ class FeaturePropagation(nn.Module):
         self.net = mlp([in_features + skip_features, *dims])
         self.out_features = int(dims[-1])
 
-    def forward(self, feat: Tensor, pos: Tensor, skip: Tensor, skip_pos: Tensor, idx: Tensor | None = None) -> Tensor:
+    def forward(self, feat: Tensor, pos: Tensor, skip: Tensor, skip_pos: Tensor, idx: Tensor | None = None,
+                shared: Tensor | None = None) -> Tensor:
         """Coarse ``feat`` (B, N, C) at ``pos`` (B, N, 3) onto ``skip_pos`` (B, M, 3) with its
-        ``skip`` features; ``idx`` (B or 1, M, k): the coarse neighbours found earlier."""
-        if pos.shape[1] == 1:
-            up = feat.expand(-1, skip_pos.shape[1], -1)
+        ``skip`` features; ``idx`` (B or 1, M, k): the coarse neighbours found earlier.
+        ``shared`` (B, S): the last S skip features, the same for every point of a sample
+        (passed once per sample instead of per point; the same result)."""
+        first = self.net[0]
+        c = feat.shape[-1]
+        if pos.shape[1] == 1:  # one coarse point: its features reach every point
+            h = (feat @ first.weight[:, :c].t()).expand(-1, skip_pos.shape[1], -1)
         else:
-            up = knn_interpolate(feat, pos, skip_pos, self.k, idx)
-        return self.net(torch.cat([up, skip], dim=-1))
+            h = knn_interpolate(feat, pos, skip_pos, self.k, idx) @ first.weight[:, :c].t()
+        s = skip.shape[-1]
+        h = h + skip @ first.weight[:, c : c + s].t() + first.bias
+        if shared is not None:
+            h = h + (shared @ first.weight[:, c + s :].t()).unsqueeze(1)
+        return self.net[1:](h)

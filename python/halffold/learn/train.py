@@ -1,0 +1,262 @@
+"""``halffold train``: fits AdaFold's model (f_θ and g_ψ) to a dataset of ``halffold collect``.
+
+The loss is the multi-step MSE of the paper: from frame t, z is encoded from frames t - K .. t
+(K = 3), then M = 3 steps are predicted autoregressively (each from the previous prediction)
+and the M steps' MSEs are summed, every step back-propagated. Each sample is augmented with
+one rigid transform shared by its points, gripper and actions (history and targets alike): a
+rotation about the vertical axis, an xy translation and a scale about the table plane; Gaussian
+noise is added to the input clouds only. Validation uses trajectories of a separate seed range
+(``--val-data``, or the trajectories of the file's highest reset seeds), and training stops
+early when the validation loss has not improved for ``patience`` epochs. The best weights are
+kept: ``OUT/model.safetensors`` with ``OUT/model.json`` (config and training record), and
+TensorBoard logs in ``OUT/tb``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["TrainConfig", "Augment", "augment", "train", "split_by_seed", "to_tensors", "evaluate_loss"]
+
+
+@dataclass
+class Augment:
+    """Augmentation ranges (one rigid transform per sample): rotation about z in ±``rotation``
+    degrees around the cloth's centre, translation uniform in ±``translation`` m (x and y),
+    scale in [1 - ``scale``, 1 + ``scale``] about the table plane, input noise of std ``noise``
+    m."""
+
+    rotation: float = 30.0
+    translation: float = 0.03
+    scale: float = 0.05
+    noise: float = 0.0005
+
+
+@dataclass
+class TrainConfig:
+    """Settings of :func:`train` (the CLI's flags)."""
+
+    data: str = "data/adafold.h5"
+    out: str = "runs/small"
+    size: str = "small"
+    val_data: str | None = None
+    val_fraction: float = 0.1
+    epochs: int = 400
+    batch: int = 32
+    lr: float = 1e-3
+    horizon: int = 3
+    history: int = 3
+    patience: int = 10
+    max_minutes: float | None = None
+    samples_per_epoch: int | None = None
+    labels: bool = True
+    adaptation: bool = True
+    seed: int = 0
+    device: str = "cpu"
+    threads: int | None = None
+    progress: bool = True
+    augment: Augment = field(default_factory=Augment)
+    #: Model settings on top of the size's (e.g. narrower widths for a test).
+    model: dict[str, Any] = field(default_factory=dict)
+
+
+def split_by_seed(data: Any, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (train, validation) of a file's trajectories: the ``fraction`` with the highest
+    reset seeds validate (a seed range of their own)."""
+    order = np.argsort(data.seed, kind="stable")
+    n_val = max(1, int(round(fraction * len(order)))) if fraction > 0 else 0
+    if n_val >= len(order):
+        raise ValueError("the validation split leaves no training trajectories")
+    return np.sort(order[: len(order) - n_val]), np.sort(order[len(order) - n_val :])
+
+
+def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment) -> dict[str, np.ndarray]:
+    """Applies one random rigid transform per sample to every position (history, current,
+    grippers, targets) and rotates/scales the actions alike; noise on the input clouds."""
+    b = batch["points"].shape[0]
+    th = np.deg2rad(rng.uniform(-aug.rotation, aug.rotation, b))
+    c, s = np.cos(th), np.sin(th)
+    rot = np.zeros((b, 3, 3), np.float32)
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = c, -s, s, c, 1.0
+    scale = rng.uniform(1 - aug.scale, 1 + aug.scale, b).astype(np.float32)
+    shift = np.zeros((b, 3), np.float32)
+    shift[:, :2] = rng.uniform(-aug.translation, aug.translation, (b, 2))
+    lin = (rot * scale[:, None, None]).astype(np.float32)  # (B, 3, 3)
+
+    def pos(x: np.ndarray) -> np.ndarray:  # (B, ..., 3): about the origin (the cloth's centre), z up
+        shape = x.shape
+        flat = x.reshape(b, -1, 3)
+        return (np.einsum("bij,bnj->bni", lin, flat) + shift[:, None]).reshape(shape).astype(np.float32)
+
+    def vec(x: np.ndarray) -> np.ndarray:
+        shape = x.shape
+        return np.einsum("bij,bnj->bni", lin, x.reshape(b, -1, 3)).reshape(shape).astype(np.float32)
+
+    out = dict(batch)
+    for key in ("hist_points", "hist_gripper", "points", "gripper", "target"):
+        out[key] = pos(batch[key])
+    for key in ("hist_action", "action"):
+        out[key] = vec(batch[key])
+    if aug.noise > 0:
+        out["hist_points"] = out["hist_points"] + rng.normal(0, aug.noise, out["hist_points"].shape).astype(np.float32)
+        noise = rng.normal(0, aug.noise, out["points"].shape).astype(np.float32)
+        out["points"] = out["points"] + noise
+        out["hist_points"][:, -1] = out["points"]  # frame t is the same observation in both
+    return out
+
+
+def to_tensors(batch: dict[str, np.ndarray], device: Any) -> dict[str, Any]:
+    import torch
+
+    return {k: torch.as_tensor(v, device=device) for k, v in batch.items() if k != "traj"}
+
+
+def _loss(model: Any, t: dict[str, Any]) -> tuple[Any, Any]:
+    hist_c = (t["hist_c1"], t["hist_c2"]) if "hist_c1" in t else None
+    cur_c = (t["c1"], t["c2"]) if "c1" in t else None
+    pred = model(t["hist_points"], t["hist_gripper"], t["hist_action"], t["points"], t["gripper"], t["action"],
+                 hist_c, cur_c)
+    per_step = ((pred - t["target"]) ** 2).mean(dim=(0, 2, 3))  # (M,)
+    return per_step.sum(), per_step
+
+
+def evaluate_loss(model: Any, windows: Any, batch: int, device: Any, limit: int | None = None) -> tuple[float, list[float]]:
+    """Mean summed M-step MSE (and per step) over ``windows`` (no augmentation)."""
+    import torch
+
+    n = len(windows) if limit is None else min(limit, len(windows))
+    idx = np.linspace(0, len(windows) - 1, n).round().astype(np.int64) if n < len(windows) else np.arange(n)
+    total, steps, count = 0.0, None, 0
+    model.eval()
+    with torch.no_grad():
+        for i in range(0, n, batch):
+            sel = idx[i : i + batch]
+            loss, per = _loss(model, to_tensors(windows.sample(sel), device))
+            total += float(loss) * len(sel)
+            steps = per.cpu().numpy() * len(sel) if steps is None else steps + per.cpu().numpy() * len(sel)
+            count += len(sel)
+    return total / count, (steps / count).tolist() if steps is not None else []
+
+
+def train(cfg: TrainConfig) -> dict[str, Any]:
+    """Trains a model as ``cfg`` says; returns the training record (also in ``model.json``)."""
+    import torch
+
+    from halffold.learn.dataset import Trajectories, Windows
+    from halffold.learn.model import AdaFoldModel, model_config, save
+
+    threads = cfg.threads or min(2, os.cpu_count() or 1)
+    torch.set_num_threads(threads)
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    device = torch.device(cfg.device)
+
+    data = Trajectories.load(cfg.data)
+    if cfg.val_data:
+        train_data, val_data = data, Trajectories.load(cfg.val_data)
+        overlap = set(train_data.seed.tolist()) & set(val_data.seed.tolist())
+        if overlap:
+            raise ValueError(f"validation and training share reset seeds (e.g. {sorted(overlap)[:3]})")
+    else:
+        tr, va = split_by_seed(data, cfg.val_fraction)
+        train_data, val_data = data.subset(tr), data.subset(va)
+    wtrain = Windows(train_data, cfg.horizon, cfg.history, labels=cfg.labels)
+    wval = Windows(val_data, cfg.horizon, cfg.history, labels=cfg.labels)
+    mcfg = model_config(cfg.size, history=cfg.history, labels=cfg.labels, adaptation=cfg.adaptation,
+                        action_norm=float(data.attrs.get("action_norm", 0.03)), **cfg.model)
+    mcfg["num_points"] = wtrain.num_points
+    model = AdaFoldModel(mcfg).to(device)
+    wtrain.precompute_centres(model)  # farthest point sampling once per frame, not per batch
+    wval.precompute_centres(model)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    writer = None
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(str(out / "tb"))
+    except ImportError:  # tensorboard is optional
+        pass
+
+    record: dict[str, Any] = {
+        "train": {**asdict(cfg), "threads": threads, "train_trajectories": len(train_data),
+                  "val_trajectories": len(val_data), "train_samples": len(wtrain), "val_samples": len(wval),
+                  "train_seeds": [int(train_data.seed.min()), int(train_data.seed.max())],
+                  "val_seeds": [int(val_data.seed.min()), int(val_data.seed.max())],
+                  "parameters": int(sum(p.numel() for p in model.parameters()))},
+        "history": [],
+    }
+    best, best_epoch, bad = math.inf, -1, 0
+    start = time.perf_counter()
+    step = 0
+    per_epoch = len(wtrain) if cfg.samples_per_epoch is None else min(cfg.samples_per_epoch, len(wtrain))
+    bar_cls = None
+    if cfg.progress:
+        from tqdm import tqdm
+
+        bar_cls = tqdm
+    stopped = "epochs"
+    for epoch in range(cfg.epochs):
+        model.train()
+        perm = rng.permutation(len(wtrain))[:per_epoch]
+        t0, seen, run = time.perf_counter(), 0, 0.0
+        bar = bar_cls(total=per_epoch, unit="sample", desc=f"epoch {epoch}", leave=False) if bar_cls else None
+        for i in range(0, per_epoch, cfg.batch):
+            sel = perm[i : i + cfg.batch]
+            t = to_tensors(augment(wtrain.sample(sel), rng, cfg.augment), device)
+            loss, _ = _loss(model, t)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            seen += len(sel)
+            run += float(loss.detach()) * len(sel)
+            step += 1
+            if writer is not None and step % 10 == 0:
+                writer.add_scalar("loss/train_step", float(loss.detach()), step)
+            if bar is not None:
+                bar.update(len(sel))
+                bar.set_postfix(loss=f"{run / seen:.3g}")
+        if bar is not None:
+            bar.close()
+        train_time = time.perf_counter() - t0
+        val, val_steps = evaluate_loss(model, wval, 64, device)
+        entry = {"epoch": epoch, "train_loss": run / max(1, seen), "val_loss": val, "val_steps": val_steps,
+                 "samples_per_s": seen / train_time, "minutes": (time.perf_counter() - start) / 60}
+        record["history"].append(entry)
+        if writer is not None:
+            writer.add_scalar("loss/train", entry["train_loss"], epoch)
+            writer.add_scalar("loss/val", val, epoch)
+            writer.add_scalar("speed/samples_per_s", entry["samples_per_s"], epoch)
+        print(f"epoch {epoch:3d}  train {entry['train_loss']:.3e}  val {val:.3e}  "
+              f"({entry['samples_per_s']:.0f} samples/s, {entry['minutes']:.1f} min)", flush=True)
+        if val < best:
+            best, best_epoch, bad = val, epoch, 0
+            record["best"] = {"epoch": epoch, "val_loss": val, "val_steps": val_steps}
+            save(model, out / "model.safetensors", extra=record)
+        else:
+            bad += 1
+            if bad >= cfg.patience:
+                stopped = "early stopping"
+                break
+        if cfg.max_minutes is not None and (time.perf_counter() - start) / 60 >= cfg.max_minutes:
+            stopped = "time budget"
+            break
+    record["stopped"] = stopped
+    record["minutes"] = (time.perf_counter() - start) / 60
+    # Rewrite the JSON with the whole history (the weights stay those of the best epoch).
+    cfg_path = out / "model.json"
+    meta = json.loads(cfg_path.read_text())
+    meta.update({k: v for k, v in record.items() if k != "model"})
+    cfg_path.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    if writer is not None:
+        writer.close()
+    return record

@@ -1,0 +1,117 @@
+"""halffold train on tiny data, and the AdaFold agents planning with the models it writes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("h5py")
+pytest.importorskip("safetensors")
+
+from halffold.agents import Agent, rollout  # noqa: E402
+from halffold.learn.agents import SHIPPED, AdaFold, AdaFoldNL, AdaFoldOL  # noqa: E402
+from halffold.learn.dataset import collect  # noqa: E402
+from halffold.learn.model import load  # noqa: E402
+from halffold.learn.train import Augment, TrainConfig, train  # noqa: E402
+
+CLOTH = {"resolution": 9}
+TINY = {"sa1": [8, 8], "sa2": [8, 8], "global": [16], "fp3": [8], "fp2": [8], "fp1": [8], "head": [8],
+        "rnn": 8, "z_mlp": 8, "z_dim": 4}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    torch.set_num_threads(1)
+    d = tmp_path_factory.mktemp("learn")
+    collect(d / "train.h5", 8, seed=0, num_envs=4, cloth=CLOTH, progress=False)
+    collect(d / "val.h5", 2, seed=1000, num_envs=2, cloth=CLOTH, progress=False)
+    out = {}
+    for name, labels in (("labels", True), ("nolabels", False)):
+        cfg = TrainConfig(data=str(d / "train.h5"), val_data=str(d / "val.h5"), out=str(d / name), epochs=4,
+                          samples_per_epoch=96, batch=16, lr=3e-3, labels=labels, threads=1, progress=False,
+                          augment=Augment(noise=0.0), model=TINY)
+        train(cfg)
+        out[name] = d / name / "model.safetensors"
+    return out
+
+
+def test_training_lowers_the_loss_and_records_itself(runs: dict[str, Path]) -> None:
+    meta = json.loads(runs["labels"].with_suffix(".json").read_text())
+    hist = meta["history"]
+    assert len(hist) == 4 and meta["stopped"] == "epochs"
+    assert min(h["val_loss"] for h in hist[1:]) < hist[0]["val_loss"]
+    assert hist[-1]["train_loss"] < hist[0]["train_loss"]
+    assert meta["best"]["val_loss"] == min(h["val_loss"] for h in hist)
+    assert meta["train"]["val_seeds"] == [1000, 1001] and meta["train"]["train_seeds"] == [0, 7]
+    assert (runs["labels"].parent / "tb").is_dir()
+    assert meta["model"]["num_points"] == 36 and load(runs["nolabels"]).config["num_points"] == 81
+
+
+@pytest.mark.parametrize("cls", [AdaFold, AdaFoldOL])
+def test_adafold_plans_a_whole_fold(runs: dict[str, Path], cls: type) -> None:
+    env = gym.make("HalfFold-v0", cloth=CLOTH)
+    agent = cls(env, runs["labels"], seed=0, candidates=8, threads=1)
+    assert isinstance(agent, Agent)
+    result = rollout(env, agent, seed=0)
+    assert 0.0 <= result.final_iou <= 1.0 and len(result.actions) >= 12
+    assert np.all(np.linalg.norm(result.actions[:12], axis=1) <= 1.0 + 1e-5)
+    # the model runs once per control step: every step when closed loop, once when open loop
+    assert len(agent.model_seconds) == (1 if cls is AdaFoldOL else 12)
+    again = cls(env, runs["labels"], seed=0, candidates=8, threads=1)
+    np.testing.assert_array_equal(rollout(env, again, seed=0).actions, result.actions)
+
+
+def test_adafold_reads_the_history_into_z(runs: dict[str, Path]) -> None:
+    env = gym.make("HalfFold-v0", cloth=CLOTH)
+    agent = AdaFold(env, runs["labels"], seed=0, candidates=4, threads=1)
+    obs, info = env.reset(seed=0)
+    agent.reset(obs, info)
+    zs = []
+    for _ in range(3):
+        a = agent.act(obs, info)
+        zs.append(agent._z.clone())
+        obs, _r, _t, _tr, info = env.step(a)
+    assert len(agent._frames) == 3 and len(agent._actions) == 3
+    assert not torch.equal(zs[0], zs[2])  # the history changed, so did z
+
+
+def test_adafold_nl_scores_the_pick_side(runs: dict[str, Path]) -> None:
+    env = gym.make("HalfFold-v0", cloth=CLOTH)
+    with pytest.raises(ValueError):
+        AdaFoldNL(env, runs["labels"])
+    agent = AdaFoldNL(env, runs["nolabels"], seed=0, candidates=8, threads=1)
+    result = rollout(env, agent, seed=0)
+    assert 0.0 <= result.final_iou <= 1.0
+    # _upper keeps the pick-side points and fills the rest with copies of them
+    obs, info = env.reset(seed=0)
+    agent.reset(obs, info)
+    pts = torch.as_tensor(obs["points"])[None, None]
+    upper = agent._upper(pts)[0, 0].numpy()
+    pick_side = obs["points"][:, 1] > 0
+    assert set(map(tuple, upper.tolist())) == set(map(tuple, obs["points"][pick_side].tolist()))
+
+
+def test_adafold_plans_from_camera_clouds(runs: dict[str, Path]) -> None:
+    env = gym.make("HalfFold-v0", cloth=CLOTH, obs_mode="camera")
+    agent = AdaFold(env, runs["labels"], seed=0, candidates=4, threads=1)
+    obs, info = env.reset(seed=0)
+    agent.reset(obs, info)
+    assert agent._frames[0][0].shape == (36, 3)
+    a = agent.act(obs, info)
+    assert a.shape == (3,) and np.isfinite(a).all()
+
+
+@pytest.mark.skipif(not SHIPPED["small"].exists(), reason="no shipped checkpoint in this checkout")
+def test_the_shipped_checkpoint_loads_and_plans_one_step() -> None:
+    env = gym.make("HalfFold-v0")
+    agent = AdaFold(env, seed=0, candidates=4, threads=1)
+    assert agent.model.config["size"] == "small"
+    obs, info = env.reset(seed=0)
+    agent.reset(obs, info)
+    a = agent.act(obs, info)
+    assert a.shape == (3,) and np.isfinite(a).all() and 0.0 < np.linalg.norm(a) <= 1.0 + 1e-5

@@ -1,0 +1,88 @@
+"""halffold collect: the HDF5 round trip, seed reproducibility, replay against the env, windows."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("h5py")
+
+from halffold.learn.dataset import Trajectories, Windows, collect  # noqa: E402
+
+CLOTH = {"resolution": 9}
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("data")
+    out = {}
+    for name, seed, envs in (("a", 5, 3), ("b", 5, 2), ("c", 6, 3)):
+        out[name] = d / f"{name}.h5"
+        collect(out[name], 6, seed=seed, num_envs=envs, cloth=CLOTH, progress=False)
+    return out
+
+
+def test_the_same_seed_writes_the_same_bytes_whatever_the_batch(files: dict[str, Path]) -> None:
+    assert _sha(files["a"]) == _sha(files["b"])
+    assert _sha(files["a"]) != _sha(files["c"])
+
+
+def test_round_trip_replays_on_the_env(files: dict[str, Path]) -> None:
+    d = Trajectories.load(files["a"])
+    assert len(d) == 6 and list(d.seed) == list(range(5, 11))
+    env = gym.make("HalfFold-v0", cloth=CLOTH)
+    for i in (0, 4):
+        obs, info = env.reset(seed=int(d.seed[i]))
+        s, n = int(d.start[i]), int(d.length[i])
+        assert np.array_equal(obs["points"], d.points[s]) and np.array_equal(obs["labels"], d.labels[i])
+        for t in range(n):
+            # the first T = 12 moves have norm v and face the place
+            if t < 12:
+                assert abs(np.linalg.norm(d.action[s + t]) - 0.03) < 1e-5
+            obs, _r, terminated, _tr, info = env.step(d.action[s + t] / 0.03)
+            assert np.array_equal(obs["points"], d.points[s + t + 1])
+            assert np.array_equal(obs["gripper"], d.gripper[s + t + 1])
+        assert terminated
+        assert info["final_iou"] == pytest.approx(float(d.final_iou[i])) and d.iou[s + n] == d.final_iou[i]
+        assert not d.action[s + n].any()
+        assert d.elastic[i] == 40.0 and d.bending[i] == 60.0
+
+
+def test_windows_hold_the_history_and_the_future(files: dict[str, Path]) -> None:
+    d = Trajectories.load(files["a"])
+    w = Windows(d, horizon=3, history=3)
+    b = w.sample(np.arange(len(w)))
+    i, s, t = w.index[1]
+    upper = d.labels[i] == 1
+    assert w.num_points == int(upper.sum())
+    np.testing.assert_array_equal(b["points"][1], d.points[s + t][upper])
+    np.testing.assert_array_equal(b["target"][1, 2], d.points[s + t + 3][upper])
+    np.testing.assert_array_equal(b["action"][1], d.action[s + t : s + t + 3])
+    # t = 1: frames (0, 0, 0, 1) with actions (0, 0, a0, 0)
+    assert t == 1
+    np.testing.assert_array_equal(b["hist_points"][1, 0], d.points[s][upper])
+    np.testing.assert_array_equal(b["hist_points"][1, 3], d.points[s + 1][upper])
+    np.testing.assert_array_equal(b["hist_action"][1], np.stack([np.zeros(3), np.zeros(3), d.action[s], np.zeros(3)]))
+    whole = Windows(d, labels=False)
+    assert whole.num_points == d.points.shape[1]
+
+
+def test_collect_options_reach_the_env(tmp_path: Path) -> None:
+    path = tmp_path / "r.h5"
+    collect(path, 3, seed=0, num_envs=3, cloth=CLOTH, randomize=True, steps=4, camera=True, progress=False)
+    d = Trajectories.load(path)
+    assert len(set(d.elastic.tolist())) == 3 and ((d.elastic >= 20) & (d.elastic <= 100)).all()
+    import h5py
+
+    with h5py.File(path) as f:
+        assert f["camera/points"].shape[0] == len(d.points)
+        valid = f["camera/valid"][()].astype(bool)
+        assert valid.any(axis=1).all() and set(np.unique(f["camera/labels"][()][valid])) <= {0, 1}
