@@ -195,6 +195,7 @@ class FeaturePropagation(nn.Module):
         ``shared`` (B, S): the last S skip features, the same for every point of a sample
         (passed once per sample instead of per point; the same result)."""
         first = self.net[0]
+        assert isinstance(first, nn.Linear)
         c = feat.shape[-1]
         if pos.shape[1] == 1:  # one coarse point: its features reach every point
             h = (feat @ first.weight[:, :c].t()).expand(-1, skip_pos.shape[1], -1)

@@ -86,7 +86,7 @@ def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment
     c, s = np.cos(th), np.sin(th)
     rot = np.zeros((b, 3, 3), np.float32)
     rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = c, -s, s, c, 1.0
-    scale = rng.uniform(1 - aug.scale, 1 + aug.scale, b).astype(np.float32)
+    scale = np.asarray(rng.uniform(1 - aug.scale, 1 + aug.scale, b), np.float32)
     shift = np.zeros((b, 3), np.float32)
     shift[:, :2] = rng.uniform(-aug.translation, aug.translation, (b, 2))
     lin = (rot * scale[:, None, None]).astype(np.float32)  # (B, 3, 3)
