@@ -122,22 +122,100 @@ def test_oracle_agent_folds_reproducibly(env: halffold.HalfFoldEnv) -> None:
     b = rollout(env, OracleAgent(env, seed=5, **settings), seed=1)
     assert a.final_iou == b.final_iou and np.array_equal(a.actions, b.actions)
     assert np.allclose(np.linalg.norm(a.actions[:3], axis=-1), 1.0, atol=1e-5)
-    ol = rollout(env, OracleAgent(env, seed=5, open_loop=True, **settings), seed=1)
-    assert 0.0 <= ol.final_iou <= 1.0
+    assert not np.array_equal(a.actions, rollout(env, OracleAgent(env, seed=6, **settings), seed=1).actions)
 
 
-def test_mppi_agent_with_a_python_model(env: halffold.HalfFoldEnv) -> None:
-    calls = []
+def _drive(env: halffold.HalfFoldEnv, agent: Agent, detour: np.ndarray, steps: int) -> list[np.ndarray]:
+    """The agent's first `steps` actions when its first action is replaced by `detour`."""
+    obs, info = env.reset(seed=1)
+    agent.reset(obs, info)
+    taken = []
+    for t in range(steps):
+        a = agent.act(obs, info)
+        taken.append(a)
+        obs, _, terminated, _, info = env.step(detour if t == 0 else a)
+        assert not terminated
+    return taken
 
+
+def test_open_loop_oracle_executes_its_t0_plan(env: halffold.HalfFoldEnv) -> None:
+    settings = dict(candidates=4, horizon=3, planned_steps=3, seed=5)
+    ol = rollout(env, OracleAgent(env, open_loop=True, **settings), seed=1)
+    closed = rollout(env, OracleAgent(env, **settings), seed=1)
+    # t = 0 is the same ask/tell with the same stream in both modes.
+    assert np.array_equal(ol.actions[0], closed.actions[0])
+    assert np.allclose(np.linalg.norm(ol.actions[:3], axis=-1), 1.0, atol=1e-5)
+    # Actions 1 and 2 were fixed at t = 0: a detour at t = 0 does not change them, while the
+    # re-planning oracle answers the detour (so this check tells the two modes apart).
+    detour = np.array([0.0, 0.0, 1.0], np.float32)
+    assert not np.array_equal(ol.actions[0], detour)
+    moved = _drive(env, OracleAgent(env, open_loop=True, **settings), detour, 3)
+    assert np.array_equal(np.asarray(moved), ol.actions[:3])
+    replanned = _drive(env, OracleAgent(env, **settings), detour, 3)
+    assert np.array_equal(replanned[0], ol.actions[0]) and not np.array_equal(replanned[1], ol.actions[1])
+    # After the plan: straight steps of at most v toward the place (at the lowest gripper height).
+    place = np.asarray(env.core.place, np.float64)
+    aim = np.array([place[0], place[1], max(place[2], env.config["task"]["min_gripper_z"])])
+    assert len(ol.actions) > 3
+    for k in range(3, len(ol.actions)):
+        d = aim - ol.grippers[k]
+        expected = d * min(1.0, V / np.linalg.norm(d))
+        assert np.allclose(ol.actions[k] * V, expected, atol=1e-6)
+
+
+class _Recorder:
+    """Wraps an MppiAgent and records the planner's plan after each action."""
+
+    def __init__(self, agent: MppiAgent) -> None:
+        self.agent = agent
+        self.plans: list[np.ndarray] = []
+
+    def reset(self, obs, info) -> None:  # type: ignore[no-untyped-def]
+        self.agent.reset(obs, info)
+        self.plans = []
+
+    def act(self, obs, info) -> np.ndarray:  # type: ignore[no-untyped-def]
+        a = self.agent.act(obs, info)
+        self.plans.append(np.array(self.agent.planner.plan))
+        return a
+
+
+def _crude_model(calls: list):  # type: ignore[no-untyped-def]
     def model(obs, info, actions, paths):  # type: ignore[no-untyped-def]
-        # A crude model: the upper half translates with the gripper, mirrored at the end.
+        # A crude model: the upper half translates with the gripper.
         labels = np.asarray(obs["labels"]) == 1
         upper = np.asarray(obs["points"], np.float32)[labels]
         shift = paths - np.asarray(info["gripper"], np.float32)
         calls.append(actions.shape)
         return upper[None, None] + shift[:, :, None, :]
 
-    agent = MppiAgent(env, model, seed=0, candidates=8, horizon=4, planned_steps=4)
+    return model
+
+
+def test_mppi_agent_with_a_python_model(env: halffold.HalfFoldEnv) -> None:
+    calls: list = []
+    agent = _Recorder(MppiAgent(env, _crude_model(calls), seed=0, candidates=8, horizon=4, planned_steps=4))
     r = rollout(env, agent, seed=2)
-    assert 0.0 <= r.final_iou <= 1.0
     assert len(calls) == 4 and all(c[0] == 8 for c in calls)
+    # Closed loop: each of the 4 planned actions is the first action of that step's updated plan,
+    # the plan shrinks with the horizon, and the planner is not just replaying its first plan.
+    for t in range(4):
+        assert agent.plans[t].shape == (4 - t, 3)
+        assert np.allclose(r.actions[t] * V, agent.plans[t][0], atol=1e-7)
+    assert not np.allclose(agent.plans[1], agent.plans[0][1:], atol=1e-7)
+    # With this model the planner still folds: the gripper ends at the place (within 3 cm).
+    assert np.linalg.norm(r.grippers[-1] - np.asarray(env.core.place)) <= 0.03 + 1e-6
+
+
+def test_open_loop_mppi_agent_executes_its_t0_plan(env: halffold.HalfFoldEnv) -> None:
+    calls: list = []
+    agent = _Recorder(MppiAgent(env, _crude_model(calls), seed=0, candidates=8, horizon=4, planned_steps=4, open_loop=True))
+    r = rollout(env, agent, seed=2)
+    assert len(calls) == 1  # one ask/tell, at t = 0
+    plan = agent.plans[0]
+    assert plan.shape == (4, 3) and np.allclose(np.linalg.norm(plan, axis=-1), V, atol=1e-6)
+    assert np.allclose(r.actions[:4] * V, plan, atol=1e-7)
+    # The same planner closed-loop re-plans from step 1 on, and departs from the t = 0 plan.
+    closed = rollout(env, MppiAgent(env, _crude_model([]), seed=0, candidates=8, horizon=4, planned_steps=4), seed=2)
+    assert np.array_equal(closed.actions[0], r.actions[0])
+    assert not np.allclose(closed.actions[1:4], r.actions[1:4], atol=1e-6)

@@ -42,14 +42,47 @@ def test_random_is_seeded_and_constrained(env: halffold.HalfFoldEnv) -> None:
     assert (first @ d_pp >= 0).all()
 
 
+def _follows(env: halffold.HalfFoldEnv, shape: dict, seed: int = 0) -> tuple:
+    """Runs `shape` as an agent; checks that the gripper visits the shape's path point by point and
+    that replaying the agent's actions through env.step gives the same fold. (rollout, path)"""
+    env.reset(seed=seed)
+    path = fixed_path(env, shape)  # read at t = 0; rollout() resets to the same start
+    r = rollout(env, FixedShape(env, shape=shape), seed=seed)
+    k = min(len(path), len(r.actions))
+    assert k >= 2
+    assert np.allclose(r.grippers[1 : k + 1], path[:k], atol=1e-5), shape
+    # The episode ends at the place (within its 3 cm).
+    assert np.linalg.norm(r.grippers[-1] - np.asarray(env.core.place)) <= 0.03 + 1e-6
+    env.reset(seed=seed)
+    for a in r.actions:
+        *_, info = env.step(a)
+    assert info["final_iou"] == r.final_iou
+    return r, path
+
+
 def test_the_reference_grid_runs_as_fixed_shapes(env: halffold.HalfFoldEnv) -> None:
     grid = reference_grid()
     assert len(grid) == 71
     assert {s["kind"] for s in grid} == {"straight", "triangular", "linear", "trapezoid", "arc3d"}
     for shape in (grid[0], grid[-1], {"kind": "trapezoid", "height": 0.06, "alpha": 0.8}):
-        r = rollout(env, FixedShape(env, shape=shape), seed=0)
-        assert 0.0 <= r.final_iou <= 1.0
-    r = rollout(env, FixedShape(env, "arc3d", height=0.05, alpha=0.9, offset=0.03), seed=0)
-    assert r.final_iou > 0.0
+        _follows(env, shape)
     with pytest.raises(ValueError):
         FixedShape(env, "spiral", height=0.1)
+
+
+def test_fixed_shapes_reproduce_their_known_folds(env: halffold.HalfFoldEnv) -> None:
+    """The shapes' known scores on the training cloth (docs/BENCHMARKS.md "Planning"): Straight drags
+    the corner across (0.14), Triangular folds badly (0.38) and the best arc of the reference grid
+    folds well (0.84 with jitter)."""
+    straight, path = _follows(env, {"kind": "straight"})
+    assert path[:, 2].max() <= straight.grippers[0, 2] + 1e-6  # never lifts
+    triangular, path = _follows(env, {"kind": "triangular", "height": 0.08})
+    assert path[:, 2].max() == pytest.approx(0.08, abs=1e-6)
+    best = {"kind": "arc3d", "height": 0.08, "alpha": 0.7, "offset": 0.07}
+    arc, path = _follows(env, best)
+    assert path[:, 2].max() > 0.05
+    assert straight.final_iou < 0.25
+    assert 0.25 < triangular.final_iou < 0.55
+    assert arc.final_iou > 0.75
+    # The Triangular agent is this fixed shape.
+    assert np.array_equal(rollout(env, Triangular(env), seed=0).actions, triangular.actions)

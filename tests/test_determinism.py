@@ -42,7 +42,13 @@ def test_same_seed_same_episode(randomize: bool) -> None:
     a = rollout(gym.make("HalfFold-v0", randomize=randomize), 11, actions)
     b = rollout(gym.make("HalfFold-v0", randomize=randomize), 11, actions)
     assert_same_rollout(a, b)
-    assert a[-3] is True or len(a) == 2 + 7 * 25  # ran to the end
+    # The compared episode ran to its end, so the release, settling and score were compared too:
+    # the last step terminated (a[-5]) and carried the final IoU (a[-1]).
+    assert a[-5] is True and isinstance(a[-1], float)
+    if randomize:  # another seed draws another cloth, so the comparison above is not vacuous
+        other = rollout(gym.make("HalfFold-v0", randomize=True), 12, actions)
+        with pytest.raises(AssertionError):
+            assert_same_rollout(a, other)
 
 
 def test_reset_without_seed_continues_the_stream() -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -222,14 +223,32 @@ def test_render_rgb_array() -> None:
 # -- kwargs -------------------------------------------------------------------------------------
 
 
+def _lifted(**kwargs: Any) -> tuple[float, np.ndarray]:
+    """The largest spring stretch and the particles after the same 4 lifting moves."""
+    env = halffold.HalfFoldEnv(**kwargs)
+    env.reset(seed=0)
+    for _ in range(4):
+        _, _, _, _, info = env.step(np.array([0.0, -0.5, 1.0], np.float32))
+    return info["max_stretch"], env.core.positions()
+
+
 def test_cloth_kwargs_change_the_env() -> None:
-    env = halffold.HalfFoldEnv(cloth={"width": 0.3, "height": 0.2, "resolution": 13, "elastic": 80, "mass": 0.2})
+    env = halffold.HalfFoldEnv(cloth={"width": 0.3, "height": 0.2, "resolution": 13})
     assert env.num_particles == 13 * 9
     assert env.observation_space["points"].shape == (13 * 9, 3)
-    _, info = env.reset(seed=0)
-    assert info["cloth"]["elastic"] == 80 and info["cloth"]["mass"] == pytest.approx(0.2)
-    env = halffold.HalfFoldEnv(cloth={"bending": 25.0}, **{k: v for k, v in SMALL.items() if k != "cloth"})
-    assert env.config["cloth"]["bending"] == 25.0
+    obs, _ = env.reset(seed=0)
+    extent = obs["points"].max(axis=0) - obs["points"].min(axis=0)
+    assert extent[:2] == pytest.approx([0.3, 0.2], abs=0.005)  # the cloth is 0.3 x 0.2 m
+    assert len(np.unique(np.round(obs["points"][:, 0], 3))) == 13  # 13 columns of particles
+    # The physical fields act: the same moves stretch a stiffer cloth less and a heavier one more,
+    # and a softer bending gives another shape.
+    cloth = {"resolution": 9}
+    stretch, points = _lifted(cloth=cloth)
+    stiff, _ = _lifted(cloth={**cloth, "elastic": 80})
+    heavy, _ = _lifted(cloth={**cloth, "mass": 0.2})
+    _, soft = _lifted(cloth={**cloth, "bending": 25.0})
+    assert stiff < stretch < heavy
+    assert np.abs(soft - points).max() > 1e-3
 
 
 def test_randomize_draws_from_the_seed() -> None:
@@ -247,10 +266,22 @@ def test_randomize_draws_from_the_seed() -> None:
 
 
 def test_preset_and_config_kwargs() -> None:
-    ref = halffold.HalfFoldEnv(preset="reference", **SMALL)
-    assert ref.config["cloth"]["mass"] == halffold.preset("reference")["cloth"]["mass"]
-    env = halffold.HalfFoldEnv(config={"task": {"place_tolerance": 0.05}, "jitter": {"translation": 0.01}}, **SMALL)
-    assert env.config["task"]["place_tolerance"] == pytest.approx(0.05)
+    # The reference preset's 0.5 kg cloth stretches far more under the same moves than the default's.
+    assert _lifted(preset="reference", **SMALL)[0] > 1.2 * _lifted(**SMALL)[0]
+    # A wider place tolerance ends the episode as soon as the gripper is within it: straight toward
+    # the place the gripper is 5.3 cm away after 5 steps and 2.8 cm after 6.
+    steps = []
+    for tolerance in (0.03, 0.06):
+        env = halffold.HalfFoldEnv(config={"task": {"place_tolerance": tolerance}}, **SMALL)
+        obs, _ = env.reset(seed=0)
+        terminated = False
+        while not terminated:
+            obs, _, terminated, _, info = env.step(toward_place(obs))
+            distance = float(np.linalg.norm(obs["gripper"] - obs["place"]))
+            assert terminated == (distance <= tolerance + 1e-6)
+        steps.append(int(obs["step"]))
+    assert steps == [6, 5]
+    env = halffold.HalfFoldEnv(config={"jitter": {"translation": 0.01}}, **SMALL)
     a, _ = env.reset(seed=0)
     b, _ = env.reset(seed=1)
     assert not np.array_equal(a["points"], b["points"])  # jitter follows the seed

@@ -123,11 +123,21 @@ def test_results_do_not_depend_on_the_thread_count() -> None:
 
 
 def test_reset_mask_resets_only_those_envs() -> None:
-    envs = make_vec(3, **SMALL)
+    # Randomised cloths and a jittered pose, so each reset of a seed stream starts a different episode.
+    kwargs: dict[str, Any] = {**SMALL, "randomize": True, "config": {"jitter": {"translation": 0.01, "rotation": 5.0}}}
+    envs = make_vec(3, **kwargs)
     obs0, _ = envs.reset(seed=0)
     moved, *_ = envs.step(np.tile([0.0, -1.0, 1.0], (3, 1)).astype(np.float32))
     obs, info = envs.reset(options={"reset_mask": np.array([True, False, True])})
-    assert_same(_index(obs, 0), _index(obs0, 0))  # seed stream continued, same (unrandomized) episode start
+    # Envs 0 and 2 continued their own seed streams: their second episode is a single env's
+    # seedless reset after reset(seed=0 + i), and differs from their first.
+    for i in (0, 2):
+        single = halffold.HalfFoldEnv(**kwargs)
+        first, _ = single.reset(seed=i)
+        assert_same(first, _index(obs0, i))
+        second, _ = single.reset()
+        assert_same(_index(obs, i), second)
+        assert not np.array_equal(_index(obs, i)["points"], _index(obs0, i)["points"])
     assert_same(_index(obs, 1), _index(moved, 1))
     assert obs["step"].tolist() == [0, 1, 0]
     with pytest.raises(ConfigError, match="reset_mask"):
@@ -165,10 +175,28 @@ def test_bad_vector_kwargs(kwargs: dict, name: str) -> None:
 
 
 def test_vector_render() -> None:
+    from halffold.render import BOTTOM, GRIPPER, UPPER
+
     envs = make_vec(2, render_mode="rgb_array", **SMALL)
     envs.reset(seed=0)
     frames = envs.render()
-    assert isinstance(frames, tuple) and len(frames) == 2 and frames[0].dtype == np.uint8
+    assert isinstance(frames, tuple) and len(frames) == 2
+    for frame in frames:
+        assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+        assert frame.min() < frame.max()  # not a blank image
+        colours = {tuple(c) for c in frame.reshape(-1, 3)}
+        assert {UPPER, BOTTOM, GRIPPER} <= colours  # the cloth's two halves and the gripper are drawn
+    actions = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, 1.0]], np.float32)
+    envs.step(actions)
+    after = envs.render()
+    # Each frame is its own env's: the one a single env with its seed draws after the same action.
+    for i in range(2):
+        assert not np.array_equal(after[i], frames[i])
+        single = halffold.HalfFoldEnv(render_mode="rgb_array", **SMALL)
+        single.reset(seed=i)
+        single.step(actions[i])
+        assert np.array_equal(after[i], single.render())
+    assert not np.array_equal(after[0], after[1])
 
 
 # -- Stable-Baselines3 ----------------------------------------------------------------------------
@@ -209,9 +237,18 @@ def test_sb3_ppo_trains_on_the_native_batch(tmp_path: Any) -> None:
 
     venv = make_vec_env(4, seed=0)  # the default cloth: 625 particles
     model = PPO("MultiInputPolicy", venv, n_steps=64, batch_size=64, n_epochs=2, policy_kwargs={"net_arch": [32]}, seed=0, verbose=0)
+    before = {k: v.clone() for k, v in model.policy.state_dict().items()}
     model.learn(total_timesteps=2_000)
-    assert model.num_timesteps >= 2_000
-    assert len(model.ep_info_buffer) > 0  # VecMonitor logged episodes
+    # Whole rollouts of 4 envs x 64 steps until 2,000 are reached: 8 rollouts, 2,048 steps.
+    assert model.num_timesteps == 8 * 4 * 64
+    assert model._n_updates == 8 * 2  # each rollout trained for n_epochs = 2
+    after = model.policy.state_dict()
+    changed = [k for k in before if not np.array_equal(before[k].cpu().numpy(), after[k].cpu().numpy())]
+    assert any("action_net" in k for k in changed) and any("value_net" in k for k in changed), changed
+    # VecMonitor logged whole episodes (the task's 25 steps at most) with their final IoU.
+    episodes = list(model.ep_info_buffer)
+    assert len(episodes) >= 4 * (512 // 25)
+    assert all(1 <= e["l"] <= 25 and 0.0 <= e["final_iou"] <= 1.0 for e in episodes)
     flat = make_vec_env(2, obs_mode="particles_flat", **SMALL)
     PPO("MlpPolicy", flat, n_steps=32, batch_size=32, n_epochs=1, policy_kwargs={"net_arch": [16]}, verbose=0).learn(64)
 

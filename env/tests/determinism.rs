@@ -67,20 +67,65 @@ fn restoring_a_snapshot_continues_bit_identically() {
 
 #[test]
 fn a_batch_equals_its_single_envs() {
-    let env = HalfFold::new(EnvConfig::default()).unwrap();
-    let mut batch = Batch::new(env.clone(), 3);
+    // Short, randomised episodes, so that 30 steps cross several ends and resets.
+    let mut config = EnvConfig::default();
+    config.cloth.resolution = 9;
+    config.task.max_steps = 4;
+    config.randomize.enabled = true;
+    let env = HalfFold::new(config).unwrap();
+    let n = 3;
+    let mut batch = Batch::new(env.clone(), n);
     let seeds = [Some(0), Some(1), Some(2)];
     batch.reset(&seeds, &ResetOptions::default()).unwrap();
-    let acts: Vec<[f32; 3]> = (0..3).map(|i| [0.0, -0.02, 0.01 * i as f32]).collect();
-    for r in batch.step(&acts) {
-        r.unwrap();
+    let mut singles: Vec<HalfFold> = seeds
+        .iter()
+        .map(|seed| {
+            let mut single = env.clone();
+            single.reset(*seed, &ResetOptions::default()).unwrap();
+            single
+        })
+        .collect();
+    let mut state = 7u64;
+    let mut next = move || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 40) as f32 / (1u64 << 24) as f32 * 0.06 - 0.03
+    };
+    let (mut ends, mut second_episode_steps) = (0, 0);
+    for t in 0..30 {
+        // Autoreset: an env whose episode ended is reset (seedless, continuing its own stream),
+        // in the batch and in its single twin alike.
+        for (i, single) in singles.iter_mut().enumerate() {
+            if single.is_done() {
+                assert!(batch.envs()[i].is_done(), "env {i} at step {t}: the single env ended, the batch's did not");
+                single.reset(None, &ResetOptions::default()).unwrap();
+                batch.envs_mut()[i].reset(None, &ResetOptions::default()).unwrap();
+                assert_eq!(single.episode_cloth(), batch.envs()[i].episode_cloth(), "env {i} at step {t}: cloth after reset");
+                assert_eq!(bits(single), bits(&batch.envs()[i]), "env {i} at step {t}: state after reset");
+            }
+        }
+        let acts: Vec<[f32; 3]> = (0..n).map(|_| [next(), next(), next()]).collect();
+        let outcomes = batch.step(&acts);
+        for (i, (single, outcome)) in singles.iter_mut().zip(outcomes).enumerate() {
+            let outcome = outcome.unwrap();
+            let expected = single.step(acts[i]).unwrap();
+            assert_eq!(outcome, expected, "env {i} at step {t}: step outcome");
+            let b = &batch.envs()[i];
+            assert_eq!(bits(single), bits(b), "env {i} at step {t}: particles");
+            assert_eq!(single.gripper(), b.gripper(), "env {i} at step {t}: gripper");
+            assert_eq!(single.iou().to_bits(), b.iou().to_bits(), "env {i} at step {t}: IoU");
+            if single.is_done() {
+                ends += 1;
+                assert_eq!(single.final_iou().map(f32::to_bits), b.final_iou().map(f32::to_bits), "env {i} at step {t}");
+            }
+            if ends >= n {
+                second_episode_steps += 1;
+            }
+        }
     }
-    for (i, seed) in seeds.iter().enumerate() {
-        let mut single = env.clone();
-        single.reset(*seed, &ResetOptions::default()).unwrap();
-        single.step(acts[i]).unwrap();
-        assert_eq!(bits(&single), bits(&batch.envs()[i]), "env {i}");
-    }
+    assert!(ends >= 2 * n, "only {ends} episodes ended: the test must cross autoresets");
+    assert!(second_episode_steps > 0);
+    // The three envs ran different episodes (their seeds differ), so comparing them is not vacuous.
+    assert_ne!(bits(&batch.envs()[0]), bits(&batch.envs()[1]));
 }
 
 #[test]

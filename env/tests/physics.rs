@@ -139,17 +139,27 @@ fn random_actions_never_blow_up() {
 
 #[test]
 fn the_outcome_depends_on_the_cloth() {
-    let mut ious = Vec::new();
+    // Triangular on the 9 cloths (elastic, bending) in {20, 60, 100}^2: (final IoU, largest stretch).
+    let mut runs = Vec::new();
     for elastic in [20.0, 60.0, 100.0] {
         for bending in [20.0, 60.0, 100.0] {
             let mut config = EnvConfig::default();
             config.cloth.elastic = elastic;
             config.cloth.bending = bending;
             let mut env = HalfFold::new(config).unwrap();
-            ious.push(common::fold_triangular(&mut env, 0));
+            let iou = common::fold_triangular(&mut env, 0);
+            runs.push((elastic, bending, iou, env.max_stretch()));
         }
     }
+    let ious: Vec<f32> = runs.iter().map(|r| r.2).collect();
     let (lo, hi) = ious.iter().fold((1.0f32, 0.0f32), |(l, h), v| (l.min(*v), h.max(*v)));
-    assert!(hi - lo > 0.05, "Triangular scores nearly the same on every cloth: {ious:?}");
-    assert!(ious.iter().filter(|v| **v < 0.8).count() >= 5, "Triangular is near-perfect on most cloths: {ious:?}");
+    assert!(hi - lo > 0.05, "Triangular scores nearly the same on every cloth: {runs:?}");
+    // Triangular is a mediocre fold on every cloth (0.40 +- 0.02 on random cloths, BENCHMARKS.md):
+    // neither the flat cloth's ~0.05 (the half did not turn over) nor a near-perfect fold.
+    assert!(ious.iter().all(|v| (0.2..0.65).contains(v)), "Triangular out of its known range: {runs:?}");
+    // Stiffer structural springs stretch less under the same path, whatever the bending.
+    for b in 0..3 {
+        let s: Vec<f32> = (0..3).map(|e| runs[3 * e + b].3).collect();
+        assert!(s[0] > s[1] && s[1] > s[2], "max stretch does not fall with elastic at bending {}: {runs:?}", runs[b].1);
+    }
 }
