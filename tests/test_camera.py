@@ -112,8 +112,7 @@ def test_get_state_and_pickling_continue_identically(mode: str) -> None:
     actions = random_actions(1, 6)
     env.reset(seed=5)
     env.step(actions[0])
-    state = env.get_state()
-    assert state.perceiver is not None
+    state = env.get_state()  # the perceiver's noise stream and tracker are part of it
     pickled = pickle.loads(pickle.dumps(env))
     rest = [env.step(a) for a in actions[1:4]]
 
@@ -132,7 +131,7 @@ def test_get_state_and_pickling_continue_identically(mode: str) -> None:
     with pytest.raises(halffold.SnapshotError):
         make(mode, max_steps=6).set_state(state)
     with pytest.raises(halffold.SnapshotError):
-        other.core.restore_perceiver(b"not a perceiver")
+        other.core.restore(b"not a state")
 
 
 def test_estimated_iou_follows_the_true_iou() -> None:
@@ -141,10 +140,13 @@ def test_estimated_iou_follows_the_true_iou() -> None:
         env = make(mode)
         _, info = env.reset(seed=0)
         assert abs(info["estimated_iou"] - info["iou"]) < 0.05  # flat: both near 0
-        r = rollout(env, Triangular(env), seed=0)
-        estimated = env.core.estimated_iou
-        assert estimated is not None
-        results[mode] = (r.final_iou, estimated)
+        agent = Triangular(env)
+        obs, info = env.reset(seed=0)
+        agent.reset(obs, info)
+        terminated = False
+        while not terminated:
+            obs, _, terminated, _, info = env.step(agent.act(obs, info))
+        results[mode] = (info["final_iou"], info["estimated_iou"])
     truth, labelled = results["camera"]
     truth_nl, nolabel = results["camera_nolabel"]
     assert truth == truth_nl and truth > 0.2

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from conftest import SMALL
@@ -35,11 +37,11 @@ def test_core_parse_errors_are_config_errors() -> None:
     with pytest.raises(halffold.ConfigError, match="parse"):
         _core.Env("{not json")
     with pytest.raises(halffold.ConfigError, match="preset"):
-        _core.preset_json("nope")
+        _core.preset("nope")
 
 
 def test_core_action_errors() -> None:
-    env = _core.Env(halffold.HalfFoldEnv(**SMALL).core.config_json)
+    env = _core.Env(json.dumps({"config": halffold.HalfFoldEnv(**SMALL).config}))
     with pytest.raises(halffold.ActionError) as excinfo:
         env.step(np.array([np.nan, 0, 0], np.float32))
     assert excinfo.value.index == 0
@@ -50,13 +52,14 @@ def test_core_action_errors() -> None:
 
 
 def test_episode_over_in_batch_without_autoreset() -> None:
-    batch = _core.Batch(halffold.HalfFoldEnv(max_steps=1, **SMALL).core.config_json, 2)
+    batch = _core.Batch(json.dumps({"config": halffold.HalfFoldEnv(max_steps=1, **SMALL).config}), 2)
     z = np.zeros((2, 3), np.float32)
-    _, (reward, terminated, *_rest) = batch.step(z, False)
+    _, reward, terminated, _, _ = batch.step(z, False)
     assert terminated.all()
-    with pytest.raises(halffold.EpisodeOverError, match="env 0"):
+    with pytest.raises(halffold.EpisodeOverError, match="env 0") as excinfo:
         batch.step(z, False)
-    _, (reward, terminated, _, _, _, was_reset) = batch.step(z, True)
+    assert excinfo.value.env == 0
+    _, reward, terminated, _, was_reset = batch.step(z, True)
     assert was_reset.all() and not terminated.any() and not reward.any()
 
 

@@ -78,9 +78,9 @@ def test_seeds_list_and_determinism() -> None:
     oa, ia = a.reset(seed=[7, 3])
     ob, ib = b.reset(seed=7)
     assert_same(_index(oa, 0), _index(ob, 0))
-    assert ia["elastic"][0] == ib["elastic"][0] and ia["elastic"][1] != ib["elastic"][1]
+    assert ia["cloth"]["elastic"][0] == ib["cloth"]["elastic"][0] and ia["cloth"]["elastic"][1] != ib["cloth"]["elastic"][1]
     single = halffold.HalfFoldEnv(randomize=True, **SMALL)
-    assert single.reset(seed=3)[1]["cloth"]["elastic"] == pytest.approx(ia["elastic"][1])
+    assert single.reset(seed=3)[1]["cloth"]["elastic"] == pytest.approx(ia["cloth"]["elastic"][1])
     # Same seed, same batch rollout.
     rng = np.random.default_rng(1)
     acts = rng.uniform(-1, 1, size=(8, 2, 3)).astype(np.float32)
@@ -147,7 +147,7 @@ def test_reset_mask_resets_only_those_envs() -> None:
 def test_reset_options_apply_to_every_env() -> None:
     envs = make_vec(2, **SMALL)
     _, info = envs.reset(seed=0, options={"cloth": {"elastic": 77.0}})
-    assert info["elastic"].tolist() == [77.0, 77.0]
+    assert info["cloth"]["elastic"].tolist() == [77.0, 77.0]
     with pytest.raises(ConfigError, match="geometry"):
         envs.reset(options={"cloth": {"resolution": 5}})
 

@@ -18,8 +18,8 @@ use crate::task::ResetOptions;
 /// use halffold_env::EnvArgs;
 /// let env = EnvArgs::from_json(r#"{"cloth": {"elastic": 80}, "max_steps": 12}"#).unwrap().build().unwrap();
 /// assert_eq!(env.task().config().cloth.elastic, 80.0);
-/// let err = EnvArgs::from_json(r#"{"cloth": {"elastik": 80}}"#).unwrap().build().unwrap_err();
-/// assert!(err.to_string().contains("cloth.elastik"));
+/// let err = EnvArgs::from_json(r#"{"cloth": {"elastik": 80}}"#).unwrap().config().unwrap_err();
+/// assert!(err.to_string().contains("cloth.elastik"), "{err}");
 /// ```
 #[derive(Clone, Debug, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -64,10 +64,10 @@ impl EnvArgs {
     pub fn config(&self) -> Result<EnvConfig> {
         let mut merged = serde_json::to_value(EnvConfig::preset(&self.preset)?).expect("configs serialise");
         if let Some(config) = &self.config {
-            merge(&mut merged, object(config, "config")?);
+            merge(&mut merged, object(config, "config")?, "")?;
         }
         if let Some(cloth) = &self.cloth {
-            merge(&mut merged["cloth"], object(cloth, "cloth")?);
+            merge(&mut merged["cloth"], object(cloth, "cloth")?, "cloth")?;
         }
         if self.randomize {
             merged["randomize"]["enabled"] = Value::Bool(true);
@@ -87,7 +87,7 @@ impl EnvArgs {
             None => None,
             Some(overrides) => {
                 let mut merged = serde_json::to_value(PerceptionConfig::default()).expect("configs serialise");
-                merge(&mut merged, object(overrides, "perception")?);
+                merge(&mut merged, object(overrides, "perception")?, "perception")?;
                 Some(parse(merged, "perception.")?)
             }
         };
@@ -129,19 +129,21 @@ fn object<'a>(value: &'a Value, field: &str) -> Result<&'a Map<String, Value>> {
     value.as_object().ok_or_else(|| Error::config(field, format!("must be a dict, got {value}")))
 }
 
-/// Merges `overrides` into `base` key by key: objects recurse, anything else replaces (an
-/// unknown key is kept, for the parser to name).
-fn merge(base: &mut Value, overrides: &Map<String, Value>) {
+/// Merges `overrides` into the full config `base` key by key (objects recurse, anything else
+/// replaces); a key `base` does not have is an error naming its dotted path.
+fn merge(base: &mut Value, overrides: &Map<String, Value>, path: &str) -> Result<()> {
     for (key, value) in overrides {
-        match (base.get_mut(key), value) {
-            (Some(b), Value::Object(o)) if b.is_object() => merge(b, o),
-            _ => {
-                if let Some(map) = base.as_object_mut() {
-                    map.insert(key.clone(), value.clone());
-                }
-            }
+        let field = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+        let Some(slot) = base.get_mut(key) else {
+            let known: Vec<&String> = base.as_object().map(|m| m.keys().collect()).unwrap_or_default();
+            return Err(Error::config(field, format!("is not a setting: expected one of {known:?}")));
+        };
+        match value {
+            Value::Object(o) if slot.is_object() => merge(slot, o, &field)?,
+            _ => *slot = value.clone(),
         }
     }
+    Ok(())
 }
 
 /// Deserialises `value`, naming the failing field's dotted path (after `prefix`).

@@ -67,14 +67,15 @@ fn restoring_a_snapshot_continues_bit_identically() {
 
 #[test]
 fn a_batch_equals_its_single_envs() {
-    // Short, randomised episodes, so that 30 steps cross several ends and resets.
+    // Short, randomised episodes, so that 30 steps cross several ends and the batch's autoresets.
     let mut config = EnvConfig::default();
     config.cloth.resolution = 9;
     config.task.max_steps = 4;
     config.randomize.enabled = true;
+    let v = config.task.action_norm;
     let env = HalfFold::new(config).unwrap();
     let n = 3;
-    let mut batch = Batch::new(env.clone(), n);
+    let mut batch = Batch::new(env.clone(), n).unwrap();
     let seeds = [Some(0), Some(1), Some(2)];
     batch.reset(&seeds, &ResetOptions::default()).unwrap();
     let mut singles: Vec<HalfFold> = seeds
@@ -88,28 +89,34 @@ fn a_batch_equals_its_single_envs() {
     let mut state = 7u64;
     let mut next = move || {
         state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (state >> 40) as f32 / (1u64 << 24) as f32 * 0.06 - 0.03
+        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
     };
     let (mut ends, mut second_episode_steps) = (0, 0);
     for t in 0..30 {
-        // Autoreset: an env whose episode ended is reset (seedless, continuing its own stream),
-        // in the batch and in its single twin alike.
-        for (i, single) in singles.iter_mut().enumerate() {
-            if single.is_done() {
-                assert!(batch.envs()[i].is_done(), "env {i} at step {t}: the single env ended, the batch's did not");
-                single.reset(None, &ResetOptions::default()).unwrap();
-                batch.envs_mut()[i].reset(None, &ResetOptions::default()).unwrap();
-                assert_eq!(single.episode_cloth(), batch.envs()[i].episode_cloth(), "env {i} at step {t}: cloth after reset");
-                assert_eq!(bits(single), bits(&batch.envs()[i]), "env {i} at step {t}: state after reset");
-            }
-        }
+        // Actions in [-1, 1] units: the batch scales them by v, the single envs take metres.
         let acts: Vec<[f32; 3]> = (0..n).map(|_| [next(), next(), next()]).collect();
-        let outcomes = batch.step(&acts);
-        for (i, (single, outcome)) in singles.iter_mut().zip(outcomes).enumerate() {
-            let outcome = outcome.unwrap();
-            let expected = single.step(acts[i]).unwrap();
-            assert_eq!(outcome, expected, "env {i} at step {t}: step outcome");
-            let b = &batch.envs()[i];
+        let step = batch.step(&acts, true).unwrap();
+        for (i, single) in singles.iter_mut().enumerate() {
+            let b = batch.envs()[i].task();
+            let result = &step.results[i];
+            // Autoreset: an env whose episode ended is reset (seedless, continuing its own
+            // stream), in the batch and in its single twin alike.
+            if single.is_done() {
+                assert!(step.reset[i], "env {i} at step {t}: the single env ended, the batch did not reset");
+                single.reset(None, &ResetOptions::default()).unwrap();
+                assert_eq!((result.reward, result.terminated), (0.0, false), "env {i} at step {t}: reset result");
+                assert_eq!(single.episode_cloth(), b.episode_cloth(), "env {i} at step {t}: cloth after reset");
+                assert_eq!(result.info.cloth.as_ref(), Some(single.episode_cloth()), "env {i} at step {t}: reset info");
+                assert_eq!(bits(single), bits(b), "env {i} at step {t}: state after reset");
+                continue;
+            }
+            assert!(!step.reset[i], "env {i} at step {t}: reset while its episode goes on");
+            let a = acts[i];
+            let expected = single.step([a[0] * v, a[1] * v, a[2] * v]).unwrap();
+            assert_eq!(result.reward.to_bits(), expected.reward.to_bits(), "env {i} at step {t}: reward");
+            assert_eq!(result.terminated, expected.terminated, "env {i} at step {t}: terminated");
+            assert_eq!(result.info.final_iou, expected.final_iou, "env {i} at step {t}: final IoU");
+            assert_eq!(result.info.hull_exit, expected.hull_exit, "env {i} at step {t}: hull exit");
             assert_eq!(bits(single), bits(b), "env {i} at step {t}: particles");
             assert_eq!(single.gripper(), b.gripper(), "env {i} at step {t}: gripper");
             assert_eq!(single.iou().to_bits(), b.iou().to_bits(), "env {i} at step {t}: IoU");
@@ -125,7 +132,27 @@ fn a_batch_equals_its_single_envs() {
     assert!(ends >= 2 * n, "only {ends} episodes ended: the test must cross autoresets");
     assert!(second_episode_steps > 0);
     // The three envs ran different episodes (their seeds differ), so comparing them is not vacuous.
-    assert_ne!(bits(&batch.envs()[0]), bits(&batch.envs()[1]));
+    assert_ne!(bits(batch.envs()[0].task()), bits(batch.envs()[1].task()));
+}
+
+#[test]
+fn seedless_first_resets_draw_distinct_episodes() {
+    let mut config = EnvConfig::default();
+    config.cloth.resolution = 9;
+    config.randomize.enabled = true;
+    let mut batch = Batch::new(HalfFold::new(config.clone()).unwrap(), 3).unwrap();
+    let results = batch.reset(&[None, None, None], &ResetOptions::default()).unwrap();
+    let elastic: Vec<f32> = results.iter().map(|r| r.info.cloth.as_ref().unwrap().elastic).collect();
+    assert!(elastic[0] != elastic[1] && elastic[1] != elastic[2], "{elastic:?}");
+    // Two fresh single envs differ too; a seeded reset stays reproducible.
+    let (mut a, mut b) = (HalfFold::new(config.clone()).unwrap(), HalfFold::new(config).unwrap());
+    a.reset(None, &ResetOptions::default()).unwrap();
+    b.reset(None, &ResetOptions::default()).unwrap();
+    assert_ne!(a.episode_cloth(), b.episode_cloth());
+    a.reset(Some(3), &ResetOptions::default()).unwrap();
+    b.reset(Some(3), &ResetOptions::default()).unwrap();
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(a.episode_cloth(), b.episode_cloth());
 }
 
 #[test]

@@ -23,6 +23,7 @@ from halffold.exceptions import (
     EpisodeOverError,
     HalfFoldError,
     InternalError,
+    PlannerError,
     SnapshotError,
 )
 from halffold.vector import HalfFoldVectorEnv
@@ -45,6 +46,7 @@ __all__ = [
     "ActionError",
     "EpisodeOverError",
     "SnapshotError",
+    "PlannerError",
     "InternalError",
     "EnvConfig",
     "ResetOptions",

@@ -7,6 +7,7 @@ use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyList, PyType};
+use serde::Serialize;
 use serde_json::Value;
 
 /// A JSON value as the Python object `json.loads` would make.
@@ -38,7 +39,7 @@ pub fn json_to_py<'py>(py: Python<'py>, value: &Value) -> PyResult<Bound<'py, Py
 }
 
 /// Any serialisable value (a config) as a Python dict.
-pub fn to_py<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+pub fn to_py<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
     json_to_py(py, &serde_json::to_value(value).expect("configs serialise"))
 }
 
@@ -113,7 +114,7 @@ fn camera_obs_to_py(py: Python<'_>, obs: CameraObs) -> PyResult<Bound<'_, PyAny>
 /// The `info` dict of one env: `iou, is_success, gripper, place, hull_exit, performance,
 /// normalized_performance, step, max_stretch`, then `final_iou` on the last step, `cloth` at
 /// reset and `estimated_iou, points_dropped` in the camera modes.
-pub fn info_to_py(py: Python<'_>, info: &StepInfo) -> PyResult<Bound<'_, PyDict>> {
+pub fn info_to_py<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let iou = f64::from(info.iou);
     d.set_item("iou", iou)?;

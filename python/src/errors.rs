@@ -82,8 +82,8 @@ impl From<PyErr> for PyHalfFoldErr {
     }
 }
 
-impl From<numpy::NotContiguousError> for PyHalfFoldErr {
-    fn from(e: numpy::NotContiguousError) -> Self {
+impl From<numpy::AsSliceError> for PyHalfFoldErr {
+    fn from(e: numpy::AsSliceError) -> Self {
         Self::Internal(e.to_string())
     }
 }

@@ -56,7 +56,7 @@ mod _core {
 
     /// The full config of a preset (`"default"` or `"reference"`), as a dict.
     #[pyfunction]
-    fn preset(py: Python<'_>, name: &str) -> crate::errors::BindResult<Bound<'_, PyAny>> {
+    fn preset<'py>(py: Python<'py>, name: &str) -> crate::errors::BindResult<Bound<'py, PyAny>> {
         let config = halffold_env::EnvConfig::preset(name)?;
         Ok(crate::conv::to_py(py, &config)?)
     }

@@ -158,7 +158,7 @@ def collect(
                 "actions": [],
                 "labels": obs["labels"][i].copy(),
                 "place": obs["place"][i].copy(),
-                "cloth": envs.core.episode_cloth_json(i),
+                "cloth": json.dumps(_env_cloth(info, i)),
                 "reset_seed": seed + k,
                 "final_iou": float("nan"),
             }
@@ -406,3 +406,9 @@ class Windows:
             "target": d.points[fut[:, 1:, None], sel[:, None, :]].astype(np.float32),
             "traj": traj,
         }
+
+
+def _env_cloth(info: dict[str, Any], i: int) -> dict[str, Any]:
+    """Env i's cloth parameters from a vector env's reset info (a dict of arrays)."""
+    cloth = info["cloth"]
+    return {k: (v[i].item() if isinstance(v[i], np.generic) else v[i]) for k, v in cloth.items() if not k.startswith("_")}
