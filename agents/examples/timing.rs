@@ -3,8 +3,7 @@ use std::time::Instant;
 
 use halffold_agents::prelude::*;
 use halffold_agents::oracle_costs;
-use halffold_baselines::FoldGeometry;
-use halffold_env::{EnvConfig, HalfFold, ResetOptions};
+use halffold_env::{EnvConfig, FoldGeometry, HalfFold, ResetOptions};
 
 fn main() {
     let mut env = HalfFold::new(EnvConfig::default()).unwrap();

@@ -6,7 +6,7 @@
 //!
 //! ```
 //! use halffold_agents::prelude::*;
-//! use halffold_baselines::{FoldGeometry, Bounds};
+//! use halffold_env::{FoldGeometry, Bounds};
 //! // A toy model: the cost prefers actions along +x.
 //! let bounds = Bounds { lo: [-1.0, -1.0, 0.0], hi: [1.0, 1.0, 1.0] };
 //! let g = FoldGeometry::new([0.0, 0.1, 0.05], [0.0, -0.1, 0.01], [0.0, 0.0], 0.03, bounds);
@@ -33,5 +33,6 @@ pub use sampling::{pack, sample_candidates, Candidates, Row};
 /// The names most users need.
 pub mod prelude {
     pub use crate::{batch_cost, Candidates, CostConfig, MeanInit, Mppi, MppiConfig, OracleAgent};
-    pub use halffold_baselines::{run_episode, FixedShape, Policy, RandomPolicy};
+    pub use halffold_baselines::{FixedShape, RandomPolicy};
+    pub use halffold_env::{run_episode, Policy};
 }

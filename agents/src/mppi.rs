@@ -19,8 +19,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use halffold_baselines::trajectories::geometry::{add, norm, scale};
-use halffold_baselines::{actions_along, constrained_action, straight_step, FoldGeometry, Shape, Split, REACH_TOLERANCE};
+use halffold_baselines::{Shape, Split};
+use halffold_env::math::{add, norm, scale};
+use halffold_env::{actions_along, constrained_action, straight_step, FoldGeometry, REACH_TOLERANCE};
 
 use crate::cost::CostConfig;
 use crate::error::{Error, Result};
@@ -339,8 +340,8 @@ impl Mppi {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use halffold_baselines::trajectories::geometry::{distance, dot, sub};
-    use halffold_baselines::Bounds;
+    use halffold_env::math::{distance, dot, sub};
+    use halffold_env::Bounds;
 
     fn geometry() -> FoldGeometry {
         FoldGeometry::default_square()

@@ -9,9 +9,8 @@
 
 use rayon::prelude::*;
 
-use halffold_baselines::trajectories::geometry::distance;
-use halffold_baselines::{straight_step, FoldGeometry, Policy, REACH_TOLERANCE};
-use halffold_env::HalfFold;
+use halffold_env::math::distance;
+use halffold_env::{straight_step, FoldGeometry, HalfFold, Policy, REACH_TOLERANCE};
 
 use crate::cost::CostConfig;
 use crate::error::{Error, Result};

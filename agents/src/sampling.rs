@@ -8,8 +8,8 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use halffold_baselines::trajectories::geometry::add;
-use halffold_baselines::{constrained_action, place_reaching, FoldGeometry};
+use halffold_env::math::{add, sub};
+use halffold_env::{constrained_action, place_reaching, FoldGeometry};
 
 /// N candidate action sequences with their gripper paths (shapes in the symbols of
 /// [`crate::MppiConfig`]: N candidates, `L = max_len` steps each).
@@ -80,7 +80,7 @@ pub fn sample_candidates<R: Rng + ?Sized>(
             path.push(p);
         }
         for q in place_reaching(p, geometry.aim, v, reach_tolerance) {
-            actions.push(halffold_baselines::trajectories::geometry::sub(q, p));
+            actions.push(sub(q, p));
             path.push(q);
             p = q;
         }

@@ -2,8 +2,8 @@
 //!
 //! The scripted policies of the AdaFold paper (SPEC §4) over the HalfFold simulator:
 //! Triangular, Random and the reference code's family of fixed shapes (linear, trapezoidal and
-//! 3-D arcs, with their grid-search parameters), plus the [`Policy`] trait and episode loop
-//! that every agent of the project shares.
+//! 3-D arcs, with their grid-search parameters). The [`Policy`] trait, the episode loop and
+//! the fold geometry every agent shares live in `halffold_env` (re-exported here).
 //!
 //! ```
 //! use halffold_baselines::prelude::*;
@@ -17,11 +17,9 @@
 mod scripted;
 pub mod trajectories;
 
-pub use scripted::{run_episode, Episode, FixedShape, Policy, RandomPolicy};
-pub use trajectories::{
-    actions_along, constrained_action, interpolate, place_reaching, reference_grid, straight_step, Bounds, FoldGeometry,
-    Shape, Split, REACH_TOLERANCE, TRIANGULAR_HEIGHT,
-};
+pub use halffold_env::{run_episode, Bounds, Episode, FoldGeometry, Policy};
+pub use scripted::{FixedShape, RandomPolicy};
+pub use trajectories::{interpolate, reference_grid, Shape, Split, TRIANGULAR_HEIGHT};
 
 /// The names most users need.
 pub mod prelude {

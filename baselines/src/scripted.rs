@@ -1,57 +1,13 @@
-//! Scripted policies over the simulator: a fixed shape (Triangular and the reference family),
-//! Random (seeded), and the episode loop every policy of the project runs in.
+//! Scripted policies over the simulator: a fixed shape (Triangular and the reference family) and
+//! Random (seeded). The [`Policy`] trait and the episode loop they run in are `halffold_env`'s.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
-use halffold_env::{HalfFold, ResetOptions, Result};
+use halffold_env::math::sub;
+use halffold_env::{constrained_action, straight_step, FoldGeometry, HalfFold, Policy};
 
-use crate::trajectories::{constrained_action, geometry, straight_step, FoldGeometry, Shape, Split};
-
-/// Anything that folds: called once per episode with the freshly reset environment, then once
-/// per action. Policies read the true state from `env` (scripted ones only its gripper and
-/// geometry; the oracle its whole state).
-pub trait Policy {
-    /// Starts an episode; `env` has just been reset.
-    fn reset(&mut self, env: &HalfFold);
-    /// The next gripper displacement (metres).
-    fn act(&mut self, env: &HalfFold) -> [f32; 3];
-    /// A short name for tables.
-    fn name(&self) -> String;
-}
-
-/// One folded episode.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Episode {
-    /// The final fold IoU.
-    pub final_iou: f32,
-    /// The actions taken (metres).
-    pub actions: Vec<[f32; 3]>,
-    /// Gripper positions: at t = 0, then after each action.
-    pub grippers: Vec<[f32; 3]>,
-    /// Fold IoU after each action (the last one is the final IoU).
-    pub ious: Vec<f32>,
-    /// Actions whose gripper ended outside the flat cloth's hull (grown by 1 mm).
-    pub hull_exits: usize,
-}
-
-/// Resets `env` with `seed` and `options`, lets `policy` fold it, and scores the fold.
-pub fn run_episode(env: &mut HalfFold, policy: &mut dyn Policy, seed: Option<u64>, options: &ResetOptions) -> Result<Episode> {
-    env.reset(seed, options)?;
-    policy.reset(env);
-    let mut episode = Episode { final_iou: 0.0, actions: vec![], grippers: vec![env.gripper()], ious: vec![], hull_exits: 0 };
-    while !env.is_done() {
-        let action = policy.act(env);
-        let outcome = env.step(action)?;
-        episode.actions.push(action);
-        episode.grippers.push(env.gripper());
-        episode.ious.push(outcome.final_iou.unwrap_or(outcome.iou));
-        episode.hull_exits += outcome.hull_exit as usize;
-    }
-    episode.final_iou = env.final_iou().unwrap_or(0.0);
-    Ok(episode)
-}
+use crate::trajectories::{Shape, Split};
 
 /// Follows a fixed [`Shape`] from the gripper's t = 0 position to the place, then (if the
 /// episode has not ended) straight-line steps to the place. Each action is the displacement to
@@ -105,7 +61,7 @@ impl Policy for FixedShape {
     fn act(&mut self, env: &HalfFold) -> [f32; 3] {
         let gripper = env.gripper();
         let action = match self.path.get(self.next) {
-            Some(target) => geometry::sub(*target, gripper),
+            Some(target) => sub(*target, gripper),
             None => straight_step(gripper, self.aim, self.v),
         };
         self.next += 1;
@@ -181,7 +137,8 @@ impl Policy for RandomPolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use halffold_env::EnvConfig;
+    use halffold_env::math::{distance, dot, norm};
+    use halffold_env::{run_episode, EnvConfig, ResetOptions};
 
     #[test]
     fn triangular_folds_and_every_step_is_at_most_v() {
@@ -190,12 +147,12 @@ mod tests {
         let ep = run_episode(&mut env, &mut policy, Some(0), &ResetOptions::default()).unwrap();
         assert!(ep.final_iou > 0.0 && ep.final_iou <= 1.0);
         for a in &ep.actions {
-            assert!(geometry::norm(*a) <= 0.03 + 1e-5, "{}", geometry::norm(*a));
+            assert!(norm(*a) <= 0.03 + 1e-5, "{}", norm(*a));
         }
-        assert!(geometry::distance(*ep.grippers.last().unwrap(), env.place()) <= env.config().task.place_tolerance + 1e-6);
+        assert!(distance(*ep.grippers.last().unwrap(), env.place()) <= env.config().task.place_tolerance + 1e-6);
         // The path followed is the planned one while it lasts.
         for (p, q) in policy.path().iter().zip(&ep.grippers[1..]) {
-            assert!(geometry::distance(*p, *q) < 1e-5);
+            assert!(distance(*p, *q) < 1e-5);
         }
     }
 
@@ -217,8 +174,8 @@ mod tests {
             e
         });
         for a in ep.actions.iter().take(RandomPolicy::STEPS) {
-            assert!((geometry::norm(*a) - 0.03).abs() < 1e-5);
-            assert!(geometry::dot(*a, g.direction) >= 0.0);
+            assert!((norm(*a) - 0.03).abs() < 1e-5);
+            assert!(dot(*a, g.direction) >= 0.0);
         }
     }
 }

@@ -23,9 +23,12 @@ pub mod camera;
 mod cloth;
 mod config;
 mod error;
+mod fold;
 mod hull;
+pub mod math;
 mod metric;
 pub mod perception;
+mod policy;
 mod solver;
 mod task;
 mod variation;
@@ -34,14 +37,21 @@ pub use batch::Batch;
 pub use cloth::{pants_outline, point_in_polygon, ClothMesh, Spring, SpringKind};
 pub use config::{ClothConfig, EnvConfig, JitterConfig, PoseConfig, RandomizeConfig, SimConfig, TaskConfig, PRESETS};
 pub use error::{Error, Result};
+pub use fold::{
+    actions_along, constrained_action, place_reaching, straight_step, Bounds, FoldGeometry, REACH_TOLERANCE,
+};
 pub use hull::ConvexHull;
 pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
 pub use perception::{CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage};
+pub use policy::{run_episode, Episode, Policy};
 pub use solver::{ClothState, RigidWorld, Solver};
 pub use variation::{Variations, PAPER_SIZES};
 pub use task::{version, HalfFold, PhysicsOverrides, ResetOptions, Snapshot, StepOutcome, ENV_VERSION};
 
 /// The names most users need.
 pub mod prelude {
-    pub use crate::{fold_iou, EnvConfig, Error, HalfFold, ResetOptions, Snapshot, StepOutcome};
+    pub use crate::{
+        fold_iou, run_episode, EnvConfig, Episode, Error, FoldGeometry, HalfFold, Policy, ResetOptions, Snapshot,
+        StepOutcome,
+    };
 }

@@ -10,6 +10,7 @@ use crate::cloth::ClothMesh;
 use crate::config::{ClothConfig, EnvConfig, PoseConfig};
 use crate::error::{Error, Result};
 use crate::hull::ConvexHull;
+use crate::math::{self, distance};
 use crate::metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
 use crate::solver::{ClothState, Solver, Workspace};
 
@@ -290,7 +291,7 @@ impl HalfFold {
             }
         }
         let task = &self.config.task;
-        let norm = (action[0] * action[0] + action[1] * action[1] + action[2] * action[2]).sqrt();
+        let norm = math::norm(action);
         let scale = if norm > task.action_norm { task.action_norm / norm } else { 1.0 };
         let from = self.episode.gripper;
         let mut target = [0.0f32; 3];
@@ -503,8 +504,4 @@ fn lay_flat(mesh: &ClothMesh, pose: &PoseConfig, radius: f32) -> Vec<[f32; 3]> {
         .iter()
         .map(|r| [c * r[0] - s * r[1] + pose.translation[0], s * r[0] + c * r[1] + pose.translation[1], radius])
         .collect()
-}
-
-fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }

@@ -7,7 +7,7 @@
 
 use rand::Rng;
 
-use super::math::{cell_of, finite3};
+use crate::math::finite3;
 use super::raster::{render_into, ClothScene, Frame, RenderOptions, Surface};
 use super::{Camera, CameraError};
 
@@ -201,6 +201,12 @@ fn pack(c: [i64; 3]) -> Key {
     // Clamp so that far-away points share boundary cells instead of wrapping around.
     let f = |v: i64| (v.clamp(-KEY_OFFSET, KEY_OFFSET - 1) + KEY_OFFSET) as u64;
     (f(c[0]) << (2 * KEY_BITS)) | (f(c[1]) << KEY_BITS) | f(c[2])
+}
+
+/// Integer cell of a coordinate; saturates instead of overflowing on huge values.
+#[inline]
+fn cell_of(v: f32, inv_cell: f32) -> i32 {
+    (v * inv_cell).floor() as i32
 }
 
 fn cell3(p: [f32; 3], inv_cell: f32) -> [i64; 3] {

@@ -11,7 +11,7 @@
 use rand::Rng;
 
 use super::cloud::CloudPoint;
-use super::math::{dot2, sub2, V2};
+use crate::math::{dot2, sub2, V2};
 use super::polygon::{contains, distance_to_boundary, fit_polygon, PolygonFitOptions};
 use super::raster::{Frame, Surface};
 use super::{Camera, CameraError};

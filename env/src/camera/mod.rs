@@ -17,8 +17,6 @@
 //! is sampled at its centre `(col + 0.5, row + 0.5)`; camera frame is OpenCV-like
 //! (x right, y down, z forward), depth is the camera-frame z in metres.
 
-mod math;
-
 pub mod cloud;
 pub mod iou;
 pub mod labels;
@@ -37,7 +35,7 @@ pub use polygon::{fit_polygon, PolygonFitOptions};
 
 pub use raster::{render, render_into, ClothScene, Frame, RenderOptions, Surface, NO_ID};
 
-use math::{cross, dot, finite3, norm, normalize, sub};
+use crate::math::{cross, dot, finite3, norm, normalize, sub};
 use serde::{Deserialize, Serialize};
 
 /// Errors of the camera module; every variant names the offending field.

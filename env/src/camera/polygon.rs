@@ -4,7 +4,7 @@
 //! changes the area least), then corner refinement by intersecting lines fitted to the
 //! contour between vertices. Works on the contour, so non-convex outlines (pants) are kept.
 
-use super::math::{cross2, dot2, sub2, V2};
+use crate::math::{cross2, dot2, sub2, V2};
 use super::CameraError;
 
 /// Options of [`fit_polygon`].

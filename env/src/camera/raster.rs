@@ -6,7 +6,7 @@
 //! barycentric edge functions over their bounding boxes; the gripper sphere is
 //! ray-cast over its projected bounding box.
 
-use super::math::{cross, dot, finite3, norm, sub};
+use crate::math::{cross, dot, finite3, norm, sub};
 use super::{Camera, CameraError};
 
 /// Id stored for pixels that do not see a cloth triangle / particle.

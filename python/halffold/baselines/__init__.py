@@ -1,5 +1,5 @@
 """Scripted baselines of the AdaFold paper (SPEC section 4), as agents of the project's protocol
-(:class:`halffold.agents.Agent`). The paths and the sampling run in Rust (``halffold-baselines``),
+(:class:`halffold.protocol.Agent`). The paths and the sampling run in Rust (``halffold-baselines``),
 so Python and Rust give the same folds.
 
 - :class:`Triangular`: lifted corner -> apex at the xy midpoint of pick and place (0.08 m) ->
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from halffold import _core
-from halffold.agents import RustAgent, core_env
+from halffold.protocol import RustAgent, core_env
 
 __all__ = ["Triangular", "Random", "FixedShape", "reference_grid", "fixed_path", "TRIANGULAR_HEIGHT"]
 
