@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::ClothConfig;
 use crate::error::{Error, Result};
+use crate::math::point_in_polygon;
 
 /// The three spring families of a mass-spring cloth.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -167,32 +168,6 @@ impl ClothMesh {
             .min_by(|&a, &b| d2(&self.rest[a]).total_cmp(&d2(&self.rest[b])).then(a.cmp(&b)))
             .expect("a built cloth has particles")
     }
-}
-
-/// Whether `p` lies inside the polygon or within `tol` of its boundary (even-odd rule).
-pub fn point_in_polygon(p: [f32; 2], polygon: &[[f32; 2]], tol: f32) -> bool {
-    let n = polygon.len();
-    let mut inside = false;
-    for i in 0..n {
-        let (a, b) = (polygon[i], polygon[(i + 1) % n]);
-        if segment_distance(p, a, b) <= tol {
-            return true;
-        }
-        if (a[1] > p[1]) != (b[1] > p[1]) {
-            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-            if p[0] < x {
-                inside = !inside;
-            }
-        }
-    }
-    inside
-}
-
-fn segment_distance(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
-    let (ab, ap) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-    let t = if len2 > 0.0 { ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    ((ap[0] - t * ab[0]).powi(2) + (ap[1] - t * ab[1]).powi(2)).sqrt()
 }
 
 /// A pants outline with 7 vertices (one leg pair, waist on top), 0.20 m wide, in metres.

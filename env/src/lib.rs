@@ -34,7 +34,7 @@ mod task;
 mod variation;
 
 pub use batch::Batch;
-pub use cloth::{pants_outline, point_in_polygon, ClothMesh, Spring, SpringKind};
+pub use cloth::{pants_outline, ClothMesh, Spring, SpringKind};
 pub use config::{ClothConfig, EnvConfig, JitterConfig, PoseConfig, RandomizeConfig, SimConfig, TaskConfig, PRESETS};
 pub use error::{Error, Result};
 pub use fold::{

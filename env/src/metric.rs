@@ -15,21 +15,70 @@ pub fn fold_iou(upper: &[[f32; 3]], bottom: &[[f32; 3]], cell: f32) -> f32 {
     if upper.is_empty() || bottom.is_empty() {
         return 0.0;
     }
-    let (lo, hi) = joint_bounds(upper, bottom);
-    let dims = [grid_cells(lo[0], hi[0], cell), grid_cells(lo[1], hi[1], cell)];
-    let mut occupied = vec![0u8; dims[0] * dims[1]];
-    let index = |p: &[f32; 3]| {
-        let ix = (((p[0] - lo[0]) / cell) as usize).min(dims[0] - 1);
-        let iy = (((p[1] - lo[1]) / cell) as usize).min(dims[1] - 1);
-        iy * dims[0] + ix
-    };
-    for p in upper {
-        occupied[index(p)] |= 1;
+    let mut grid = OccupancyGrid::over(upper, bottom, cell);
+    // Bounded so a stray point cannot allocate a huge grid.
+    grid.dims = grid.dims.map(|n| n.min(1 << 14));
+    grid.iou(upper, bottom)
+}
+
+/// A point that has a position in the table plane (its x and y).
+pub(crate) trait Planar: Copy {
+    /// x and y.
+    fn xy(self) -> [f32; 2];
+}
+
+impl Planar for [f32; 2] {
+    #[inline]
+    fn xy(self) -> [f32; 2] {
+        self
     }
-    for p in bottom {
-        occupied[index(p)] |= 2;
+}
+
+impl Planar for [f32; 3] {
+    #[inline]
+    fn xy(self) -> [f32; 2] {
+        [self[0], self[1]]
     }
-    ratio(&occupied)
+}
+
+/// The one occupancy-IoU kernel, shared by the ground-truth metric and the cameras' estimate:
+/// cells of `cell` metres from `lo`, `dims` per axis; cell `i` covers
+/// `[lo + i*cell, lo + (i+1)*cell)` and indices are clamped into the grid.
+pub(crate) struct OccupancyGrid {
+    /// Lower corner of the grid (metres).
+    pub lo: [f32; 2],
+    /// Cells per axis.
+    pub dims: [usize; 2],
+    /// Cell side (metres).
+    pub cell: f32,
+}
+
+impl OccupancyGrid {
+    /// The grid over the joint bounding box of `a` and `b`: `floor(span/cell) + 1` cells per
+    /// axis, so a point on the far edge (a span that is an exact multiple of the cell) lands in
+    /// the last cell.
+    pub fn over<P: Planar>(a: &[P], b: &[P], cell: f32) -> Self {
+        let (lo, hi) = joint_bounds(a, b);
+        Self { lo, dims: [grid_cells(lo[0], hi[0], cell), grid_cells(lo[1], hi[1], cell)], cell }
+    }
+
+    /// IoU of the cells occupied by `upper` and by `bottom` (0 when neither occupies any).
+    pub fn iou<P: Planar>(&self, upper: &[P], bottom: &[P]) -> f32 {
+        let (lo, dims, cell) = (self.lo, self.dims, self.cell);
+        let mut occupied = vec![0u8; dims[0] * dims[1]];
+        let index = |p: [f32; 2]| {
+            let ix = (((p[0] - lo[0]) / cell) as usize).min(dims[0] - 1);
+            let iy = (((p[1] - lo[1]) / cell) as usize).min(dims[1] - 1);
+            iy * dims[0] + ix
+        };
+        for p in upper {
+            occupied[index(p.xy())] |= 1;
+        }
+        for p in bottom {
+            occupied[index(p.xy())] |= 2;
+        }
+        ratio(&occupied)
+    }
 }
 
 /// The area-based variant: each point stands for a disc of `radius` metres, the discs are
@@ -45,7 +94,7 @@ pub fn fold_iou_area(upper: &[[f32; 3]], bottom: &[[f32; 3]], radius: f32, cell:
         lo[k] -= radius;
         hi[k] += radius;
     }
-    let dims = [grid_cells(lo[0], hi[0], cell), grid_cells(lo[1], hi[1], cell)];
+    let dims = [grid_cells(lo[0], hi[0], cell).min(1 << 14), grid_cells(lo[1], hi[1], cell).min(1 << 14)];
     let mut covered = vec![0u8; dims[0] * dims[1]];
     let r2 = radius * radius;
     let mut paint = |points: &[[f32; 3]], bit: u8| {
@@ -68,9 +117,10 @@ pub fn fold_iou_area(upper: &[[f32; 3]], bottom: &[[f32; 3]], radius: f32, cell:
     ratio(&covered)
 }
 
-fn joint_bounds(a: &[[f32; 3]], b: &[[f32; 3]]) -> ([f32; 2], [f32; 2]) {
+fn joint_bounds<P: Planar>(a: &[P], b: &[P]) -> ([f32; 2], [f32; 2]) {
     let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
     for p in a.iter().chain(b) {
+        let p = p.xy();
         for k in 0..2 {
             lo[k] = lo[k].min(p[k]);
             hi[k] = hi[k].max(p[k]);
@@ -79,10 +129,9 @@ fn joint_bounds(a: &[[f32; 3]], b: &[[f32; 3]]) -> ([f32; 2], [f32; 2]) {
     (lo, hi)
 }
 
-/// Cells of size `cell` covering [lo, hi] (at least one), bounded so a stray point cannot
-/// allocate a huge grid.
+/// Cells of size `cell` covering [lo, hi] (at least one).
 fn grid_cells(lo: f32, hi: f32, cell: f32) -> usize {
-    (((hi - lo) / cell).floor() as usize + 1).min(1 << 14)
+    (((hi - lo) / cell).floor() as usize).saturating_add(1)
 }
 
 fn cell_range(a: f32, b: f32, lo: f32, cell: f32, n: usize) -> (usize, usize) {

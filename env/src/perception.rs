@@ -41,9 +41,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{
-    backproject, estimate_fold_iou, remove_outliers, render_into, voxel_downsample, Camera, CameraError, ClothScene,
-    CloudPoint, FoldLine, Frame, InitialSegmentation, LabelNoise, LabelNoiseModel, PaddedCloud, PolygonFitOptions,
-    RenderOptions, Surface, UNLABELLED,
+    estimate_fold_iou, render_into, Camera, CameraError, ClothScene, CloudPoint, FoldLine, Frame, InitialSegmentation,
+    LabelNoise, LabelNoiseModel, PaddedCloud, Pipeline, PolygonFitOptions, RenderOptions, Surface, UNLABELLED,
 };
 use crate::error::{Error, Result};
 use crate::task::HalfFold;
@@ -227,6 +226,18 @@ impl PerceptionConfig {
     fn render_options(&self, rgb: bool) -> RenderOptions {
         RenderOptions { rgb, ..self.render }
     }
+
+    /// The capture pipeline these settings describe (colour rendered when `rgb`).
+    pub(crate) fn pipeline(&self, rgb: bool) -> Pipeline<'_> {
+        Pipeline {
+            cameras: &self.cameras,
+            render: self.render_options(rgb),
+            depth_noise_std: self.depth_noise_std,
+            outlier_radius: self.outlier_radius,
+            outlier_min_neighbours: self.outlier_min_neighbours,
+            voxel_size: self.voxel_size,
+        }
+    }
 }
 
 /// Images of one camera, row-major.
@@ -386,23 +397,17 @@ impl Perceiver {
         s.initial_positions = positions.to_vec();
 
         // t = 0: the cloth mask of every camera, back-projected (with depth noise) and filtered.
-        self.points.clear();
-        self.frames.resize_with(cfg.cameras.len(), Frame::default);
         // The segmentation image is taken without the gripper (as before the robot reaches the
         // corner): the gripper sphere would hide the grasped corner and bevel the polygon.
         let scene = ClothScene { gripper: None, ..scene(env) };
-        let opts = cfg.render_options(false);
-        for (cam, frame) in cfg.cameras.iter().zip(self.frames.iter_mut()) {
-            render_into(cam, &scene, &opts, frame).map_err(|e| camera_error("perception", e))?;
-            backproject(cam, frame, None, cfg.depth_noise_std, &mut self.state.rng, &mut self.points)
-                .map_err(|e| camera_error("perception", e))?;
-        }
-        let s = &mut self.state;
+        let pipeline = cfg.pipeline(false);
         let mut dense = std::mem::take(&mut self.points);
-        if cfg.outlier_min_neighbours > 0 {
-            dense = remove_outliers(&dense, cfg.outlier_radius, cfg.outlier_min_neighbours)
-                .map_err(|e| camera_error("perception", e))?;
-        }
+        dense.clear();
+        pipeline
+            .views(&scene, None, &mut self.state.rng, &mut self.frames, &mut dense)
+            .map_err(|e| camera_error("perception", e))?;
+        let s = &mut self.state;
+        dense = pipeline.filter(dense).map_err(|e| camera_error("perception", e))?;
         // Polygon fitted to the outline, fold segment from the projected pick and place.
         let vertices =
             cfg.polygon_vertices.or_else(|| env.config().cloth.polygon.as_ref().map(|p| p.len())).unwrap_or(4);
@@ -429,9 +434,7 @@ impl Perceiver {
         for p in dense.iter_mut() {
             p.label = s.particle_labels[p.particle as usize] as i8;
         }
-        if cfg.voxel_size > 0.0 {
-            dense = voxel_downsample(&dense, cfg.voxel_size).map_err(|e| camera_error("perception", e))?;
-        }
+        dense = pipeline.downsample(dense).map_err(|e| camera_error("perception", e))?;
         let line = s.segmentation.fold_line;
         s.bottom_reference = dense.iter().filter(|p| p.label == 0).map(|p| [p.position[0], p.position[1]]).collect();
         s.bottom_reference_nolabel =
@@ -554,24 +557,10 @@ impl Perceiver {
         } else {
             Some(&s.particle_labels)
         };
-        let scene = scene(env);
-        let opts = cfg.render_options(rgb);
-        let mut points = std::mem::take(&mut self.points);
-        points.clear();
-        self.frames.resize_with(cfg.cameras.len(), Frame::default);
-        for (cam, frame) in cfg.cameras.iter().zip(self.frames.iter_mut()) {
-            render_into(cam, &scene, &opts, frame).map_err(|e| camera_error("perception", e))?;
-            backproject(cam, frame, labels, cfg.depth_noise_std, &mut s.rng, &mut points)
-                .map_err(|e| camera_error("perception", e))?;
-        }
-        if cfg.outlier_min_neighbours > 0 {
-            points = remove_outliers(&points, cfg.outlier_radius, cfg.outlier_min_neighbours)
-                .map_err(|e| camera_error("perception", e))?;
-        }
-        if cfg.voxel_size > 0.0 {
-            points = voxel_downsample(&points, cfg.voxel_size).map_err(|e| camera_error("perception", e))?;
-        }
-        Ok(points)
+        let points = std::mem::take(&mut self.points);
+        cfg.pipeline(rgb)
+            .capture(&scene(env), labels, &mut s.rng, &mut self.frames, points)
+            .map_err(|e| camera_error("perception", e))
     }
 
     /// IoU estimate of the last observed cloud: [`Perceiver::estimate_iou`].

@@ -25,48 +25,6 @@ pub struct CloudPoint {
     pub label: i8,
 }
 
-/// Options of [`capture_cloud`].
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct CloudOptions {
-    /// Voxel side for downsampling (metres); 0 keeps every point. Default 0.008 (SPEC §3).
-    pub voxel_size: f32,
-    /// Standard deviation of additive Gaussian depth noise (metres); 0 disables.
-    pub depth_noise_std: f32,
-    /// Neighbour radius of the outlier filter (metres).
-    pub outlier_radius: f32,
-    /// Points with fewer neighbours than this within `outlier_radius` are dropped; 0 disables.
-    pub outlier_min_neighbours: usize,
-    /// Renderer options (RGB is off by default: the cloud needs depth and ids only).
-    pub render: RenderOptions,
-}
-
-impl Default for CloudOptions {
-    fn default() -> Self {
-        Self {
-            voxel_size: 0.008,
-            depth_noise_std: 0.0,
-            outlier_radius: 0.01,
-            outlier_min_neighbours: 4,
-            render: RenderOptions {
-                rgb: false,
-                ..RenderOptions::default()
-            },
-        }
-    }
-}
-
-impl CloudOptions {
-    /// Checks ranges.
-    pub fn validate(&self) -> Result<(), CameraError> {
-        check_nonneg("voxel_size", self.voxel_size)?;
-        check_nonneg("depth_noise_std", self.depth_noise_std)?;
-        if self.outlier_min_neighbours > 0 {
-            check_positive("outlier_radius", self.outlier_radius)?;
-        }
-        self.render.validate()
-    }
-}
-
 fn check_nonneg(field: &'static str, v: f32) -> Result<(), CameraError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
@@ -156,39 +114,76 @@ pub fn backproject<R: Rng + ?Sized>(
     Ok(())
 }
 
-/// Renders every camera, back-projects the cloth masks, merges them, removes outliers and
-/// voxel-downsamples: the observation cloud of SPEC §3.
-///
-/// `point_labels` are per-particle labels used by the ideal tracker (pass the scene's
-/// labels, or noisy ones from [`super::labels::LabelNoiseModel`]); `rng` draws depth noise.
-pub fn capture_cloud<R: Rng + ?Sized>(
-    cameras: &[Camera],
-    scene: &ClothScene<'_>,
-    point_labels: Option<&[u8]>,
-    opts: &CloudOptions,
-    rng: &mut R,
-) -> Result<Vec<CloudPoint>, CameraError> {
-    opts.validate()?;
-    let mut frame = Frame::default();
-    let mut points = Vec::new();
-    for cam in cameras {
-        render_into(cam, scene, &opts.render, &mut frame)?;
-        backproject(
-            cam,
-            &frame,
-            point_labels,
-            opts.depth_noise_std,
-            rng,
-            &mut points,
-        )?;
+/// The observation pipeline of SPEC §3, the one the [`Perceiver`](crate::Perceiver) runs: render
+/// every camera, back-project the cloth masks (with depth noise) into one cloud, remove
+/// outliers, voxel-downsample. Built from a [`PerceptionConfig`](crate::PerceptionConfig), which
+/// validates the ranges.
+pub(crate) struct Pipeline<'a> {
+    /// The cameras, in order.
+    pub cameras: &'a [Camera],
+    /// Renderer options.
+    pub render: RenderOptions,
+    /// Standard deviation of the Gaussian depth noise (metres); 0 draws nothing.
+    pub depth_noise_std: f32,
+    /// Neighbour radius of the outlier filter (metres).
+    pub outlier_radius: f32,
+    /// Fewer neighbours than this within `outlier_radius` drop a point; 0 disables the filter.
+    pub outlier_min_neighbours: usize,
+    /// Voxel side (metres); 0 keeps every point.
+    pub voxel_size: f32,
+}
+
+impl Pipeline<'_> {
+    /// Stage 1: renders every camera into `frames` (one each) and appends the back-projected
+    /// cloth pixels to `out`, labelled by `point_labels[particle]` (`None`: unlabelled); `rng`
+    /// draws the depth noise, camera by camera, pixel by pixel.
+    pub fn views<R: Rng + ?Sized>(
+        &self,
+        scene: &ClothScene<'_>,
+        point_labels: Option<&[u8]>,
+        rng: &mut R,
+        frames: &mut Vec<Frame>,
+        out: &mut Vec<CloudPoint>,
+    ) -> Result<(), CameraError> {
+        frames.resize_with(self.cameras.len(), Frame::default);
+        for (cam, frame) in self.cameras.iter().zip(frames.iter_mut()) {
+            render_into(cam, scene, &self.render, frame)?;
+            backproject(cam, frame, point_labels, self.depth_noise_std, rng, out)?;
+        }
+        Ok(())
     }
-    if opts.outlier_min_neighbours > 0 {
-        points = remove_outliers(&points, opts.outlier_radius, opts.outlier_min_neighbours)?;
+
+    /// Stage 2: the radius outlier filter, when enabled.
+    pub fn filter(&self, points: Vec<CloudPoint>) -> Result<Vec<CloudPoint>, CameraError> {
+        if self.outlier_min_neighbours > 0 {
+            remove_outliers(&points, self.outlier_radius, self.outlier_min_neighbours)
+        } else {
+            Ok(points)
+        }
     }
-    if opts.voxel_size > 0.0 {
-        points = voxel_downsample(&points, opts.voxel_size)?;
+
+    /// Stage 3: voxel downsampling, when enabled.
+    pub fn downsample(&self, points: Vec<CloudPoint>) -> Result<Vec<CloudPoint>, CameraError> {
+        if self.voxel_size > 0.0 {
+            voxel_downsample(&points, self.voxel_size)
+        } else {
+            Ok(points)
+        }
     }
-    Ok(points)
+
+    /// The three stages; `points` is a reusable buffer (cleared first).
+    pub fn capture<R: Rng + ?Sized>(
+        &self,
+        scene: &ClothScene<'_>,
+        point_labels: Option<&[u8]>,
+        rng: &mut R,
+        frames: &mut Vec<Frame>,
+        mut points: Vec<CloudPoint>,
+    ) -> Result<Vec<CloudPoint>, CameraError> {
+        points.clear();
+        self.views(scene, point_labels, rng, frames, &mut points)?;
+        self.downsample(self.filter(points)?)
+    }
 }
 
 /// Cell key: three 21-bit cell indices packed into a u64 (sorting u64 is much faster than tuples).
@@ -416,9 +411,10 @@ impl PaddedCloud {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_util::{flat_cloth, folded_cloth, FLAT_Z};
+    use super::super::test_util::{capture_cloud, flat_cloth, folded_cloth, FLAT_Z};
     use super::super::CameraIntrinsics;
     use super::*;
+    use crate::PerceptionConfig;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use std::time::Instant;
@@ -429,7 +425,7 @@ mod tests {
         let k = CameraIntrinsics::from_fov_y(320, 240, 60.0).unwrap();
         let cam = Camera::new(k, [0.0, 0.0, 0.5], [0.0; 3], [0.0, 1.0, 0.0]).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let opts = CloudOptions::default();
+        let opts = PerceptionConfig::default();
         let pts = capture_cloud(
             &[cam],
             &cloth.scene(None),
@@ -472,7 +468,7 @@ mod tests {
     fn folded_cloud_misses_the_covered_bottom_layer() {
         let cloth = folded_cloth();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let opts = CloudOptions::default();
+        let opts = PerceptionConfig::default();
         let pts = capture_cloud(
             &Camera::default_pair(),
             &cloth.scene(None),
@@ -506,7 +502,7 @@ mod tests {
     #[test]
     fn same_seed_same_noisy_cloud() {
         let cloth = flat_cloth();
-        let opts = CloudOptions {
+        let opts = PerceptionConfig {
             depth_noise_std: 0.002,
             ..Default::default()
         };
@@ -584,7 +580,7 @@ mod tests {
     fn capture_timing() {
         let cloth = flat_cloth();
         let cams = Camera::default_pair();
-        let opts = CloudOptions::default();
+        let opts = PerceptionConfig::default();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let iters = 50;
         let t0 = Instant::now();

@@ -1,8 +1,12 @@
 //! Occupancy IoU in the table plane: how well the folded (upper) layer covers a reference
-//! (the bottom half's rest outline), the fold-quality estimate a labelled cloud allows.
+//! (the bottom half's rest outline), the fold-quality estimate a labelled cloud allows. The
+//! kernel is the ground-truth metric's ([`crate::fold_iou`]); this adds the checks of a camera
+//! input.
 
+#[cfg(test)]
 use super::cloud::CloudPoint;
 use super::CameraError;
+use crate::metric::OccupancyGrid;
 
 /// Largest occupancy grid side accepted (cells), against accidental huge allocations.
 const MAX_SIDE: usize = 8192;
@@ -38,45 +42,21 @@ pub fn estimate_fold_iou(
     if upper_xy.is_empty() && bottom_reference_xy.is_empty() {
         return Ok(0.0);
     }
-    let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
-    for p in upper_xy.iter().chain(bottom_reference_xy) {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    let side = |k: usize| ((hi[k] - lo[k]) / cell).floor() as usize + 1;
-    let (nx, ny) = (side(0), side(1));
+    let grid = OccupancyGrid::over(upper_xy, bottom_reference_xy, cell);
+    let [nx, ny] = grid.dims;
     if nx > MAX_SIDE || ny > MAX_SIDE {
         return Err(CameraError::InvalidOption {
             field: "cell",
             reason: format!("grid {nx}x{ny} exceeds {MAX_SIDE} cells per side"),
         });
     }
-    let index = |p: &[f32; 2]| {
-        let i = (((p[0] - lo[0]) / cell) as usize).min(nx - 1);
-        let j = (((p[1] - lo[1]) / cell) as usize).min(ny - 1);
-        j * nx + i
-    };
-    // Bit 0: upper occupies, bit 1: reference occupies.
-    let mut occ = vec![0u8; nx * ny];
-    for p in upper_xy {
-        occ[index(p)] |= 1;
-    }
-    for p in bottom_reference_xy {
-        occ[index(p)] |= 2;
-    }
-    let inter = occ.iter().filter(|&&o| o == 3).count();
-    let union = occ.iter().filter(|&&o| o != 0).count();
-    Ok(if union == 0 {
-        0.0
-    } else {
-        inter as f32 / union as f32
-    })
+    Ok(grid.iou(upper_xy, bottom_reference_xy))
 }
 
-/// [`estimate_fold_iou`] of a labelled cloud's upper points (label 1) against a reference.
-pub fn fold_iou_from_cloud(
+/// [`estimate_fold_iou`] of a labelled cloud's upper points (label 1) against a reference (for
+/// tests; the Perceiver estimates from its padded cloud).
+#[cfg(test)]
+pub(crate) fn fold_iou_from_cloud(
     points: &[CloudPoint],
     bottom_reference_xy: &[[f32; 2]],
     cell: f32,

@@ -12,7 +12,8 @@ use rand::Rng;
 
 use super::cloud::CloudPoint;
 use crate::math::{dot2, sub2, V2};
-use super::polygon::{contains, distance_to_boundary, fit_polygon, PolygonFitOptions};
+use super::polygon::{fit_polygon, PolygonFitOptions};
+use crate::math::point_in_polygon;
 use super::raster::{Frame, Surface};
 use super::{Camera, CameraError};
 
@@ -123,8 +124,7 @@ impl InitialSegmentation {
 
     /// Label of a table-plane point: upper if inside the polygon (within tolerance) on the pick side.
     pub fn label(&self, p: [f32; 2]) -> u8 {
-        let on_cloth =
-            contains(&self.polygon, p) || distance_to_boundary(&self.polygon, p) <= self.tolerance;
+        let on_cloth = point_in_polygon(p, &self.polygon, self.tolerance);
         if on_cloth && self.fold_line.signed_distance(p) > 0.0 {
             UPPER
         } else {
@@ -331,10 +331,10 @@ impl LabelNoiseModel {
 
 #[cfg(test)]
 mod tests {
-    use super::super::cloud::{capture_cloud, CloudOptions};
     use super::super::iou::fold_iou_from_cloud;
     use super::super::raster::{render, RenderOptions};
-    use super::super::test_util::{flat_cloth, folded_cloth};
+    use super::super::test_util::{capture_cloud, flat_cloth, folded_cloth};
+    use crate::PerceptionConfig;
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -346,7 +346,7 @@ mod tests {
     fn labels_at_t0_match_the_geometric_split() {
         let cloth = flat_cloth();
         let cams = Camera::default_pair();
-        let dense = CloudOptions {
+        let dense = PerceptionConfig {
             voxel_size: 0.0,
             outlier_min_neighbours: 0,
             ..Default::default()
@@ -414,7 +414,7 @@ mod tests {
             &Camera::default_pair(),
             &cloth.scene(None),
             Some(&cloth.labels),
-            &CloudOptions::default(),
+            &PerceptionConfig::default(),
             &mut rng,
         )
         .unwrap();

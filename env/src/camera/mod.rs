@@ -22,11 +22,11 @@ pub mod iou;
 pub mod labels;
 pub mod polygon;
 pub mod raster;
+pub(crate) use cloud::Pipeline;
 pub use cloud::{
-    backproject, capture_cloud, remove_outliers, voxel_downsample, CloudOptions, CloudPoint,
-    PaddedCloud, UNLABELLED,
+    backproject, remove_outliers, voxel_downsample, CloudPoint, PaddedCloud, UNLABELLED,
 };
-pub use iou::{estimate_fold_iou, fold_iou_from_cloud};
+pub use iou::estimate_fold_iou;
 pub use labels::{
     split_by_fold_line, tracked_masks, FoldLine, InitialSegmentation, LabelNoise, LabelNoiseModel,
     Masks,

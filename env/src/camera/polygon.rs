@@ -421,41 +421,6 @@ fn fit_line(pts: &[V2]) -> Option<(V2, V2)> {
     Some((c, [theta.cos(), theta.sin()]))
 }
 
-/// Even-odd point-in-polygon test.
-pub fn contains(poly: &[[f32; 2]], p: [f32; 2]) -> bool {
-    let n = poly.len();
-    let mut inside = false;
-    for i in 0..n {
-        let (a, b) = (poly[i], poly[(i + 1) % n]);
-        if (a[1] > p[1]) != (b[1] > p[1]) {
-            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-            if p[0] < x {
-                inside = !inside;
-            }
-        }
-    }
-    inside
-}
-
-/// Distance from `p` to the polygon's boundary.
-pub fn distance_to_boundary(poly: &[[f32; 2]], p: [f32; 2]) -> f32 {
-    let n = poly.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (poly[i], poly[(i + 1) % n]);
-            let ab = sub2(b, a);
-            let l2 = dot2(ab, ab);
-            let t = if l2 > 0.0 {
-                (dot2(sub2(p, a), ab) / l2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let d = sub2(p, [a[0] + t * ab[0], a[1] + t * ab[1]]);
-            dot2(d, d).sqrt()
-        })
-        .fold(f32::INFINITY, f32::min)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -481,7 +446,7 @@ mod tests {
                     x + rng.random_range(-0.001..0.001),
                     y + rng.random_range(-0.001..0.001),
                 ];
-                if contains(poly, q) {
+                if crate::math::point_in_polygon(q, poly, 0.0) {
                     out.push(q);
                 }
                 x += h;
@@ -599,10 +564,9 @@ mod tests {
     }
 
     #[test]
-    fn contains_and_distance() {
+    fn signed_area_of_a_ccw_square() {
+        // (Its containment and distance checks moved to `math`, beside the one point-in-polygon test.)
         let sq = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
-        assert!(contains(&sq, [0.5, 0.5]) && !contains(&sq, [1.5, 0.5]));
-        assert!((distance_to_boundary(&sq, [0.5, 0.2]) - 0.2).abs() < 1e-6);
         assert!((signed_area(&sq) - 1.0).abs() < 1e-6);
     }
 }

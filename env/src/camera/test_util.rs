@@ -1,6 +1,25 @@
 //! Test fixtures: the default 25x25 cloth, flat and folded.
 
+use rand::Rng;
+
+use super::cloud::CloudPoint;
 use super::raster::ClothScene;
+use super::{Camera, CameraError};
+use crate::PerceptionConfig;
+
+/// The Perceiver's capture pipeline ([`super::cloud::Pipeline`]) with `config`'s settings on
+/// `cameras`, depth only (the cloud needs no colour).
+pub(crate) fn capture_cloud<R: Rng + ?Sized>(
+    cameras: &[Camera],
+    scene: &ClothScene<'_>,
+    point_labels: Option<&[u8]>,
+    config: &PerceptionConfig,
+    rng: &mut R,
+) -> Result<Vec<CloudPoint>, CameraError> {
+    let config = PerceptionConfig { cameras: cameras.to_vec(), ..config.clone() };
+    config.validate().expect("test configs are valid");
+    config.pipeline(false).capture(scene, point_labels, rng, &mut Vec::new(), Vec::new())
+}
 
 /// Cloth particle grid plus triangles and labels.
 pub(crate) struct TestCloth {
