@@ -150,7 +150,8 @@ pub struct JitterConfig {
     pub rotation: f32,
 }
 
-/// The paper's variations, drawn per reset when enabled.
+/// The paper's variations, drawn per reset when enabled (through the one sampler,
+/// [`Variations`](crate::Variations), so the same ranges draw the same values).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RandomizeConfig {
@@ -295,10 +296,8 @@ impl EnvConfig {
         non_negative("jitter.rotation", self.jitter.rotation, 30.0)?;
 
         let r = &self.randomize;
-        for (name, [lo, hi]) in [("randomize.elastic", r.elastic), ("randomize.bending", r.bending)] {
-            if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi) {
-                return Err(Error::config(name, format!("must be a range [lo, hi] with 0 < lo <= hi, got [{lo}, {hi}]")));
-            }
+        for (name, range) in [("randomize.elastic", r.elastic), ("randomize.bending", r.bending)] {
+            crate::variation::check_range(name, range)?;
         }
         non_negative("randomize.rotation", r.rotation, 180.0)?;
         Ok(())

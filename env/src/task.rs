@@ -13,6 +13,7 @@ use crate::hull::ConvexHull;
 use crate::math::{self, distance};
 use crate::metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
 use crate::solver::{ClothState, Solver, Workspace};
+use crate::variation::Variations;
 
 /// Version of the simulated results: bumped whenever a change of physics changes results.
 pub const ENV_VERSION: &str = "HalfFold-v0";
@@ -187,12 +188,9 @@ impl HalfFold {
 
         let mut cloth = self.config.cloth.clone();
         let mut pose = options.pose.clone().unwrap_or_else(|| self.config.pose.clone());
-        let r = &self.config.randomize;
-        if r.enabled {
-            cloth.elastic = rng.random_range(r.elastic[0]..=r.elastic[1]);
-            cloth.bending = rng.random_range(r.bending[0]..=r.bending[1]);
-            if r.rotation > 0.0 {
-                pose.rotation += rng.random_range(-r.rotation..=r.rotation);
+        if self.config.randomize.enabled {
+            if let Some(rotation) = Variations::of_randomize(&self.config.randomize).draw(&mut rng, &mut cloth) {
+                pose.rotation += rotation;
             }
         }
         let j = &self.config.jitter;

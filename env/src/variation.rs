@@ -1,4 +1,5 @@
-//! The paper's cloth variations as a seeded sampler: one seed gives one cloth.
+//! The paper's cloth variations as a seeded sampler: one seed gives one cloth. It is the one
+//! sampler of randomised cloths: `EnvConfig::randomize` draws through it at every reset.
 //!
 //! Physical parameters and the pose can change per reset (`EnvConfig::randomize`, reset
 //! options); a size changes the particle count and so the observation shapes, so a sampled size
@@ -8,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::config::EnvConfig;
+use crate::config::{ClothConfig, EnvConfig, RandomizeConfig};
 use crate::error::{Error, Result};
 
 /// The rectangles of the paper's size variation, width x height in metres (20 x 30, 17 x 25 and
@@ -46,28 +47,36 @@ impl Variations {
         Self { sizes: PAPER_SIZES.to_vec(), ..Self::default() }
     }
 
+    /// The physical parameters and rotation that [`RandomizeConfig`] draws per reset.
+    pub(crate) fn of_randomize(r: &RandomizeConfig) -> Self {
+        Self { elastic: Some(r.elastic), bending: Some(r.bending), rotation: r.rotation, sizes: vec![] }
+    }
+
+    /// Draws the physical parameters into `cloth` (those with a range) and returns the drawn
+    /// rotation (when `rotation > 0`), in that order from `rng`. The ranges must be valid.
+    pub(crate) fn draw<R: Rng + ?Sized>(&self, rng: &mut R, cloth: &mut ClothConfig) -> Option<f32> {
+        for (range, field) in [(self.elastic, &mut cloth.elastic), (self.bending, &mut cloth.bending)] {
+            if let Some([lo, hi]) = range {
+                *field = rng.random_range(lo..=hi);
+            }
+        }
+        (self.rotation > 0.0).then(|| rng.random_range(-self.rotation..=self.rotation))
+    }
+
     /// The config of cloth `seed`: `base` with the drawn values, validated.
     pub fn sample(&self, base: &EnvConfig, seed: u64) -> Result<EnvConfig> {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut config = base.clone();
-        for (name, range, field) in
-            [("elastic", self.elastic, &mut config.cloth.elastic), ("bending", self.bending, &mut config.cloth.bending)]
-        {
-            if let Some([lo, hi]) = range {
-                if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi) {
-                    return Err(Error::config(
-                        format!("variations.{name}"),
-                        format!("must be a range [lo, hi] with 0 < lo <= hi, got [{lo}, {hi}]"),
-                    ));
-                }
-                *field = rng.random_range(lo..=hi);
+        for (name, range) in [("elastic", self.elastic), ("bending", self.bending)] {
+            if let Some(range) = range {
+                check_range(&format!("variations.{name}"), range)?;
             }
         }
         if !(0.0..=180.0).contains(&self.rotation) {
             return Err(Error::config("variations.rotation", format!("must be in [0, 180], got {}", self.rotation)));
         }
-        if self.rotation > 0.0 {
-            config.pose.rotation = rng.random_range(-self.rotation..=self.rotation);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut config = base.clone();
+        if let Some(rotation) = self.draw(&mut rng, &mut config.cloth) {
+            config.pose.rotation = rotation;
         }
         if !self.sizes.is_empty() {
             let [width, height] = self.sizes[rng.random_range(0..self.sizes.len())];
@@ -78,6 +87,15 @@ impl Variations {
         }
         config.validate()?;
         Ok(config)
+    }
+}
+
+/// Checks that `range` is `[lo, hi]` with `0 < lo <= hi`, naming `field`.
+pub(crate) fn check_range(field: &str, [lo, hi]: [f32; 2]) -> Result<()> {
+    if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi {
+        Ok(())
+    } else {
+        Err(Error::config(field, format!("must be a range [lo, hi] with 0 < lo <= hi, got [{lo}, {hi}]")))
     }
 }
 
@@ -102,6 +120,25 @@ mod tests {
         for size in PAPER_SIZES {
             let c = configs.iter().find(|c| [c.cloth.width, c.cloth.height] == size).expect("all sizes drawn in 20 seeds");
             HalfFold::new(c.clone()).unwrap();
+        }
+    }
+
+    #[test]
+    fn randomize_draws_what_the_reset_drew_before_sharing_the_sampler() {
+        let r = RandomizeConfig { enabled: true, rotation: 45.0, ..RandomizeConfig::default() };
+        for seed in 0..64 {
+            let mut shared = ChaCha8Rng::seed_from_u64(seed);
+            let mut inline = shared.clone();
+            let mut cloth = ClothConfig::default();
+            let rotation = Variations::of_randomize(&r).draw(&mut shared, &mut cloth).unwrap();
+            // The reset's own draws, as written before `Variations` became the one sampler.
+            let elastic: f32 = inline.random_range(r.elastic[0]..=r.elastic[1]);
+            let bending: f32 = inline.random_range(r.bending[0]..=r.bending[1]);
+            let expected: f32 = inline.random_range(-r.rotation..=r.rotation);
+            assert_eq!(cloth.elastic.to_bits(), elastic.to_bits());
+            assert_eq!(cloth.bending.to_bits(), bending.to_bits());
+            assert_eq!(rotation.to_bits(), expected.to_bits());
+            assert_eq!(shared.random::<u64>(), inline.random::<u64>(), "the stream continues alike");
         }
     }
 
