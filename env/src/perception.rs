@@ -41,7 +41,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{
-    estimate_fold_iou, render_into, Camera, CameraError, ClothScene, CloudPoint, FoldLine, Frame, InitialSegmentation,
+    add_depth_noise, estimate_fold_iou, render_into, Camera, CameraError, ClothScene, CloudPoint, FoldLine, Frame, InitialSegmentation,
     LabelNoise, LabelNoiseModel, PaddedCloud, Pipeline, PolygonFitOptions, RenderOptions, Surface, UNLABELLED,
 };
 use crate::error::{Error, Result};
@@ -87,6 +87,10 @@ impl ObsMode {
     }
 }
 
+/// The stream of the perceiver's generator that noises the depth images' non-cloth pixels (the
+/// cloud and label noise draw from stream 0).
+const IMAGE_NOISE_STREAM: u64 = 1;
+
 /// The tracker-error model of the "noisy tracker" results: within 2 cm of the upper/bottom
 /// boundary, 30% of the particles take the wrong label in each observation.
 pub const NOISY_TRACKER: LabelNoise = LabelNoise { boundary_distance: 0.02, flip_probability: 0.3 };
@@ -103,7 +107,8 @@ pub struct PerceptionConfig {
     pub cameras: Vec<Camera>,
     /// Voxel side of the downsampling in metres, [0, 0.1] (default 0.008; 0 keeps every pixel).
     pub voxel_size: f32,
-    /// Standard deviation of Gaussian depth noise in metres, [0, 0.05] (default 0).
+    /// Standard deviation of Gaussian depth noise in metres, [0, 0.05] (default 0): along each
+    /// pixel's ray, in the cloud and in the `rgbd` depth images alike.
     pub depth_noise_std: f32,
     /// Neighbour radius of the outlier filter in metres, (0, 0.1] (default 0.01).
     pub outlier_radius: f32,
@@ -516,18 +521,31 @@ impl Perceiver {
         let cloud = PaddedCloud::from_points(&points, self.state.config.max_points);
         self.points = points;
         self.state.last = cloud.clone();
-        let images = rgb.then(|| {
-            self.frames
-                .iter()
-                .map(|f| CameraImages {
+        let images = rgb.then(|| self.images());
+        Ok(CameraObservation { dropped: cloud.dropped, points: n, cloud, images })
+    }
+
+    /// The depth and colour images of the last capture. The cloth pixels' depth carries the
+    /// cloud's noise (the same draws); the other surfaces seen (table, gripper) get the same
+    /// noise model from a side stream of the perceiver's, forked at its current position, so the
+    /// images cost the cloud's stream nothing and the clouds of every mode stay alike.
+    fn images(&mut self) -> Vec<CameraImages> {
+        let std = self.state.config.depth_noise_std;
+        let mut side = self.state.rng.clone();
+        side.set_stream(IMAGE_NOISE_STREAM);
+        self.frames
+            .iter_mut()
+            .map(|f| {
+                // The std was validated with the config, so this cannot fail.
+                let _ = add_depth_noise(f, std, &mut side, |s| matches!(s, Surface::Table | Surface::Gripper));
+                CameraImages {
                     width: f.width,
                     height: f.height,
                     depth: f.depth.iter().map(|&d| if d.is_finite() { d } else { 0.0 }).collect(),
                     rgb: f.rgb.clone(),
-                })
-                .collect()
-        });
-        Ok(CameraObservation { dropped: cloud.dropped, points: n, cloud, images })
+                }
+            })
+            .collect()
     }
 
     /// The unpadded cloud (with the particle each point was seen on), labelled by the tracker

@@ -54,21 +54,40 @@ fn standard_normal<R: Rng + ?Sized>(rng: &mut R) -> f32 {
     ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
 }
 
-/// Appends the world points of `frame`'s cloth pixels to `out`.
+/// The depth noise model: adds Gaussian noise of `std` metres along the pixel ray to the depth of
+/// every pixel of `frame` whose surface passes `noisy`, in pixel order (no draws when `std` is 0).
+/// A depth that the noise makes non-positive becomes 0, an invalid pixel.
+pub fn add_depth_noise<R: Rng + ?Sized>(
+    frame: &mut Frame,
+    std: f32,
+    rng: &mut R,
+    noisy: impl Fn(Surface) -> bool,
+) -> Result<(), CameraError> {
+    check_nonneg("depth_noise_std", std)?;
+    if std == 0.0 {
+        return Ok(());
+    }
+    for (d, s) in frame.depth.iter_mut().zip(&frame.surface) {
+        if noisy(*s) && d.is_finite() {
+            let z = *d + std * standard_normal(rng);
+            *d = if z > 0.0 { z } else { 0.0 };
+        }
+    }
+    Ok(())
+}
+
+/// Appends the world points of `frame`'s cloth pixels to `out` (their depth as the frame holds
+/// it, noisy or not; pixels of depth 0 or infinite are skipped).
 ///
 /// `point_labels[particle]` labels each point (the ideal tracker follows particle
-/// identity); `None` leaves points [`UNLABELLED`]. Gaussian noise of `depth_noise_std`
-/// metres is added to each depth along the pixel ray (no draws when it is 0).
-pub fn backproject<R: Rng + ?Sized>(
+/// identity); `None` leaves points [`UNLABELLED`].
+pub fn backproject(
     camera: &Camera,
     frame: &Frame,
     point_labels: Option<&[u8]>,
-    depth_noise_std: f32,
-    rng: &mut R,
     out: &mut Vec<CloudPoint>,
 ) -> Result<(), CameraError> {
     let pose = camera.pose()?;
-    check_nonneg("depth_noise_std", depth_noise_std)?;
     let k = camera.intrinsics;
     if frame.width != k.width || frame.height != k.height || frame.depth.len() != k.pixel_count() {
         return Err(CameraError::InvalidInput {
@@ -84,10 +103,7 @@ pub fn backproject<R: Rng + ?Sized>(
         if *s != Surface::Cloth {
             continue;
         }
-        let mut z = frame.depth[i];
-        if depth_noise_std > 0.0 {
-            z += depth_noise_std * standard_normal(rng);
-        }
+        let z = frame.depth[i];
         if !(z > 0.0 && z.is_finite()) {
             continue;
         }
@@ -134,9 +150,10 @@ pub(crate) struct Pipeline<'a> {
 }
 
 impl Pipeline<'_> {
-    /// Stage 1: renders every camera into `frames` (one each) and appends the back-projected
-    /// cloth pixels to `out`, labelled by `point_labels[particle]` (`None`: unlabelled); `rng`
-    /// draws the depth noise, camera by camera, pixel by pixel.
+    /// Stage 1: renders every camera into `frames` (one each), adds the depth noise to the cloth
+    /// pixels ([`add_depth_noise`]: `rng` draws camera by camera, pixel by pixel) and appends the
+    /// back-projected cloth pixels to `out`, labelled by `point_labels[particle]` (`None`:
+    /// unlabelled). The frames keep their noisy depth.
     pub fn views<R: Rng + ?Sized>(
         &self,
         scene: &ClothScene<'_>,
@@ -148,7 +165,8 @@ impl Pipeline<'_> {
         frames.resize_with(self.cameras.len(), Frame::default);
         for (cam, frame) in self.cameras.iter().zip(frames.iter_mut()) {
             render_into(cam, scene, &self.render, frame)?;
-            backproject(cam, frame, point_labels, self.depth_noise_std, rng, out)?;
+            add_depth_noise(frame, self.depth_noise_std, rng, |s| s == Surface::Cloth)?;
+            backproject(cam, frame, point_labels, out)?;
         }
         Ok(())
     }

@@ -24,7 +24,7 @@ pub mod polygon;
 pub mod raster;
 pub(crate) use cloud::Pipeline;
 pub use cloud::{
-    backproject, remove_outliers, voxel_downsample, CloudPoint, PaddedCloud, UNLABELLED,
+    add_depth_noise, backproject, remove_outliers, voxel_downsample, CloudPoint, PaddedCloud, UNLABELLED,
 };
 pub use iou::estimate_fold_iou;
 pub use labels::{
