@@ -6,9 +6,8 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use halffold_env::perception::NOISY_TRACKER;
 use halffold_env::prelude::*;
-use halffold_env::{ObsMode, Perceiver, PerceptionConfig};
+use halffold_env::{ObsMode, Perceiver, PerceptionConfig, NOISY_TRACKER};
 
 fn bench(c: &mut Criterion) {
     let mut env = HalfFold::new(EnvConfig::default()).unwrap();

@@ -9,9 +9,8 @@
 //! `cargo run -p halffold-env --release --example perception_table -- [R=6]`
 use std::time::Instant;
 
-use halffold_env::perception::NOISY_TRACKER;
 use halffold_env::prelude::*;
-use halffold_env::{ObsMode, Perceiver, PerceptionConfig, PhysicsOverrides};
+use halffold_env::{ObsMode, Perceiver, PerceptionConfig, PhysicsOverrides, NOISY_TRACKER};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -17,9 +17,21 @@
 //! assert!(env.final_iou().unwrap() > 0.0);
 //! ```
 #![warn(missing_docs)]
+//!
+//! The modules are private; what a user names is re-exported here (and the commonest names in
+//! the [`prelude`]), so the internals can move without breaking anyone:
+//!
+//! - the task: [`HalfFold`], its config ([`EnvConfig`] and its parts), [`ResetOptions`],
+//!   [`StepOutcome`], [`Snapshot`], a native [`Batch`];
+//! - the metric: [`fold_iou`], [`fold_iou_area`];
+//! - what every agent shares: [`Policy`], [`run_episode`], [`FoldGeometry`] and the step
+//!   primitives, the vector helpers in [`math`];
+//! - camera observations: [`Perceiver`], [`PerceptionConfig`], [`ObsMode`] and the camera
+//!   types a config or an observation holds ([`Camera`], [`PaddedCloud`], ...);
+//! - cloth variations: [`Variations`].
 
 mod batch;
-pub mod camera;
+mod camera;
 mod cloth;
 mod config;
 mod error;
@@ -27,13 +39,17 @@ mod fold;
 mod hull;
 pub mod math;
 mod metric;
-pub mod perception;
+mod perception;
 mod policy;
 mod solver;
 mod task;
 mod variation;
 
 pub use batch::Batch;
+pub use camera::{
+    Camera, CameraError, CameraIntrinsics, CameraPose, CloudPoint, FoldLine, InitialSegmentation, LabelNoise, PaddedCloud,
+    PolygonFitOptions, RenderOptions,
+};
 pub use cloth::{pants_outline, ClothMesh, Spring, SpringKind};
 pub use config::{ClothConfig, EnvConfig, JitterConfig, PoseConfig, RandomizeConfig, SimConfig, TaskConfig, PRESETS};
 pub use error::{Error, Result};
@@ -42,16 +58,18 @@ pub use fold::{
 };
 pub use hull::ConvexHull;
 pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
-pub use perception::{CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage};
+pub use perception::{
+    CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage, NOISY_TRACKER,
+};
 pub use policy::{run_episode, Episode, Policy};
-pub use solver::{ClothState, RigidWorld, Solver};
-pub use variation::{Variations, PAPER_SIZES};
+pub use solver::ClothState;
 pub use task::{version, HalfFold, PhysicsOverrides, ResetOptions, Snapshot, StepOutcome, ENV_VERSION};
+pub use variation::{Variations, PAPER_SIZES};
 
 /// The names most users need.
 pub mod prelude {
     pub use crate::{
-        fold_iou, run_episode, EnvConfig, Episode, Error, FoldGeometry, HalfFold, Policy, ResetOptions, Snapshot,
-        StepOutcome,
+        fold_iou, run_episode, EnvConfig, Episode, Error, FoldGeometry, HalfFold, ObsMode, PerceptionConfig, Perceiver,
+        Policy, ResetOptions, Snapshot, StepOutcome,
     };
 }

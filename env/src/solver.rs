@@ -134,11 +134,6 @@ impl Solver {
         self.radius
     }
 
-    /// The outer time step in seconds.
-    pub fn dt(&self) -> f32 {
-        self.dt
-    }
-
     /// Largest length / rest length over the structural springs.
     pub fn max_stretch(&self, state: &ClothState) -> f32 {
         self.springs

@@ -4,10 +4,11 @@
 
 mod common;
 
-use halffold_env::camera::{Camera, CameraIntrinsics, LabelNoise};
-use halffold_env::perception::NOISY_TRACKER;
 use halffold_env::prelude::*;
-use halffold_env::{pants_outline, ObsMode, Perceiver, PerceptionConfig, PoseConfig};
+use halffold_env::{
+    pants_outline, Camera, CameraIntrinsics, LabelNoise, ObsMode, PaddedCloud, Perceiver, PerceptionConfig, PoseConfig,
+    NOISY_TRACKER,
+};
 
 fn env_with(rotation: f32) -> HalfFold {
     let mut env = HalfFold::new(EnvConfig::default()).unwrap();
@@ -43,7 +44,7 @@ fn fold(env: &mut HalfFold, mut observe: impl FnMut(&HalfFold)) -> Vec<[f32; 3]>
     done_actions
 }
 
-fn valid(cloud: &halffold_env::camera::PaddedCloud) -> Vec<([f32; 3], i8)> {
+fn valid(cloud: &PaddedCloud) -> Vec<([f32; 3], i8)> {
     cloud.points.iter().zip(&cloud.labels).zip(&cloud.valid).filter(|(_, v)| **v).map(|((p, l), _)| (*p, *l)).collect()
 }
 
@@ -86,7 +87,7 @@ fn folded_cloth_cloud_misses_the_covered_bottom_layer() {
     let mut top = Perceiver::new(&env, dense(vec![top_camera()]), 0).unwrap();
     let mut pair = Perceiver::new(&env, dense(Camera::default_pair().to_vec()), 0).unwrap();
     let mut voxel = Perceiver::new(&env, PerceptionConfig::default(), 0).unwrap();
-    let bottom_points = |c: &halffold_env::camera::PaddedCloud| valid(c).iter().filter(|(_, l)| *l == 0).count();
+    let bottom_points = |c: &PaddedCloud| valid(c).iter().filter(|(_, l)| *l == 0).count();
     let flat_bottom = bottom_points(&voxel.observe(&env, ObsMode::Camera).unwrap().cloud);
     fold(&mut env, |_| {});
     let pos = env.positions();

@@ -14,8 +14,11 @@ use super::cloud::CloudPoint;
 use crate::math::{dot2, sub2, V2};
 use super::polygon::{fit_polygon, PolygonFitOptions};
 use crate::math::point_in_polygon;
+#[cfg(test)]
 use super::raster::{Frame, Surface};
-use super::{Camera, CameraError};
+#[cfg(test)]
+use super::Camera;
+use super::CameraError;
 
 /// Label of the half that gets folded.
 pub const UPPER: u8 = 1;
@@ -67,7 +70,8 @@ impl FoldLine {
 
 /// Labels points by the fold line alone (1 strictly on the pick side, else 0): what a
 /// representation without semantics can do.
-pub fn split_by_fold_line(
+#[cfg(test)] // the Perceiver splits by FoldLine::signed_distance itself
+pub(crate) fn split_by_fold_line(
     points: &[[f32; 3]],
     pick: [f32; 3],
     place: [f32; 3],
@@ -80,6 +84,7 @@ pub fn split_by_fold_line(
 }
 
 /// Pixel masks of one view (row-major, like [`Frame`]).
+#[cfg(test)] // only the tests use it: the Perceiver labels particles, not pixels
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Masks {
     /// Cloth pixels of the upper half.
@@ -145,7 +150,8 @@ impl InitialSegmentation {
     }
 
     /// Upper and bottom masks of a view at t = 0 (cloth pixels back-projected onto the table plane).
-    pub fn pixel_masks(&self, camera: &Camera, frame: &Frame) -> Result<Masks, CameraError> {
+    #[cfg(test)]
+    pub(crate) fn pixel_masks(&self, camera: &Camera, frame: &Frame) -> Result<Masks, CameraError> {
         let pose = camera.pose()?;
         check_frame(camera, frame)?;
         let w = frame.width as usize;
@@ -163,6 +169,7 @@ impl InitialSegmentation {
     }
 }
 
+#[cfg(test)]
 fn check_frame(camera: &Camera, frame: &Frame) -> Result<(), CameraError> {
     let k = camera.intrinsics;
     if frame.width != k.width || frame.height != k.height || frame.surface.len() != k.pixel_count()
@@ -202,7 +209,8 @@ fn chord(poly: &[V2], line: &FoldLine) -> Option<[V2; 2]> {
 }
 
 /// Ideal tracker: each cloth pixel takes the label of the particle it sees.
-pub fn tracked_masks(frame: &Frame, particle_labels: &[u8]) -> Result<Masks, CameraError> {
+#[cfg(test)] // only the tests use it: the Perceiver labels particles, not pixels
+pub(crate) fn tracked_masks(frame: &Frame, particle_labels: &[u8]) -> Result<Masks, CameraError> {
     let n = frame.surface.len();
     let mut upper = vec![false; n];
     let mut bottom = vec![false; n];
@@ -309,7 +317,8 @@ impl LabelNoiseModel {
     }
 
     /// Particles inside the band (sorted).
-    pub fn candidates(&self) -> &[u32] {
+    #[cfg(test)]
+    pub(crate) fn candidates(&self) -> &[u32] {
         &self.candidates
     }
 

@@ -5,35 +5,38 @@
 //! at z = 0), the cloth triangles, per-particle labels (1 = upper half that gets
 //! folded, 0 = bottom) and optionally the gripper position.
 //!
-//! * [`raster`]: software z-buffer renderer (depth, RGB, per-pixel surface ids).
-//! * [`cloud`]: back-projection of the cloth mask, noise, outlier removal, voxel
-//!   downsampling, fixed-size padding for RL.
-//! * [`polygon`]: contour tracing and polygon fitting in the table plane.
-//! * [`labels`]: t = 0 segmentation (polygon + fold segment), ideal tracking,
-//!   tracker label noise, and the semantics-free fold-line split.
-//! * [`iou`]: occupancy IoU estimate of the folded layer against a reference.
+//! * `raster`: software z-buffer renderer (depth, RGB, per-pixel surface ids).
+//! * `cloud`: the capture pipeline ([`Pipeline`]): back-projection of the cloth mask, depth
+//!   noise, outlier removal, voxel downsampling, fixed-size padding for RL.
+//! * `polygon`: contour tracing and polygon fitting in the table plane.
+//! * `labels`: t = 0 segmentation (polygon + fold segment), ideal tracking and tracker
+//!   label noise.
+//! * `iou`: occupancy IoU estimate of the folded layer against a reference (the metric's
+//!   kernel).
+//!
+//! The module is private: the crate root re-exports the types a perception config or
+//! observation holds.
 //!
 //! Pixel convention: pixel `(col, row)` covers `[col, col+1) x [row, row+1)` and
 //! is sampled at its centre `(col + 0.5, row + 0.5)`; camera frame is OpenCV-like
 //! (x right, y down, z forward), depth is the camera-frame z in metres.
 
-pub mod cloud;
-pub mod iou;
-pub mod labels;
-pub mod polygon;
-pub mod raster;
-pub(crate) use cloud::Pipeline;
-pub use cloud::{
-    add_depth_noise, backproject, remove_outliers, voxel_downsample, CloudPoint, PaddedCloud, UNLABELLED,
-};
-pub use iou::estimate_fold_iou;
-pub use labels::{
-    split_by_fold_line, tracked_masks, FoldLine, InitialSegmentation, LabelNoise, LabelNoiseModel,
-    Masks,
-};
-pub use polygon::{fit_polygon, PolygonFitOptions};
+mod cloud;
+mod iou;
+mod labels;
+mod polygon;
+mod raster;
 
-pub use raster::{render, render_into, ClothScene, Frame, RenderOptions, Surface, NO_ID};
+// What the crate root re-exports: the types a perception config or observation holds.
+pub use cloud::{CloudPoint, PaddedCloud};
+pub use labels::{FoldLine, InitialSegmentation, LabelNoise};
+pub use polygon::PolygonFitOptions;
+pub use raster::RenderOptions;
+// The pipeline's parts, for the perception module.
+pub(crate) use cloud::{add_depth_noise, Pipeline, DEFAULT_MAX_POINTS, UNLABELLED};
+pub(crate) use iou::estimate_fold_iou;
+pub(crate) use labels::LabelNoiseModel;
+pub(crate) use raster::{render_into, ClothScene, Frame, Surface};
 
 use crate::math::{cross, dot, finite3, norm, normalize, sub};
 use serde::{Deserialize, Serialize};
@@ -366,6 +369,7 @@ pub(crate) mod test_util;
 
 #[cfg(test)]
 mod tests {
+    use super::raster::render;
     use super::*;
 
     fn field_of(e: CameraError) -> &'static str {

@@ -72,15 +72,6 @@ pub fn fit_polygon(
     Ok(poly)
 }
 
-/// Outer contour (cell centres, closed, no repeated end point) of the largest 8-connected
-/// component of the closed occupancy grid of `points`.
-pub fn trace_contour(
-    points: &[[f32; 2]],
-    opts: &PolygonFitOptions,
-) -> Result<Vec<[f32; 2]>, CameraError> {
-    Ok(trace(points, opts)?.centres)
-}
-
 /// A traced outline: contour cell centres, and per contour cell the input point that lies
 /// furthest outwards (sub-cell accurate edge samples for the line fits).
 struct Traced {

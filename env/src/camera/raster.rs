@@ -158,12 +158,8 @@ pub struct Frame {
     col_terms: Vec<[f32; 3]>,
 }
 
+#[cfg(test)] // helpers of the tests
 impl Frame {
-    /// Number of pixels.
-    pub fn pixel_count(&self) -> usize {
-        self.width as usize * self.height as usize
-    }
-
     /// Buffer index of pixel `(col, row)`.
     pub fn index(&self, col: u32, row: u32) -> usize {
         row as usize * self.width as usize + col as usize
@@ -175,8 +171,9 @@ impl Frame {
     }
 }
 
-/// Renders one view into a new [`Frame`].
-pub fn render(
+/// Renders one view into a new [`Frame`] (the pipeline renders into reused frames).
+#[cfg(test)]
+pub(crate) fn render(
     camera: &Camera,
     scene: &ClothScene<'_>,
     opts: &RenderOptions,
