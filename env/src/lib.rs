@@ -39,6 +39,7 @@ mod fold;
 mod hull;
 pub mod math;
 mod metric;
+mod palette;
 mod perception;
 mod policy;
 mod solver;
@@ -58,6 +59,7 @@ pub use fold::{
 };
 pub use hull::ConvexHull;
 pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
+pub use palette::{Palette, PALETTE};
 pub use perception::{
     CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage, NOISY_TRACKER,
 };

@@ -25,6 +25,7 @@ __all__ = [
     "_panic_for_tests",
     "ENV_VERSION",
     "PRESETS",
+    "PALETTE",
     "__version__",
     "Mppi",
     "Agent",
@@ -38,6 +39,9 @@ __all__ = [
 __version__: str
 ENV_VERSION: str
 PRESETS: list[str]
+#: The one palette of every picture (the cameras, the camera modes' compositor and
+#: :mod:`halffold.render`): ``(name, rgb)`` pairs, ``rgb`` as 3 bytes.
+PALETTE: list[tuple[str, bytes]]
 #: The MPPI planner's default config (the paper's settings), as JSON.
 MPPI_DEFAULT_CONFIG: str
 

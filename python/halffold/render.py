@@ -1,7 +1,9 @@
 """Headless drawing of a HalfFold state: a top view and a side view, with numpy and Pillow only.
 
 No OpenGL context is needed, so it works on a server. Upper-half particles (the half being
-folded) are orange, bottom-half ones blue; the gripper is a red cross, the place a green ring.
+folded) are orange, bottom-half ones blue; the gripper is a dark cross, the place a green ring.
+The colours of the things the cameras also draw come from the simulator's one palette
+(``_core.PALETTE``), so this view and the camera images agree.
 """
 
 from __future__ import annotations
@@ -12,14 +14,19 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image, ImageDraw
 
+from halffold import _core
+
 __all__ = ["View", "render_frame", "save_gif"]
 
-UPPER = (235, 125, 40)
-BOTTOM = (60, 115, 205)
-GRIPPER = (220, 30, 30)
-PLACE = (30, 170, 60)
+#: The simulator's palette, name -> (r, g, b).
+PALETTE: dict[str, tuple[int, int, int]] = {name: (rgb[0], rgb[1], rgb[2]) for name, rgb in _core.PALETTE}
+UPPER = PALETTE["upper"]
+BOTTOM = PALETTE["bottom"]
+GRIPPER = PALETTE["gripper"]
+PLACE = PALETTE["target"]
+TABLE = PALETTE["table"]
+#: This view's own paper and ink (the cameras see a dark room instead).
 BACKGROUND = (250, 250, 248)
-TABLE = (205, 200, 190)
 TEXT = (40, 40, 40)
 
 

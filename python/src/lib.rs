@@ -41,6 +41,10 @@ mod _core {
     #[pymodule_export]
     const PRESETS: [&str; 2] = halffold_env::PRESETS;
 
+    /// The one palette of every picture (cameras, compositor, `halffold.render`): `(name, rgb)`.
+    #[pymodule_export]
+    const PALETTE: [(&str, [u8; 3]); 9] = halffold_env::PALETTE.entries();
+
     /// The full config of a preset (`"default"` or `"reference"`), as JSON.
     #[pyfunction]
     fn preset_json(py: Python<'_>, name: &str) -> PyResult<String> {

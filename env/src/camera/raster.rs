@@ -6,6 +6,7 @@
 //! barycentric edge functions over their bounding boxes; the gripper sphere is
 //! ray-cast over its projected bounding box.
 
+use crate::palette::{Palette, PALETTE};
 use crate::math::{cross, dot, finite3, norm, sub};
 use super::{Camera, CameraError};
 
@@ -17,11 +18,6 @@ const NEAR: f32 = 1e-3;
 /// Barycentric tolerance: shared edges must not leave holes through which the table shows.
 const EDGE_EPS: f32 = 1e-5;
 
-const COLOR_BACKGROUND: [f32; 3] = [25.0, 25.0, 30.0];
-const COLOR_TABLE: [f32; 3] = [140.0, 140.0, 135.0];
-const COLOR_UPPER: [f32; 3] = [220.0, 90.0, 60.0];
-const COLOR_BOTTOM: [f32; 3] = [60.0, 125.0, 210.0];
-const COLOR_GRIPPER: [f32; 3] = [45.0, 45.0, 45.0];
 
 /// What a pixel sees first along its ray.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
@@ -448,7 +444,8 @@ pub fn render_into(
     }
     frame.rgb.resize(3 * n, 0);
     let to_u8 = |c: [f32; 3]| [c[0] as u8, c[1] as u8, c[2] as u8];
-    let (bg, table) = (to_u8(COLOR_BACKGROUND), to_u8(COLOR_TABLE));
+    let (bg, table) = (PALETTE.background, PALETTE.table);
+    let (upper, bottom, gripper) = (Palette::f32(PALETTE.upper), Palette::f32(PALETTE.bottom), Palette::f32(PALETTE.gripper));
     for (i, px) in frame.rgb.chunks_exact_mut(3).enumerate() {
         let color = match frame.surface[i] {
             Surface::Empty => bg,
@@ -456,9 +453,9 @@ pub fn render_into(
             Surface::Cloth => {
                 let s = 0.3 + 0.7 * frame.shade[frame.triangle[i] as usize];
                 let base = if scene.labels[frame.particle[i] as usize] == 1 {
-                    COLOR_UPPER
+                    upper
                 } else {
-                    COLOR_BOTTOM
+                    bottom
                 };
                 to_u8([base[0] * s, base[1] * s, base[2] * s])
             }
@@ -479,11 +476,7 @@ pub fn render_into(
                     None => 1.0,
                 };
                 let s = 0.4 + 0.6 * s;
-                to_u8([
-                    COLOR_GRIPPER[0] * s,
-                    COLOR_GRIPPER[1] * s,
-                    COLOR_GRIPPER[2] * s,
-                ])
+                to_u8([gripper[0] * s, gripper[1] * s, gripper[2] * s])
             }
         };
         px.copy_from_slice(&color);

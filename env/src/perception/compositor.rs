@@ -1,5 +1,5 @@
 //! The compositor of `render_mode = "rgb_array"` in the camera modes: every camera's view side
-//! by side, then a top-down panel of the last cloud.
+//! by side, then a top-down panel of the last cloud, in the one [`PALETTE`].
 
 use serde::{Deserialize, Serialize};
 
@@ -7,6 +7,7 @@ use super::config::camera_error;
 use super::perceiver::{scene, Perceiver};
 use crate::camera::{render_into, Frame};
 use crate::error::Result;
+use crate::palette::PALETTE;
 use crate::task::HalfFold;
 
 /// An RGB image (`height x width x 3`, row-major), for `render_mode = "rgb_array"`.
@@ -74,7 +75,7 @@ impl Perceiver {
         };
         for row in 0..side {
             for col in 0..side {
-                put(col, row, [40, 40, 46]);
+                put(col, row, PALETTE.panel);
             }
         }
         let line = |a: [f32; 2], b: [f32; 2], rgb: [u8; 3], put: &mut dyn FnMut(usize, usize, [u8; 3])| {
@@ -87,10 +88,10 @@ impl Perceiver {
             }
         };
         for i in 0..poly.len() {
-            line(poly[i], poly[(i + 1) % poly.len()], [230, 230, 230], &mut put);
+            line(poly[i], poly[(i + 1) % poly.len()], PALETTE.outline, &mut put);
         }
         if let Some([a, b]) = s.segmentation.fold_segment {
-            line(a, b, [80, 200, 80], &mut put);
+            line(a, b, PALETTE.target, &mut put);
         }
         // Points drawn lowest first, so the top layer shows.
         let mut order: Vec<usize> = (0..s.last.points.len()).filter(|&i| s.last.valid[i]).collect();
@@ -99,9 +100,9 @@ impl Perceiver {
         for i in order {
             let p = s.last.points[i];
             let rgb = match s.last.labels[i] {
-                1 => [220, 90, 60],
-                0 => [60, 125, 210],
-                _ => [170, 170, 170],
+                1 => PALETTE.upper,
+                0 => PALETTE.bottom,
+                _ => PALETTE.unlabelled,
             };
             if let Some((col, row)) = to_px(p[0], p[1]) {
                 for dr in -r..=r {
