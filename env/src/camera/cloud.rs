@@ -429,7 +429,7 @@ impl PaddedCloud {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_util::{capture_cloud, flat_cloth, folded_cloth, FLAT_Z};
+    use super::super::test_util::{flat_cloth, folded_cloth, FLAT_Z};
     use super::super::CameraIntrinsics;
     use super::*;
     use crate::PerceptionConfig;
@@ -444,13 +444,7 @@ mod tests {
         let cam = Camera::new(k, [0.0, 0.0, 0.5], [0.0; 3], [0.0, 1.0, 0.0]).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let opts = PerceptionConfig::default();
-        let pts = capture_cloud(
-            &[cam],
-            &cloth.scene(None),
-            Some(&cloth.labels),
-            &opts,
-            &mut rng,
-        )
+        let pts = cloth.capture(&[cam], true, &opts, &mut rng)
         .unwrap();
         let v = opts.voxel_size;
         let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
@@ -487,13 +481,7 @@ mod tests {
         let cloth = folded_cloth();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let opts = PerceptionConfig::default();
-        let pts = capture_cloud(
-            &Camera::default_pair(),
-            &cloth.scene(None),
-            Some(&cloth.labels),
-            &opts,
-            &mut rng,
-        )
+        let pts = cloth.capture(&Camera::default_pair(), true, &opts, &mut rng)
         .unwrap();
         // Region covered by the folded upper layer, away from its edges (cameras see under
         // an edge by about height / tan(elevation) ~ 1 cm).
@@ -527,13 +515,7 @@ mod tests {
         let cams = Camera::default_pair();
         let run = |seed| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            capture_cloud(
-                &cams,
-                &cloth.scene(None),
-                Some(&cloth.labels),
-                &opts,
-                &mut rng,
-            )
+            cloth.capture(&cams, true, &opts, &mut rng)
             .unwrap()
         };
         let (a, b, c) = (run(42), run(42), run(43));
@@ -604,13 +586,7 @@ mod tests {
         let t0 = Instant::now();
         let mut n = 0;
         for _ in 0..iters {
-            n = capture_cloud(
-                &cams,
-                &cloth.scene(None),
-                Some(&cloth.labels),
-                &opts,
-                &mut rng,
-            )
+            n = cloth.capture(&cams, true, &opts, &mut rng)
             .unwrap()
             .len();
         }

@@ -342,7 +342,7 @@ impl LabelNoiseModel {
 mod tests {
     use super::super::iou::fold_iou_from_cloud;
     use super::super::raster::{render, RenderOptions};
-    use super::super::test_util::{capture_cloud, flat_cloth, folded_cloth};
+    use super::super::test_util::{flat_cloth, folded_cloth};
     use crate::PerceptionConfig;
     use super::*;
     use rand::SeedableRng;
@@ -361,7 +361,7 @@ mod tests {
             ..Default::default()
         };
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let pts = capture_cloud(&cams, &cloth.scene(None), None, &dense, &mut rng).unwrap();
+        let pts = cloth.capture(&cams, false, &dense, &mut rng).unwrap();
         let xy: Vec<[f32; 2]> = pts.iter().map(|p| [p.position[0], p.position[1]]).collect();
         let seg =
             InitialSegmentation::fit(&xy, PICK, PLACE, 4, &PolygonFitOptions::default()).unwrap();
@@ -419,13 +419,7 @@ mod tests {
     fn fold_line_split_and_iou_of_a_folded_cloud() {
         let cloth = folded_cloth();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let pts = capture_cloud(
-            &Camera::default_pair(),
-            &cloth.scene(None),
-            Some(&cloth.labels),
-            &PerceptionConfig::default(),
-            &mut rng,
-        )
+        let pts = cloth.capture(&Camera::default_pair(), true, &PerceptionConfig::default(), &mut rng)
         .unwrap();
         // After the fold, every visible point lies on the place side: the semantics-free
         // split labels nothing upper, while tracked labels still see the upper layer.

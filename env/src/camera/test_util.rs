@@ -7,20 +7,6 @@ use super::raster::ClothScene;
 use super::{Camera, CameraError};
 use crate::PerceptionConfig;
 
-/// The Perceiver's capture pipeline ([`super::cloud::Pipeline`]) with `config`'s settings on
-/// `cameras`, depth only (the cloud needs no colour).
-pub(crate) fn capture_cloud<R: Rng + ?Sized>(
-    cameras: &[Camera],
-    scene: &ClothScene<'_>,
-    point_labels: Option<&[u8]>,
-    config: &PerceptionConfig,
-    rng: &mut R,
-) -> Result<Vec<CloudPoint>, CameraError> {
-    let config = PerceptionConfig { cameras: cameras.to_vec(), ..config.clone() };
-    config.validate().expect("test configs are valid");
-    config.pipeline(false).capture(scene, point_labels, rng, &mut Vec::new(), Vec::new())
-}
-
 /// Cloth particle grid plus triangles and labels.
 pub(crate) struct TestCloth {
     pub positions: Vec<[f32; 3]>,
@@ -29,6 +15,22 @@ pub(crate) struct TestCloth {
 }
 
 impl TestCloth {
+    /// The cloud the Perceiver's capture pipeline ([`super::cloud::Pipeline`]) makes of this
+    /// cloth with `config`'s settings on `cameras` (depth only: the cloud needs no colour),
+    /// labelled by the cloth's labels when `labelled`.
+    pub fn capture<R: Rng + ?Sized>(
+        &self,
+        cameras: &[Camera],
+        labelled: bool,
+        config: &PerceptionConfig,
+        rng: &mut R,
+    ) -> Result<Vec<CloudPoint>, CameraError> {
+        let config = PerceptionConfig { cameras: cameras.to_vec(), ..config.clone() };
+        config.validate().expect("test configs are valid");
+        let labels = labelled.then_some(self.labels.as_slice());
+        config.pipeline(false).capture(&self.scene(None), labels, rng, &mut Vec::new(), Vec::new())
+    }
+
     pub fn scene(&self, gripper: Option<[f32; 3]>) -> ClothScene<'_> {
         ClothScene {
             positions: &self.positions,
