@@ -56,7 +56,10 @@ def rollout(
     returns the final IoU and the trajectory."""
     obs, info = env.reset(seed=seed, options=dict(options) if options is not None else None)
     agent.reset(obs, info)
-    actions, grippers, ious, rewards = [], [np.asarray(info["gripper"], np.float32)], [], []
+    actions: list[np.ndarray] = []
+    grippers = [np.asarray(info["gripper"], np.float32)]
+    ious: list[float] = []
+    rewards: list[float] = []
     exits = 0
     terminated = truncated = False
     while not (terminated or truncated):
