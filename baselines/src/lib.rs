@@ -17,7 +17,10 @@
 mod scripted;
 pub mod trajectories;
 
-pub use halffold_env::{run_episode, Bounds, Episode, FoldGeometry, Policy};
+pub use halffold_env::{
+    actions_along, constrained_action, place_reaching, run_episode, straight_step, Bounds, Episode, FoldGeometry, Policy,
+    REACH_TOLERANCE,
+};
 pub use scripted::{FixedShape, RandomPolicy};
 pub use trajectories::{interpolate, reference_grid, Shape, Split, TRIANGULAR_HEIGHT};
 

@@ -49,7 +49,7 @@ mod variation;
 pub use batch::Batch;
 pub use camera::{
     Camera, CameraError, CameraIntrinsics, CameraPose, CloudPoint, FoldLine, InitialSegmentation, LabelNoise, PaddedCloud,
-    PolygonFitOptions, RenderOptions,
+    PolygonFitOptions, RenderOptions, UNLABELLED,
 };
 pub use cloth::{pants_outline, ClothMesh, Spring, SpringKind};
 pub use config::{ClothConfig, EnvConfig, JitterConfig, PoseConfig, RandomizeConfig, SimConfig, TaskConfig, PRESETS};

@@ -28,12 +28,12 @@ mod polygon;
 mod raster;
 
 // What the crate root re-exports: the types a perception config or observation holds.
-pub use cloud::{CloudPoint, PaddedCloud};
+pub use cloud::{CloudPoint, PaddedCloud, UNLABELLED};
 pub use labels::{FoldLine, InitialSegmentation, LabelNoise};
 pub use polygon::PolygonFitOptions;
 pub use raster::RenderOptions;
 // The pipeline's parts, for the perception module.
-pub(crate) use cloud::{add_depth_noise, Pipeline, DEFAULT_MAX_POINTS, UNLABELLED};
+pub(crate) use cloud::{add_depth_noise, Pipeline, DEFAULT_MAX_POINTS};
 pub(crate) use iou::estimate_fold_iou;
 pub(crate) use labels::LabelNoiseModel;
 pub(crate) use raster::{render_into, ClothScene, Frame, Surface};

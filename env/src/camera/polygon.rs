@@ -7,7 +7,7 @@
 use crate::math::{cross2, dot2, sub2, V2};
 use super::CameraError;
 
-/// Options of [`fit_polygon`].
+/// Options of the t = 0 polygon fit to the cloth's outline.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PolygonFitOptions {
     /// Occupancy grid cell (metres, > 0); a bit above the point spacing. Default 0.005.

@@ -95,7 +95,7 @@ pub struct RenderOptions {
     pub table_half_extent: f32,
     /// Gripper sphere radius (metres, > 0).
     pub gripper_radius: f32,
-    /// Whether to fill [`Frame::rgb`]; depth and ids are always produced.
+    /// Whether to render colour; depth and ids are always produced.
     pub rgb: bool,
 }
 

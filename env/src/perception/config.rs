@@ -71,7 +71,7 @@ pub struct PerceptionConfig {
     /// disables the filter).
     pub outlier_min_neighbours: usize,
     /// Size of the padded cloud, 1..=65536 (default 1024). Larger clouds keep an evenly strided
-    /// subset and report the rest in [`CameraObservation::dropped`].
+    /// subset and report the rest in [`CameraObservation::dropped`](crate::CameraObservation::dropped).
     pub max_points: usize,
     /// Tracker errors (default `None`: the ideal tracker). See [`NOISY_TRACKER`].
     pub label_noise: Option<LabelNoise>,

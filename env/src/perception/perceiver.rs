@@ -74,7 +74,11 @@ pub struct PerceiverState {
     pub last: PaddedCloud,
 }
 
-/// Camera observations of one episode; see the [module docs](super).
+/// Camera observations of one episode, the paper's pipeline (SPEC §3): made at reset, it fits
+/// the t = 0 segmentation from its cameras' cloud, then tracks particle labels (ideally, or
+/// with [`LabelNoise`](crate::LabelNoise)) and gives one [`CameraObservation`] per
+/// [`observe`](Perceiver::observe) and an IoU estimate. All its randomness comes from one seeded
+/// stream, and its state travels with snapshots.
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(try_from = "PerceiverState", into = "PerceiverState")]
 pub struct Perceiver {
