@@ -591,7 +591,7 @@ mod tests {
             .len();
         }
         println!(
-            "capture_cloud (2 views, outliers, voxel 8 mm): {:.1} us, {n} points",
+            "pipeline capture (2 views, outliers, voxel 8 mm): {:.1} us, {n} points",
             t0.elapsed().as_secs_f64() / iters as f64 * 1e6
         );
     }
