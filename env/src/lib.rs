@@ -17,37 +17,70 @@
 //! assert!(env.final_iou().unwrap() > 0.0);
 //! ```
 #![warn(missing_docs)]
+//!
+//! The modules are private; what a user names is re-exported here (and the commonest names in
+//! the [`prelude`]), so the internals can move without breaking anyone:
+//!
+//! - the task: [`HalfFold`], its config ([`EnvConfig`] and its parts), [`ResetOptions`],
+//!   [`StepOutcome`], [`Snapshot`];
+//! - the observed environment every front end uses: [`ObservedEnv`] (the task seen through an
+//!   [`ObsSpec`], actions in [-1, 1] units, one [`StepResult`] per call), made from a user's
+//!   arguments by [`EnvArgs`] (the one config path), and [`Batch`] of them with autoreset;
+//! - the metric: [`fold_iou`], [`fold_iou_area`];
+//! - what every agent shares: [`Policy`], [`run_episode`], [`FoldGeometry`] and the step
+//!   primitives, the vector helpers in [`math`];
+//! - camera observations: [`Perceiver`], [`PerceptionConfig`], [`ObsMode`] and the camera
+//!   types a config or an observation holds ([`Camera`], [`PaddedCloud`], ...);
+//! - cloth variations: [`Variations`].
 
 mod args;
 mod batch;
-pub mod camera;
+mod camera;
 mod cloth;
 mod config;
 mod error;
+mod fold;
 mod hull;
+pub mod math;
 mod metric;
 mod observed;
-pub mod perception;
+mod palette;
+mod perception;
+mod policy;
 mod solver;
 mod task;
 mod variation;
 
 pub use args::{reset_options_from_json, EnvArgs, GEOMETRY_FIELDS};
 pub use batch::{Batch, BatchStep};
-pub use cloth::{pants_outline, point_in_polygon, ClothMesh, Spring, SpringKind};
+pub use camera::{
+    Camera, CameraError, CameraIntrinsics, CameraPose, CloudPoint, FoldLine, InitialSegmentation, LabelNoise, PaddedCloud,
+    PolygonFitOptions, RenderOptions, UNLABELLED,
+};
+pub use cloth::{pants_outline, ClothMesh, Spring, SpringKind};
 pub use config::{ClothConfig, EnvConfig, JitterConfig, PoseConfig, RandomizeConfig, SimConfig, TaskConfig, PRESETS};
 pub use error::{Error, Result};
+pub use fold::{
+    actions_along, constrained_action, place_reaching, straight_step, Bounds, FoldGeometry, REACH_TOLERANCE,
+};
 pub use hull::ConvexHull;
 pub use observed::{
     CameraObs, CameraSpec, ObsSpec, Observation, ObservedEnv, ParticleObs, SpaceBounds, StepInfo, StepResult, OBS_MODES, SUCCESS_IOU,
 };
 pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
-pub use perception::{CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage};
-pub use solver::{ClothState, RigidWorld, Solver};
-pub use variation::{Variations, PAPER_SIZES};
+pub use palette::{Palette, PALETTE};
+pub use perception::{
+    CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage, NOISY_TRACKER,
+};
+pub use policy::{run_episode, Episode, Policy};
+pub use solver::ClothState;
 pub use task::{version, HalfFold, PhysicsOverrides, ResetOptions, Snapshot, StepOutcome, ENV_VERSION};
+pub use variation::{Variations, PAPER_SIZES};
 
 /// The names most users need.
 pub mod prelude {
-    pub use crate::{fold_iou, EnvArgs, EnvConfig, Error, HalfFold, ObsSpec, ObservedEnv, ResetOptions, Snapshot, StepOutcome};
+    pub use crate::{
+        fold_iou, run_episode, EnvArgs, EnvConfig, Episode, Error, FoldGeometry, HalfFold, ObsMode, ObsSpec, ObservedEnv,
+        PerceptionConfig, Perceiver, Policy, ResetOptions, Snapshot, StepOutcome,
+    };
 }

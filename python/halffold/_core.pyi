@@ -28,6 +28,7 @@ __all__ = [
     "OBS_MODES",
     "SUCCESS_IOU",
     "GEOMETRY_FIELDS",
+    "PALETTE",
     "__version__",
     "HalfFoldError",
     "ConfigError",
@@ -51,6 +52,9 @@ PRESETS: list[str]
 OBS_MODES: list[str]
 SUCCESS_IOU: float
 GEOMETRY_FIELDS: list[str]
+#: The one palette of every picture (the cameras, the camera modes' compositor and
+#: :mod:`halffold.render`): ``(name, rgb)`` pairs, ``rgb`` as 3 bytes.
+PALETTE: list[tuple[str, bytes]]
 #: The MPPI planner's default config (the paper's settings), as JSON.
 MPPI_DEFAULT_CONFIG: str
 

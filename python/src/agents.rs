@@ -6,7 +6,8 @@
 //! models do.
 
 use halffold_agents::{batch_cost, CostConfig, CostInputs, Mppi, MppiConfig, OracleAgent};
-use halffold_baselines::{Bounds, FixedShape, FoldGeometry, Policy, RandomPolicy, Shape, Split};
+use halffold_baselines::{FixedShape, RandomPolicy, Shape, Split};
+use halffold_env::{Bounds, FoldGeometry, Policy};
 use halffold_env::{ConvexHull, Error};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray4, PyUntypedArrayMethods};

@@ -54,6 +54,10 @@ mod _core {
     #[pymodule_export]
     const GEOMETRY_FIELDS: [&str; 6] = halffold_env::GEOMETRY_FIELDS;
 
+    /// The one palette of every picture (cameras, compositor, `halffold.render`): `(name, rgb)`.
+    #[pymodule_export]
+    const PALETTE: [(&str, [u8; 3]); 9] = halffold_env::PALETTE.entries();
+
     /// The full config of a preset (`"default"` or `"reference"`), as a dict.
     #[pyfunction]
     fn preset<'py>(py: Python<'py>, name: &str) -> crate::errors::BindResult<Bound<'py, PyAny>> {

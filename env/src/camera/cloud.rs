@@ -7,7 +7,7 @@
 
 use rand::Rng;
 
-use super::math::{cell_of, finite3};
+use crate::math::finite3;
 use super::raster::{render_into, ClothScene, Frame, RenderOptions, Surface};
 use super::{Camera, CameraError};
 
@@ -23,48 +23,6 @@ pub struct CloudPoint {
     pub particle: u32,
     /// 1 = upper, 0 = bottom, [`UNLABELLED`] = unknown.
     pub label: i8,
-}
-
-/// Options of [`capture_cloud`].
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct CloudOptions {
-    /// Voxel side for downsampling (metres); 0 keeps every point. Default 0.008 (SPEC §3).
-    pub voxel_size: f32,
-    /// Standard deviation of additive Gaussian depth noise (metres); 0 disables.
-    pub depth_noise_std: f32,
-    /// Neighbour radius of the outlier filter (metres).
-    pub outlier_radius: f32,
-    /// Points with fewer neighbours than this within `outlier_radius` are dropped; 0 disables.
-    pub outlier_min_neighbours: usize,
-    /// Renderer options (RGB is off by default: the cloud needs depth and ids only).
-    pub render: RenderOptions,
-}
-
-impl Default for CloudOptions {
-    fn default() -> Self {
-        Self {
-            voxel_size: 0.008,
-            depth_noise_std: 0.0,
-            outlier_radius: 0.01,
-            outlier_min_neighbours: 4,
-            render: RenderOptions {
-                rgb: false,
-                ..RenderOptions::default()
-            },
-        }
-    }
-}
-
-impl CloudOptions {
-    /// Checks ranges.
-    pub fn validate(&self) -> Result<(), CameraError> {
-        check_nonneg("voxel_size", self.voxel_size)?;
-        check_nonneg("depth_noise_std", self.depth_noise_std)?;
-        if self.outlier_min_neighbours > 0 {
-            check_positive("outlier_radius", self.outlier_radius)?;
-        }
-        self.render.validate()
-    }
 }
 
 fn check_nonneg(field: &'static str, v: f32) -> Result<(), CameraError> {
@@ -96,21 +54,40 @@ fn standard_normal<R: Rng + ?Sized>(rng: &mut R) -> f32 {
     ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
 }
 
-/// Appends the world points of `frame`'s cloth pixels to `out`.
+/// The depth noise model: adds Gaussian noise of `std` metres along the pixel ray to the depth of
+/// every pixel of `frame` whose surface passes `noisy`, in pixel order (no draws when `std` is 0).
+/// A depth that the noise makes non-positive becomes 0, an invalid pixel.
+pub fn add_depth_noise<R: Rng + ?Sized>(
+    frame: &mut Frame,
+    std: f32,
+    rng: &mut R,
+    noisy: impl Fn(Surface) -> bool,
+) -> Result<(), CameraError> {
+    check_nonneg("depth_noise_std", std)?;
+    if std == 0.0 {
+        return Ok(());
+    }
+    for (d, s) in frame.depth.iter_mut().zip(&frame.surface) {
+        if noisy(*s) && d.is_finite() {
+            let z = *d + std * standard_normal(rng);
+            *d = if z > 0.0 { z } else { 0.0 };
+        }
+    }
+    Ok(())
+}
+
+/// Appends the world points of `frame`'s cloth pixels to `out` (their depth as the frame holds
+/// it, noisy or not; pixels of depth 0 or infinite are skipped).
 ///
 /// `point_labels[particle]` labels each point (the ideal tracker follows particle
-/// identity); `None` leaves points [`UNLABELLED`]. Gaussian noise of `depth_noise_std`
-/// metres is added to each depth along the pixel ray (no draws when it is 0).
-pub fn backproject<R: Rng + ?Sized>(
+/// identity); `None` leaves points [`UNLABELLED`].
+pub fn backproject(
     camera: &Camera,
     frame: &Frame,
     point_labels: Option<&[u8]>,
-    depth_noise_std: f32,
-    rng: &mut R,
     out: &mut Vec<CloudPoint>,
 ) -> Result<(), CameraError> {
     let pose = camera.pose()?;
-    check_nonneg("depth_noise_std", depth_noise_std)?;
     let k = camera.intrinsics;
     if frame.width != k.width || frame.height != k.height || frame.depth.len() != k.pixel_count() {
         return Err(CameraError::InvalidInput {
@@ -126,10 +103,7 @@ pub fn backproject<R: Rng + ?Sized>(
         if *s != Surface::Cloth {
             continue;
         }
-        let mut z = frame.depth[i];
-        if depth_noise_std > 0.0 {
-            z += depth_noise_std * standard_normal(rng);
-        }
+        let z = frame.depth[i];
         if !(z > 0.0 && z.is_finite()) {
             continue;
         }
@@ -156,39 +130,78 @@ pub fn backproject<R: Rng + ?Sized>(
     Ok(())
 }
 
-/// Renders every camera, back-projects the cloth masks, merges them, removes outliers and
-/// voxel-downsamples: the observation cloud of SPEC §3.
-///
-/// `point_labels` are per-particle labels used by the ideal tracker (pass the scene's
-/// labels, or noisy ones from [`super::labels::LabelNoiseModel`]); `rng` draws depth noise.
-pub fn capture_cloud<R: Rng + ?Sized>(
-    cameras: &[Camera],
-    scene: &ClothScene<'_>,
-    point_labels: Option<&[u8]>,
-    opts: &CloudOptions,
-    rng: &mut R,
-) -> Result<Vec<CloudPoint>, CameraError> {
-    opts.validate()?;
-    let mut frame = Frame::default();
-    let mut points = Vec::new();
-    for cam in cameras {
-        render_into(cam, scene, &opts.render, &mut frame)?;
-        backproject(
-            cam,
-            &frame,
-            point_labels,
-            opts.depth_noise_std,
-            rng,
-            &mut points,
-        )?;
+/// The observation pipeline of SPEC §3, the one the [`Perceiver`](crate::Perceiver) runs: render
+/// every camera, back-project the cloth masks (with depth noise) into one cloud, remove
+/// outliers, voxel-downsample. Built from a [`PerceptionConfig`](crate::PerceptionConfig), which
+/// validates the ranges.
+pub(crate) struct Pipeline<'a> {
+    /// The cameras, in order.
+    pub cameras: &'a [Camera],
+    /// Renderer options.
+    pub render: RenderOptions,
+    /// Standard deviation of the Gaussian depth noise (metres); 0 draws nothing.
+    pub depth_noise_std: f32,
+    /// Neighbour radius of the outlier filter (metres).
+    pub outlier_radius: f32,
+    /// Fewer neighbours than this within `outlier_radius` drop a point; 0 disables the filter.
+    pub outlier_min_neighbours: usize,
+    /// Voxel side (metres); 0 keeps every point.
+    pub voxel_size: f32,
+}
+
+impl Pipeline<'_> {
+    /// Stage 1: renders every camera into `frames` (one each), adds the depth noise to the cloth
+    /// pixels ([`add_depth_noise`]: `rng` draws camera by camera, pixel by pixel) and appends the
+    /// back-projected cloth pixels to `out`, labelled by `point_labels[particle]` (`None`:
+    /// unlabelled). The frames keep their noisy depth.
+    pub fn views<R: Rng + ?Sized>(
+        &self,
+        scene: &ClothScene<'_>,
+        point_labels: Option<&[u8]>,
+        rng: &mut R,
+        frames: &mut Vec<Frame>,
+        out: &mut Vec<CloudPoint>,
+    ) -> Result<(), CameraError> {
+        frames.resize_with(self.cameras.len(), Frame::default);
+        for (cam, frame) in self.cameras.iter().zip(frames.iter_mut()) {
+            render_into(cam, scene, &self.render, frame)?;
+            add_depth_noise(frame, self.depth_noise_std, rng, |s| s == Surface::Cloth)?;
+            backproject(cam, frame, point_labels, out)?;
+        }
+        Ok(())
     }
-    if opts.outlier_min_neighbours > 0 {
-        points = remove_outliers(&points, opts.outlier_radius, opts.outlier_min_neighbours)?;
+
+    /// Stage 2: the radius outlier filter, when enabled.
+    pub fn filter(&self, points: Vec<CloudPoint>) -> Result<Vec<CloudPoint>, CameraError> {
+        if self.outlier_min_neighbours > 0 {
+            remove_outliers(&points, self.outlier_radius, self.outlier_min_neighbours)
+        } else {
+            Ok(points)
+        }
     }
-    if opts.voxel_size > 0.0 {
-        points = voxel_downsample(&points, opts.voxel_size)?;
+
+    /// Stage 3: voxel downsampling, when enabled.
+    pub fn downsample(&self, points: Vec<CloudPoint>) -> Result<Vec<CloudPoint>, CameraError> {
+        if self.voxel_size > 0.0 {
+            voxel_downsample(&points, self.voxel_size)
+        } else {
+            Ok(points)
+        }
     }
-    Ok(points)
+
+    /// The three stages; `points` is a reusable buffer (cleared first).
+    pub fn capture<R: Rng + ?Sized>(
+        &self,
+        scene: &ClothScene<'_>,
+        point_labels: Option<&[u8]>,
+        rng: &mut R,
+        frames: &mut Vec<Frame>,
+        mut points: Vec<CloudPoint>,
+    ) -> Result<Vec<CloudPoint>, CameraError> {
+        points.clear();
+        self.views(scene, point_labels, rng, frames, &mut points)?;
+        self.downsample(self.filter(points)?)
+    }
 }
 
 /// Cell key: three 21-bit cell indices packed into a u64 (sorting u64 is much faster than tuples).
@@ -201,6 +214,12 @@ fn pack(c: [i64; 3]) -> Key {
     // Clamp so that far-away points share boundary cells instead of wrapping around.
     let f = |v: i64| (v.clamp(-KEY_OFFSET, KEY_OFFSET - 1) + KEY_OFFSET) as u64;
     (f(c[0]) << (2 * KEY_BITS)) | (f(c[1]) << KEY_BITS) | f(c[2])
+}
+
+/// Integer cell of a coordinate; saturates instead of overflowing on huge values.
+#[inline]
+fn cell_of(v: f32, inv_cell: f32) -> i32 {
+    (v * inv_cell).floor() as i32
 }
 
 fn cell3(p: [f32; 3], inv_cell: f32) -> [i64; 3] {
@@ -413,6 +432,7 @@ mod tests {
     use super::super::test_util::{flat_cloth, folded_cloth, FLAT_Z};
     use super::super::CameraIntrinsics;
     use super::*;
+    use crate::PerceptionConfig;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use std::time::Instant;
@@ -423,14 +443,8 @@ mod tests {
         let k = CameraIntrinsics::from_fov_y(320, 240, 60.0).unwrap();
         let cam = Camera::new(k, [0.0, 0.0, 0.5], [0.0; 3], [0.0, 1.0, 0.0]).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let opts = CloudOptions::default();
-        let pts = capture_cloud(
-            &[cam],
-            &cloth.scene(None),
-            Some(&cloth.labels),
-            &opts,
-            &mut rng,
-        )
+        let opts = PerceptionConfig::default();
+        let pts = cloth.capture(&[cam], true, &opts, &mut rng)
         .unwrap();
         let v = opts.voxel_size;
         let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
@@ -466,14 +480,8 @@ mod tests {
     fn folded_cloud_misses_the_covered_bottom_layer() {
         let cloth = folded_cloth();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let opts = CloudOptions::default();
-        let pts = capture_cloud(
-            &Camera::default_pair(),
-            &cloth.scene(None),
-            Some(&cloth.labels),
-            &opts,
-            &mut rng,
-        )
+        let opts = PerceptionConfig::default();
+        let pts = cloth.capture(&Camera::default_pair(), true, &opts, &mut rng)
         .unwrap();
         // Region covered by the folded upper layer, away from its edges (cameras see under
         // an edge by about height / tan(elevation) ~ 1 cm).
@@ -500,20 +508,14 @@ mod tests {
     #[test]
     fn same_seed_same_noisy_cloud() {
         let cloth = flat_cloth();
-        let opts = CloudOptions {
+        let opts = PerceptionConfig {
             depth_noise_std: 0.002,
             ..Default::default()
         };
         let cams = Camera::default_pair();
         let run = |seed| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            capture_cloud(
-                &cams,
-                &cloth.scene(None),
-                Some(&cloth.labels),
-                &opts,
-                &mut rng,
-            )
+            cloth.capture(&cams, true, &opts, &mut rng)
             .unwrap()
         };
         let (a, b, c) = (run(42), run(42), run(43));
@@ -578,24 +580,18 @@ mod tests {
     fn capture_timing() {
         let cloth = flat_cloth();
         let cams = Camera::default_pair();
-        let opts = CloudOptions::default();
+        let opts = PerceptionConfig::default();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let iters = 50;
         let t0 = Instant::now();
         let mut n = 0;
         for _ in 0..iters {
-            n = capture_cloud(
-                &cams,
-                &cloth.scene(None),
-                Some(&cloth.labels),
-                &opts,
-                &mut rng,
-            )
+            n = cloth.capture(&cams, true, &opts, &mut rng)
             .unwrap()
             .len();
         }
         println!(
-            "capture_cloud (2 views, outliers, voxel 8 mm): {:.1} us, {n} points",
+            "pipeline capture (2 views, outliers, voxel 8 mm): {:.1} us, {n} points",
             t0.elapsed().as_secs_f64() / iters as f64 * 1e6
         );
     }

@@ -11,10 +11,14 @@
 use rand::Rng;
 
 use super::cloud::CloudPoint;
-use super::math::{dot2, sub2, V2};
-use super::polygon::{contains, distance_to_boundary, fit_polygon, PolygonFitOptions};
+use crate::math::{dot2, sub2, V2};
+use super::polygon::{fit_polygon, PolygonFitOptions};
+use crate::math::point_in_polygon;
+#[cfg(test)]
 use super::raster::{Frame, Surface};
-use super::{Camera, CameraError};
+#[cfg(test)]
+use super::Camera;
+use super::CameraError;
 
 /// Label of the half that gets folded.
 pub const UPPER: u8 = 1;
@@ -66,7 +70,8 @@ impl FoldLine {
 
 /// Labels points by the fold line alone (1 strictly on the pick side, else 0): what a
 /// representation without semantics can do.
-pub fn split_by_fold_line(
+#[cfg(test)] // the Perceiver splits by FoldLine::signed_distance itself
+pub(crate) fn split_by_fold_line(
     points: &[[f32; 3]],
     pick: [f32; 3],
     place: [f32; 3],
@@ -79,6 +84,7 @@ pub fn split_by_fold_line(
 }
 
 /// Pixel masks of one view (row-major, like [`Frame`]).
+#[cfg(test)] // only the tests use it: the Perceiver labels particles, not pixels
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Masks {
     /// Cloth pixels of the upper half.
@@ -123,8 +129,7 @@ impl InitialSegmentation {
 
     /// Label of a table-plane point: upper if inside the polygon (within tolerance) on the pick side.
     pub fn label(&self, p: [f32; 2]) -> u8 {
-        let on_cloth =
-            contains(&self.polygon, p) || distance_to_boundary(&self.polygon, p) <= self.tolerance;
+        let on_cloth = point_in_polygon(p, &self.polygon, self.tolerance);
         if on_cloth && self.fold_line.signed_distance(p) > 0.0 {
             UPPER
         } else {
@@ -145,7 +150,8 @@ impl InitialSegmentation {
     }
 
     /// Upper and bottom masks of a view at t = 0 (cloth pixels back-projected onto the table plane).
-    pub fn pixel_masks(&self, camera: &Camera, frame: &Frame) -> Result<Masks, CameraError> {
+    #[cfg(test)]
+    pub(crate) fn pixel_masks(&self, camera: &Camera, frame: &Frame) -> Result<Masks, CameraError> {
         let pose = camera.pose()?;
         check_frame(camera, frame)?;
         let w = frame.width as usize;
@@ -163,6 +169,7 @@ impl InitialSegmentation {
     }
 }
 
+#[cfg(test)]
 fn check_frame(camera: &Camera, frame: &Frame) -> Result<(), CameraError> {
     let k = camera.intrinsics;
     if frame.width != k.width || frame.height != k.height || frame.surface.len() != k.pixel_count()
@@ -202,7 +209,8 @@ fn chord(poly: &[V2], line: &FoldLine) -> Option<[V2; 2]> {
 }
 
 /// Ideal tracker: each cloth pixel takes the label of the particle it sees.
-pub fn tracked_masks(frame: &Frame, particle_labels: &[u8]) -> Result<Masks, CameraError> {
+#[cfg(test)] // only the tests use it: the Perceiver labels particles, not pixels
+pub(crate) fn tracked_masks(frame: &Frame, particle_labels: &[u8]) -> Result<Masks, CameraError> {
     let n = frame.surface.len();
     let mut upper = vec![false; n];
     let mut bottom = vec![false; n];
@@ -309,7 +317,8 @@ impl LabelNoiseModel {
     }
 
     /// Particles inside the band (sorted).
-    pub fn candidates(&self) -> &[u32] {
+    #[cfg(test)]
+    pub(crate) fn candidates(&self) -> &[u32] {
         &self.candidates
     }
 
@@ -331,10 +340,10 @@ impl LabelNoiseModel {
 
 #[cfg(test)]
 mod tests {
-    use super::super::cloud::{capture_cloud, CloudOptions};
     use super::super::iou::fold_iou_from_cloud;
     use super::super::raster::{render, RenderOptions};
     use super::super::test_util::{flat_cloth, folded_cloth};
+    use crate::PerceptionConfig;
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -346,13 +355,13 @@ mod tests {
     fn labels_at_t0_match_the_geometric_split() {
         let cloth = flat_cloth();
         let cams = Camera::default_pair();
-        let dense = CloudOptions {
+        let dense = PerceptionConfig {
             voxel_size: 0.0,
             outlier_min_neighbours: 0,
             ..Default::default()
         };
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let pts = capture_cloud(&cams, &cloth.scene(None), None, &dense, &mut rng).unwrap();
+        let pts = cloth.capture(&cams, false, &dense, &mut rng).unwrap();
         let xy: Vec<[f32; 2]> = pts.iter().map(|p| [p.position[0], p.position[1]]).collect();
         let seg =
             InitialSegmentation::fit(&xy, PICK, PLACE, 4, &PolygonFitOptions::default()).unwrap();
@@ -410,13 +419,7 @@ mod tests {
     fn fold_line_split_and_iou_of_a_folded_cloud() {
         let cloth = folded_cloth();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let pts = capture_cloud(
-            &Camera::default_pair(),
-            &cloth.scene(None),
-            Some(&cloth.labels),
-            &CloudOptions::default(),
-            &mut rng,
-        )
+        let pts = cloth.capture(&Camera::default_pair(), true, &PerceptionConfig::default(), &mut rng)
         .unwrap();
         // After the fold, every visible point lies on the place side: the semantics-free
         // split labels nothing upper, while tracked labels still see the upper layer.

@@ -1,6 +1,11 @@
 //! Test fixtures: the default 25x25 cloth, flat and folded.
 
+use rand::Rng;
+
+use super::cloud::CloudPoint;
 use super::raster::ClothScene;
+use super::{Camera, CameraError};
+use crate::PerceptionConfig;
 
 /// Cloth particle grid plus triangles and labels.
 pub(crate) struct TestCloth {
@@ -10,6 +15,22 @@ pub(crate) struct TestCloth {
 }
 
 impl TestCloth {
+    /// The cloud the Perceiver's capture pipeline ([`super::cloud::Pipeline`]) makes of this
+    /// cloth with `config`'s settings on `cameras` (depth only: the cloud needs no colour),
+    /// labelled by the cloth's labels when `labelled`.
+    pub fn capture<R: Rng + ?Sized>(
+        &self,
+        cameras: &[Camera],
+        labelled: bool,
+        config: &PerceptionConfig,
+        rng: &mut R,
+    ) -> Result<Vec<CloudPoint>, CameraError> {
+        let config = PerceptionConfig { cameras: cameras.to_vec(), ..config.clone() };
+        config.validate().expect("test configs are valid");
+        let labels = labelled.then_some(self.labels.as_slice());
+        config.pipeline(false).capture(&self.scene(None), labels, rng, &mut Vec::new(), Vec::new())
+    }
+
     pub fn scene(&self, gripper: Option<[f32; 3]>) -> ClothScene<'_> {
         ClothScene {
             positions: &self.positions,
