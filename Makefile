@@ -2,7 +2,7 @@
 # with Rust and Python >= 3.10:
 #
 #   make demo   # creates .venv, installs what it needs, builds the package, folds two cloths
-#   make test   # the same set-up, then cargo test --workspace, pytest tests/ and the stub check
+#   make test   # the same set-up, then lint, cargo test --workspace, pytest tests/ and the stub check
 #
 # Variables: PYTHON (the interpreter that makes .venv, default python3), VENV (default .venv),
 # TORCH_PIP_ARGS (extra pip arguments for torch when it must be installed, e.g.
@@ -14,17 +14,18 @@ TORCH_PIP_ARGS ?=
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 DEPS_STAMP := $(VENV)/.halffold-deps
-DEPS := numpy gymnasium stable-baselines3 pytest maturin tqdm imageio pillow mypy
+DEPS := numpy gymnasium stable-baselines3 pytest maturin tqdm imageio pillow mypy ruff
 
 # pyo3 builds against the venv's interpreter, in `cargo test` and in maturin alike.
 export PYO3_PYTHON := $(abspath $(PY))
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: help demo test develop cargo-test pytest stubtest typecheck bench clean
+.PHONY: help demo test develop cargo-test pytest stubtest typecheck lint fmt bench clean
 
 help:
 	@echo "make demo      set up .venv, build, run 'halffold demo' (GIFs in out/)"
-	@echo "make test      set up .venv, build, cargo test --workspace, pytest tests/, stubtest"
+	@echo "make test      set up .venv, build, lint, cargo test --workspace, pytest tests/, stubtest"
+	@echo "make fmt       format the Rust (cargo fmt) and Python (ruff format, ruff check --fix) sources"
 	@echo "make bench     the Python env speed benchmark (bench/bench_env.py)"
 	@echo "make develop   (re)build the package into .venv (maturin develop --release)"
 
@@ -55,7 +56,18 @@ stubtest: develop
 typecheck: develop
 	$(PY) -m mypy python/halffold --exclude 'python/halffold/(agents|baselines)/'
 
-test: develop cargo-test pytest stubtest
+# Formatting and lint are checked, not applied, by `make test` (`make fmt` applies them).
+lint: $(DEPS_STAMP)
+	cargo fmt --all --check
+	$(VENV)/bin/ruff check python tests bench
+	$(VENV)/bin/ruff format --check python tests bench
+
+fmt: $(DEPS_STAMP)
+	cargo fmt --all
+	$(VENV)/bin/ruff check --fix python tests bench
+	$(VENV)/bin/ruff format python tests bench
+
+test: lint develop cargo-test pytest stubtest
 
 bench: develop
 	$(PY) bench/bench_env.py

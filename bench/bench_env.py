@@ -28,10 +28,9 @@ import time
 from typing import Any
 
 import gymnasium as gym
+import halffold
 import numpy as np
 from tqdm import tqdm
-
-import halffold
 
 
 def episode_actions(seed: int, max_steps: int) -> np.ndarray:
@@ -75,7 +74,11 @@ def bench_single(episodes: int, progress: tqdm) -> dict[str, Any]:
         progress.update(1)
     result: dict[str, Any] = {"episodes": episodes, "steps": steps}
     for name, t in totals.items():
-        result[name] = {"steps_per_s": steps / t, "ms_per_step": 1e3 * t / steps, "median_ms_per_step": 1e3 * statistics.median(per_step[name])}
+        result[name] = {
+            "steps_per_s": steps / t,
+            "ms_per_step": 1e3 * t / steps,
+            "median_ms_per_step": 1e3 * statistics.median(per_step[name]),
+        }
     for name in ("python", "gym.make"):
         result[name]["overhead"] = totals[name] / totals["rust"] - 1.0
         result[name]["overhead_us_per_step"] = 1e6 * (totals[name] - totals["rust"]) / steps
@@ -122,7 +125,13 @@ def bench_vector(n: int, steps: int, progress: tqdm) -> dict[str, Any]:
         progress.update(1)
     t = time.perf_counter() - t0
     envs.close()
-    return {"num_envs": n, "steps": steps, "env_steps_per_s": n * steps / t, "batch_steps_per_s": steps / t, "episodes_ended": ended}
+    return {
+        "num_envs": n,
+        "steps": steps,
+        "env_steps_per_s": n * steps / t,
+        "batch_steps_per_s": steps / t,
+        "episodes_ended": ended,
+    }
 
 
 def main() -> None:
@@ -148,29 +157,45 @@ def main() -> None:
         vector = [bench_vector(n, args.vector_steps, progress) for n in args.envs]
     machine["load_avg_after"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
 
-    print(f"\nhalffold {machine['halffold']} ({machine['simulator']}), Python {machine['python']}, "
-          f"{machine['cpus']} CPUs, load average {machine['load_avg']:.1f} -> {machine['load_avg_after']:.1f}")
+    print(
+        f"\nhalffold {machine['halffold']} ({machine['simulator']}), Python {machine['python']}, "
+        f"{machine['cpus']} CPUs, load average {machine['load_avg']:.1f} -> {machine['load_avg_after']:.1f}"
+    )
     print(f"\nSingle env, default cloth (625 particles), {single['episodes']} episodes, {single['steps']} steps:\n")
     print("| variant | steps/s | ms/step (median) | vs Rust: total time (median of per-episode ratios) |")
     print("|---|---|---|---|")
-    for name, label in (("rust", "Rust (`_core.Env.rollout`, one call per episode)"), ("python", "`HalfFoldEnv.step` (unwrapped)"), ("gym.make", "`gym.make(\"HalfFold-v0\")` (default wrappers)")):
+    for name, label in (
+        ("rust", "Rust (`_core.Env.rollout`, one call per episode)"),
+        ("python", "`HalfFoldEnv.step` (unwrapped)"),
+        ("gym.make", '`gym.make("HalfFold-v0")` (default wrappers)'),
+    ):
         r = single[name]
         over = f"{100 * r['overhead']:+.1f}% ({100 * r['overhead_median_paired']:+.1f}%)" if "overhead" in r else "—"
         print(f"| {label} | {r['steps_per_s']:.0f} | {r['ms_per_step']:.2f} ({r['median_ms_per_step']:.2f}) | {over} |")
     rust_ms = single["rust"]["median_ms_per_step"]
-    print("\nPer-step cost outside the physics (one-substep actions, min of 5 x 400 steps), and its share of the "
-          f"default Rust step ({rust_ms:.2f} ms, median):\n")
+    print(
+        "\nPer-step cost outside the physics (one-substep actions, min of 5 x 400 steps), and its share of the "
+        f"default Rust step ({rust_ms:.2f} ms, median):\n"
+    )
     print("| call | extra µs/step over the Rust loop | share of a default step |")
     print("|---|---|---|")
-    for key, label in (("core.step", "`_core.Env.step` (binding, fresh numpy arrays)"), ("python", "`HalfFoldEnv.step`"), ("gym.make", "`gym.make` env `.step`")):
+    for key, label in (
+        ("core.step", "`_core.Env.step` (binding, fresh numpy arrays)"),
+        ("python", "`HalfFoldEnv.step`"),
+        ("gym.make", "`gym.make` env `.step`"),
+    ):
         extra = fixed[f"{key}_extra_us"]
         print(f"| {label} | {extra:.1f} | {100 * extra / (1e3 * rust_ms):.2f}% |")
     base = vector[0]["env_steps_per_s"] if vector else 1.0
-    print(f"\nNative vector env (`make_vec`, vector_entry_point), {args.vector_steps} batch steps each, autoreset included:\n")
+    print(
+        f"\nNative vector env (`make_vec`, vector_entry_point), {args.vector_steps} batch steps each, autoreset included:\n"
+    )
     print("| num_envs | env-steps/s | batch steps/s | vs 1 env |")
     print("|---|---|---|---|")
     for v in vector:
-        print(f"| {v['num_envs']} | {v['env_steps_per_s']:.0f} | {v['batch_steps_per_s']:.1f} | {v['env_steps_per_s'] / base:.2f}x |")
+        print(
+            f"| {v['num_envs']} | {v['env_steps_per_s']:.0f} | {v['batch_steps_per_s']:.1f} | {v['env_steps_per_s'] / base:.2f}x |"
+        )
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"machine": machine, "single": single, "fixed_overhead": fixed, "vector": vector}, f, indent=2)

@@ -17,9 +17,8 @@ import os
 import statistics
 import time
 
-import numpy as np
-
 import halffold
+import numpy as np
 from halffold import _core
 from halffold.agents import OracleAgent, core_env, mppi_config, rollout
 
@@ -36,7 +35,9 @@ def main() -> None:
     parser.add_argument("--oracle-steps", type=int, default=1)
     parser.add_argument("--fold", action="store_true")
     args = parser.parse_args()
-    print(f"halffold {halffold.__version__}, {os.cpu_count()} CPUs, RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'default')}")
+    print(
+        f"halffold {halffold.__version__}, {os.cpu_count()} CPUs, RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'default')}"
+    )
 
     env = halffold.HalfFoldEnv()
     obs, info = env.reset(seed=0)
@@ -57,8 +58,11 @@ def main() -> None:
         s = time.perf_counter()
         actions, paths, lengths, h = planner.ask(gripper)
         t_ask.append(time.perf_counter() - s)
-        pred = upper if upper.shape[1] == paths.shape[1] else np.ascontiguousarray(
-            np.broadcast_to(upper0, (*paths.shape[:2], *upper0.shape)), np.float32)
+        pred = (
+            upper
+            if upper.shape[1] == paths.shape[1]
+            else np.ascontiguousarray(np.broadcast_to(upper0, (*paths.shape[:2], *upper0.shape)), np.float32)
+        )
         s = time.perf_counter()
         costs = planner.cost(pred, bottom, hull)
         t_cost.append(time.perf_counter() - s)

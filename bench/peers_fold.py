@@ -16,9 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 import halffold
+import numpy as np
 
 
 def run(common, n: int, preset: str) -> dict:

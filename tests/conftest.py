@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
+import halffold  # noqa: F401  (registers HalfFold-v0)
 import numpy as np
 import pytest
-
-import halffold  # noqa: F401  (registers HalfFold-v0)
 
 #: A cheaper cloth for tests that do not need the default one.
 SMALL: dict[str, Any] = {"cloth": {"resolution": 9}}
@@ -34,7 +33,9 @@ def assert_same(a: Any, b: Any) -> None:
     else:
         a, b = np.asarray(a), np.asarray(b)
         assert a.shape == b.shape and a.dtype == b.dtype
-        assert np.array_equal(a.view(np.uint8) if a.dtype.kind == "f" else a, b.view(np.uint8) if b.dtype.kind == "f" else b)
+        assert np.array_equal(
+            a.view(np.uint8) if a.dtype.kind == "f" else a, b.view(np.uint8) if b.dtype.kind == "f" else b
+        )
 
 
 @pytest.fixture

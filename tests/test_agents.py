@@ -3,10 +3,9 @@ batched cost, the oracle agent and the rollout helper (small N so the suite stay
 
 from __future__ import annotations
 
+import halffold
 import numpy as np
 import pytest
-
-import halffold
 from halffold import _core
 from halffold.agents import (
     MPPI_DEFAULTS,
@@ -209,7 +208,9 @@ def test_mppi_agent_with_a_python_model(env: halffold.HalfFoldEnv) -> None:
 
 def test_open_loop_mppi_agent_executes_its_t0_plan(env: halffold.HalfFoldEnv) -> None:
     calls: list = []
-    agent = _Recorder(MppiAgent(env, _crude_model(calls), seed=0, candidates=8, horizon=4, planned_steps=4, open_loop=True))
+    agent = _Recorder(
+        MppiAgent(env, _crude_model(calls), seed=0, candidates=8, horizon=4, planned_steps=4, open_loop=True)
+    )
     r = rollout(env, agent, seed=2)
     assert len(calls) == 1  # one ask/tell, at t = 0
     plan = agent.plans[0]

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
+import halffold
 import numpy as np
 import pytest
-
-import halffold
 from halffold.agents import Agent, rollout
 from halffold.baselines import FixedShape, Random, Triangular, fixed_path, reference_grid
 

@@ -11,13 +11,11 @@ import warnings
 from typing import Any
 
 import gymnasium as gym
+import halffold
 import numpy as np
 import pytest
-
-import halffold
-from halffold.agents import rollout
-from halffold.baselines import Triangular
 from conftest import assert_same, random_actions
+from halffold.baselines import Triangular
 
 MODES = ["camera", "camera_nolabel", "rgbd"]
 #: A short episode (the step limit ends it).
@@ -236,7 +234,12 @@ def test_vector_env_i_equals_a_single_env(mode: str) -> None:
     n = 2
     kwargs: dict[str, Any] = {"perception": NOISY, "max_steps": 2}
     envs = gym.make_vec(
-        "HalfFold-v0", num_envs=n, vectorization_mode="vector_entry_point", obs_mode=mode, render_mode="rgb_array", **kwargs
+        "HalfFold-v0",
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        obs_mode=mode,
+        render_mode="rgb_array",
+        **kwargs,
     )
     singles = [make(mode, **kwargs) for _ in range(n)]
     obs, info = envs.reset(seed=7)

@@ -6,9 +6,8 @@ from __future__ import annotations
 import typing
 from typing import Any
 
-import pytest
-
 import halffold
+import pytest
 from halffold import config
 
 SECTIONS = {

@@ -7,11 +7,10 @@ import pickle
 from typing import Any
 
 import gymnasium as gym
+import halffold
 import numpy as np
 import pytest
 from conftest import SMALL, assert_same, random_actions
-
-import halffold
 from halffold import SnapshotError
 
 

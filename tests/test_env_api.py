@@ -6,11 +6,10 @@ import warnings
 from typing import Any
 
 import gymnasium as gym
+import halffold
 import numpy as np
 import pytest
 from conftest import SMALL, random_actions, toward_place
-
-import halffold
 from halffold import ActionError, ConfigError, EpisodeOverError
 
 INFO_KEYS = {"iou", "is_success", "gripper", "place", "hull_exit", "performance", "normalized_performance"}
@@ -209,7 +208,7 @@ def test_render_rgb_array() -> None:
     assert isinstance(frame, np.ndarray) and frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     h, w, _ = frame.shape
     assert w > h  # top and side view side by side
-    colours = {tuple(c) for c in frame.reshape(-1, 3)[:: 7]}
+    colours = {tuple(c) for c in frame.reshape(-1, 3)[::7]}
     from halffold.render import BOTTOM, GRIPPER, PLACE, UPPER
 
     for c in (UPPER, BOTTOM, GRIPPER, PLACE):
@@ -335,7 +334,9 @@ def test_reset_options_override_one_episode() -> None:
     assert info["cloth"]["elastic"] == 90 and info["cloth"]["bending"] == 30
     assert not np.allclose(turned["points"], base["points"])
     # The cloth is the same shape, rotated about its centre.
-    assert np.allclose(np.linalg.norm(turned["points"][:, :2], axis=1), np.linalg.norm(base["points"][:, :2], axis=1), atol=5e-3)
+    assert np.allclose(
+        np.linalg.norm(turned["points"][:, :2], axis=1), np.linalg.norm(base["points"][:, :2], axis=1), atol=5e-3
+    )
     again, info = env.reset(seed=0)
     assert info["cloth"]["elastic"] == 40
     assert np.array_equal(again["points"], base["points"])

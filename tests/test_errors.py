@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import json
 
+import halffold
 import numpy as np
 import pytest
 from conftest import SMALL
-
-import halffold
 from halffold import _core, exceptions
 
 

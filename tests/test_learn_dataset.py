@@ -91,8 +91,25 @@ def test_collect_options_reach_the_env(tmp_path: Path) -> None:
 def test_the_cli_writes_the_same_file_as_the_function(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from halffold.cli import main
 
-    assert main(["collect", "--out", str(tmp_path / "cli.h5"), "--trajectories", "2", "--resolution", "9",
-                 "--seed", "4", "--envs", "2", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "collect",
+                "--out",
+                str(tmp_path / "cli.h5"),
+                "--trajectories",
+                "2",
+                "--resolution",
+                "9",
+                "--seed",
+                "4",
+                "--envs",
+                "2",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert "2 trajectories" in capsys.readouterr().out
     collect(tmp_path / "fn.h5", 2, seed=4, num_envs=1, cloth=CLOTH, progress=False)
     a, b = Trajectories.load(tmp_path / "cli.h5"), Trajectories.load(tmp_path / "fn.h5")

@@ -98,15 +98,31 @@ def test_set_abstraction_is_the_max_over_the_ball() -> None:
 
 def _tiny() -> AdaFoldModel:
     torch.manual_seed(0)
-    return AdaFoldModel(model_config("small", sa1=[8, 8], sa2=[8, 8], **{"global": [16]}, fp3=[8], fp2=[8],
-                                     fp1=[8], head=[8], rnn=8, z_mlp=8, z_dim=4, k=8))
+    return AdaFoldModel(
+        model_config(
+            "small",
+            sa1=[8, 8],
+            sa2=[8, 8],
+            **{"global": [16]},
+            fp3=[8],
+            fp2=[8],
+            fp1=[8],
+            head=[8],
+            rnn=8,
+            z_mlp=8,
+            z_dim=4,
+            k=8,
+        )
+    )
 
 
 def test_model_shapes_and_gradients() -> None:
     model = _tiny()
     b, p = 3, 40
     hist = _cloud(5, b=b * 4, n=p).reshape(b, 4, p, 3)
-    out = model(hist, torch.zeros(b, 4, 3), torch.zeros(b, 4, 3), hist[:, -1], torch.zeros(b, 4, 3), torch.randn(b, 3, 3) * 0.03)
+    out = model(
+        hist, torch.zeros(b, 4, 3), torch.zeros(b, 4, 3), hist[:, -1], torch.zeros(b, 4, 3), torch.randn(b, 3, 3) * 0.03
+    )
     assert out.shape == (b, 3, p, 3)
     out.square().mean().backward()
     for name, param in model.named_parameters():

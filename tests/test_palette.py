@@ -4,9 +4,8 @@ camera modes' compositor draw the same things in the simulator's colours (_core.
 from __future__ import annotations
 
 import gymnasium as gym
-import numpy as np
-
 import halffold  # noqa: F401  (registers HalfFold-v0)
+import numpy as np
 from halffold import _core, render
 
 

@@ -5,11 +5,10 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import halffold
 import numpy as np
 import pytest
 from conftest import SMALL, assert_same
-
-import halffold
 from halffold import ActionError, ConfigError, HalfFoldVectorEnv
 
 #: Short episodes, so that a few dozen steps cross several autoresets.
@@ -78,7 +77,10 @@ def test_seeds_list_and_determinism() -> None:
     oa, ia = a.reset(seed=[7, 3])
     ob, ib = b.reset(seed=7)
     assert_same(_index(oa, 0), _index(ob, 0))
-    assert ia["cloth"]["elastic"][0] == ib["cloth"]["elastic"][0] and ia["cloth"]["elastic"][1] != ib["cloth"]["elastic"][1]
+    assert (
+        ia["cloth"]["elastic"][0] == ib["cloth"]["elastic"][0]
+        and ia["cloth"]["elastic"][1] != ib["cloth"]["elastic"][1]
+    )
     single = halffold.HalfFoldEnv(randomize=True, **SMALL)
     assert single.reset(seed=3)[1]["cloth"]["elastic"] == pytest.approx(ia["cloth"]["elastic"][1])
     # Same seed, same batch rollout.
@@ -117,7 +119,9 @@ def test_results_do_not_depend_on_the_thread_count() -> None:
     digests = set()
     for threads in ("1", "3"):
         env = {**os.environ, "RAYON_NUM_THREADS": threads}
-        out = subprocess.run([sys.executable, "-c", _THREADS_SCRIPT], env=env, capture_output=True, text=True, check=True)
+        out = subprocess.run(
+            [sys.executable, "-c", _THREADS_SCRIPT], env=env, capture_output=True, text=True, check=True
+        )
         digests.add(out.stdout.strip())
     assert len(digests) == 1
 
@@ -166,7 +170,9 @@ def test_bad_actions_leave_the_batch_untouched() -> None:
     assert again["step"].tolist() == [1, 1]
 
 
-@pytest.mark.parametrize(("kwargs", "name"), [({"num_envs": 0}, "num_envs"), ({"num_envs": 2, "obs_mode": "x"}, "obs_mode")])
+@pytest.mark.parametrize(
+    ("kwargs", "name"), [({"num_envs": 0}, "num_envs"), ({"num_envs": 2, "obs_mode": "x"}, "obs_mode")]
+)
 def test_bad_vector_kwargs(kwargs: dict, name: str) -> None:
     with pytest.raises(ValueError, match=name):
         HalfFoldVectorEnv(**kwargs)
@@ -203,9 +209,8 @@ def test_vector_render() -> None:
 
 
 def test_sb3_adapter_conventions() -> None:
-    from stable_baselines3.common.vec_env import VecEnv
-
     from halffold.sb3 import HalfFoldSB3VecEnv, make_vec_env
+    from stable_baselines3.common.vec_env import VecEnv
 
     venv = make_vec_env(2, seed=4, monitor=False, **SHORT)
     assert isinstance(venv, HalfFoldSB3VecEnv) and isinstance(venv, VecEnv)
@@ -215,7 +220,7 @@ def test_sb3_adapter_conventions() -> None:
     assert_same({k: v[1] for k, v in obs.items()}, o)
     zero = np.zeros((2, 3), np.float32)
     done_seen = False
-    for t in range(6):
+    for _ in range(6):
         obs, rewards, dones, infos = venv.step(zero)
         assert rewards.dtype == np.float32 and dones.dtype == bool and len(infos) == 2
         for i in range(2):
@@ -231,12 +236,20 @@ def test_sb3_adapter_conventions() -> None:
 
 
 def test_sb3_ppo_trains_on_the_native_batch(tmp_path: Any) -> None:
+    from halffold.sb3 import make_vec_env
     from stable_baselines3 import PPO
 
-    from halffold.sb3 import make_vec_env
-
     venv = make_vec_env(4, seed=0)  # the default cloth: 625 particles
-    model = PPO("MultiInputPolicy", venv, n_steps=64, batch_size=64, n_epochs=2, policy_kwargs={"net_arch": [32]}, seed=0, verbose=0)
+    model = PPO(
+        "MultiInputPolicy",
+        venv,
+        n_steps=64,
+        batch_size=64,
+        n_epochs=2,
+        policy_kwargs={"net_arch": [32]},
+        seed=0,
+        verbose=0,
+    )
     before = {k: v.clone() for k, v in model.policy.state_dict().items()}
     model.learn(total_timesteps=2_000)
     # Whole rollouts of 4 envs x 64 steps until 2,000 are reached: 8 rollouts, 2,048 steps.

@@ -77,11 +77,21 @@ fn stats(x: &[f32]) -> (f32, f32) {
 
 fn row(method: &str, setting: &str, x: &[f32]) {
     let (m, s) = stats(x);
-    println!("| {method} | {setting} | {} | {m:.3} ± {s:.3} | {:.3} … {:.3} |", x.len(), x.iter().cloned().fold(f32::INFINITY, f32::min), x.iter().cloned().fold(f32::NEG_INFINITY, f32::max));
+    println!(
+        "| {method} | {setting} | {} | {m:.3} ± {s:.3} | {:.3} … {:.3} |",
+        x.len(),
+        x.iter().cloned().fold(f32::INFINITY, f32::min),
+        x.iter().cloned().fold(f32::NEG_INFINITY, f32::max)
+    );
 }
 
 /// Folds with a fresh policy per seed, in parallel over seeds.
-fn folds<P: Policy>(config: &EnvConfig, seeds: &[u64], options: &ResetOptions, make: impl Fn(u64) -> P + Sync) -> Vec<f32> {
+fn folds<P: Policy>(
+    config: &EnvConfig,
+    seeds: &[u64],
+    options: &ResetOptions,
+    make: impl Fn(u64) -> P + Sync,
+) -> Vec<f32> {
     seeds
         .par_iter()
         .map(|&s| {
@@ -111,7 +121,9 @@ fn main() {
         row("Triangular", "training, jitter", &triangular_jitter);
     }
     if has("baselines") {
-        let t = folds(&config(false), &[0], &none, |_| FixedShape::with_split(Shape::TRIANGULAR, halffold_baselines::Split::Reference));
+        let t = folds(&config(false), &[0], &none, |_| {
+            FixedShape::with_split(Shape::TRIANGULAR, halffold_baselines::Split::Reference)
+        });
         row("Triangular (reference split)", "training, no jitter", &t);
         let r = folds(&config(false), &seeds20, &none, RandomPolicy::new);
         row("Random", "training, no jitter", &r);
@@ -136,7 +148,12 @@ fn main() {
         let mut by_jitter = scored.clone();
         by_jitter.sort_by(|x, y| y.2.total_cmp(&x.2));
         println!();
-        println!("grid search: {} shapes x ({} jittered + 1 plain) folds in {:.1} s; top 5 by jittered mean:", grid.len(), a.grid_seeds, t0.elapsed().as_secs_f64());
+        println!(
+            "grid search: {} shapes x ({} jittered + 1 plain) folds in {:.1} s; top 5 by jittered mean:",
+            grid.len(),
+            a.grid_seeds,
+            t0.elapsed().as_secs_f64()
+        );
         for (shape, plain, jit) in by_jitter.iter().take(5) {
             println!("  {:<28} jitter mean {jit:.3}  no jitter {plain:.3}", shape.name());
         }
@@ -153,12 +170,19 @@ fn main() {
     if has("cloths") {
         // Ten cloths drawn in [20, 100]^2 (fixed stream), 20 folds each with jitter.
         let mut rng = ChaCha8Rng::seed_from_u64(2024);
-        let cloths: Vec<(f32, f32)> = (0..10).map(|_| (rng.random_range(20.0..=100.0), rng.random_range(20.0..=100.0))).collect();
+        let cloths: Vec<(f32, f32)> =
+            (0..10).map(|_| (rng.random_range(20.0..=100.0), rng.random_range(20.0..=100.0))).collect();
         println!();
-        println!("cloths (elastic, bending): {}", cloths.iter().map(|(e, b)| format!("({e:.0}, {b:.0})")).collect::<Vec<_>>().join(" "));
+        println!(
+            "cloths (elastic, bending): {}",
+            cloths.iter().map(|(e, b)| format!("({e:.0}, {b:.0})")).collect::<Vec<_>>().join(" ")
+        );
         let (mut tri, mut rnd, mut tri_plain) = (vec![], vec![], vec![]);
         for (k, (e, b)) in cloths.iter().enumerate() {
-            let opts = ResetOptions { cloth: PhysicsOverrides { elastic: Some(*e), bending: Some(*b), ..Default::default() }, pose: None };
+            let opts = ResetOptions {
+                cloth: PhysicsOverrides { elastic: Some(*e), bending: Some(*b), ..Default::default() },
+                pose: None,
+            };
             let s20: Vec<u64> = (0..20).map(|s| 1000 * (k as u64 + 1) + s).collect();
             tri_plain.extend(folds(&config(false), &[0], &opts, |_| FixedShape::triangular()));
             tri.extend(folds(&config(true), &s20[..2], &opts, |_| FixedShape::triangular()));
@@ -175,7 +199,10 @@ fn main() {
             mppi.covariance = c;
         }
         println!();
-        println!("AdaFold-Oracle: N = {}, H = {}, λ = {}, covariance {} (a/v)^2", mppi.candidates, mppi.horizon, mppi.temperature, mppi.covariance);
+        println!(
+            "AdaFold-Oracle: N = {}, H = {}, λ = {}, covariance {} (a/v)^2",
+            mppi.candidates, mppi.horizon, mppi.temperature, mppi.covariance
+        );
         let modes: Vec<bool> = if a.open_loop { vec![false, true] } else { vec![false] };
         for open_loop in modes {
             let cfg = MppiConfig { open_loop, ..mppi };

@@ -1,8 +1,8 @@
 //! Quick timings: one Triangular episode, one oracle control step at t = 0.
 use std::time::Instant;
 
-use halffold_agents::prelude::*;
 use halffold_agents::oracle_costs;
+use halffold_agents::prelude::*;
 use halffold_env::{EnvConfig, FoldGeometry, HalfFold, ResetOptions};
 
 fn main() {
@@ -10,7 +10,13 @@ fn main() {
     let t0 = Instant::now();
     let ep = run_episode(&mut env, &mut FixedShape::triangular(), Some(0), &ResetOptions::default()).unwrap();
     let dt = t0.elapsed().as_secs_f64();
-    println!("triangular: {} actions, IoU {:.3}, {:.3} s ({:.1} ms/action incl. settle)", ep.actions.len(), ep.final_iou, dt, 1e3 * dt / ep.actions.len() as f64);
+    println!(
+        "triangular: {} actions, IoU {:.3}, {:.3} s ({:.1} ms/action incl. settle)",
+        ep.actions.len(),
+        ep.final_iou,
+        dt,
+        1e3 * dt / ep.actions.len() as f64
+    );
     let n: usize = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(100);
     env.reset(Some(0), &ResetOptions::default()).unwrap();
     let g = FoldGeometry::of(&env);

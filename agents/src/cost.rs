@@ -167,7 +167,8 @@ mod tests {
     fn batch_cost_matches_the_per_trajectory_cost() {
         let c = CostConfig::default();
         let hull = square_hull();
-        let bottom: Vec<[f32; 3]> = (0..25).map(|i| [-0.1 + 0.05 * (i % 5) as f32, -0.1 + 0.025 * (i / 5) as f32, 0.0]).collect();
+        let bottom: Vec<[f32; 3]> =
+            (0..25).map(|i| [-0.1 + 0.05 * (i % 5) as f32, -0.1 + 0.025 * (i / 5) as f32, 0.0]).collect();
         let (n, l, p) = (3usize, 4usize, 25usize);
         let mut upper = vec![[0.0f32; 3]; n * l * p];
         for (i, q) in upper.iter_mut().enumerate() {
@@ -178,7 +179,16 @@ mod tests {
         let lengths = vec![4, 2, 3];
         let mut paths = vec![[0.0f32, 0.0, 0.05]; n * l];
         paths[1] = [0.3, 0.0, 0.05]; // candidate 0, action 1 leaves the hull
-        let inputs = CostInputs { horizon: 2, lengths: &lengths, max_len: l, paths: &paths, upper: &upper, points: p, bottom: &bottom, hull: &hull };
+        let inputs = CostInputs {
+            horizon: 2,
+            lengths: &lengths,
+            max_len: l,
+            paths: &paths,
+            upper: &upper,
+            points: p,
+            bottom: &bottom,
+            hull: &hull,
+        };
         let costs = batch_cost(&c, &inputs).unwrap();
         for (cand, len) in lengths.iter().enumerate() {
             let ious: Vec<f32> = (0..*len)
@@ -187,7 +197,14 @@ mod tests {
             let exits = c.hull_exits(&hull, &paths[cand * l..cand * l + len]);
             assert!((costs[cand] - c.trajectory_cost(2, &ious, exits)).abs() < 1e-6);
         }
-        assert!(costs[0] > c.trajectory_cost(2, &[fold_iou(&upper[0..p], &bottom, 0.01), 0.0, 0.0, fold_iou(&upper[3 * p..4 * p], &bottom, 0.01)], 0));
+        assert!(
+            costs[0]
+                > c.trajectory_cost(
+                    2,
+                    &[fold_iou(&upper[0..p], &bottom, 0.01), 0.0, 0.0, fold_iou(&upper[3 * p..4 * p], &bottom, 0.01)],
+                    0
+                )
+        );
         let bad = CostInputs { points: 24, ..inputs };
         assert!(batch_cost(&c, &bad).is_err());
     }

@@ -90,7 +90,9 @@ impl Default for MppiConfig {
 impl MppiConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        for (field, value, lo) in [("candidates", self.candidates, 1), ("horizon", self.horizon, 1), ("max_tries", self.max_tries, 1)] {
+        for (field, value, lo) in
+            [("candidates", self.candidates, 1), ("horizon", self.horizon, 1), ("max_tries", self.max_tries, 1)]
+        {
             if value < lo {
                 return Err(Error::config(field, format!("must be >= {lo}, got {value}")));
             }
@@ -98,7 +100,11 @@ impl MppiConfig {
         if self.planned_steps > 1000 {
             return Err(Error::config("planned_steps", format!("must be <= 1000, got {}", self.planned_steps)));
         }
-        for (field, value) in [("temperature", self.temperature), ("covariance", self.covariance), ("reach_tolerance", self.reach_tolerance)] {
+        for (field, value) in [
+            ("temperature", self.temperature),
+            ("covariance", self.covariance),
+            ("reach_tolerance", self.reach_tolerance),
+        ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(Error::config(field, format!("must be finite and > 0, got {value}")));
             }
@@ -123,7 +129,8 @@ pub fn mppi_weights(costs: &[f32], temperature: f32) -> Vec<f32> {
         return vec![1.0 / n; costs.len()];
     }
     let lambda = temperature as f64;
-    let raw: Vec<f64> = costs.iter().map(|&c| if finite(c) { (-(c as f64 - min) / lambda).exp() } else { 0.0 }).collect();
+    let raw: Vec<f64> =
+        costs.iter().map(|&c| if finite(c) { (-(c as f64 - min) / lambda).exp() } else { 0.0 }).collect();
     let sum: f64 = raw.iter().sum(); // >= 1: the minimum contributes exp(0)
     raw.iter().map(|w| (w / sum) as f32).collect()
 }
@@ -180,7 +187,16 @@ impl Mppi {
                 let mut p = g.start;
                 (0..big_t)
                     .map(|_| {
-                        let a = constrained_action(&mut self.rng, [0.0; 3], 1.0, g.direction, g.action_norm, p, &g.bounds, self.config.max_tries);
+                        let a = constrained_action(
+                            &mut self.rng,
+                            [0.0; 3],
+                            1.0,
+                            g.direction,
+                            g.action_norm,
+                            p,
+                            &g.bounds,
+                            self.config.max_tries,
+                        );
                         p = add(p, a);
                         a
                     })
@@ -455,7 +471,9 @@ mod tests {
                 scale(d, 0.03 / norm(d))
             })
             .collect();
-        let cost = |a: &[[f32; 3]]| -> f32 { a.iter().zip(&targets).map(|(a, t)| norm(sub(*a, *t)).powi(2) / 0.03f32.powi(2)).sum() };
+        let cost = |a: &[[f32; 3]]| -> f32 {
+            a.iter().zip(&targets).map(|(a, t)| norm(sub(*a, *t)).powi(2) / 0.03f32.powi(2)).sum()
+        };
         let run = |covariance: f32| {
             let mut mppi = Mppi::new(MppiConfig { covariance, ..MppiConfig::default() }, g, 11).unwrap();
             let mut history = vec![];

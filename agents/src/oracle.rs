@@ -38,7 +38,11 @@ pub fn rollout(env: &HalfFold, actions: &[[f32; 3]], aim: [f32; 3], v: f32) -> R
     }
     let mut sim = env.clone();
     let max_steps = env.config().task.max_steps;
-    let mut out = Rollout { ious: Vec::with_capacity(actions.len() + 4), path: Vec::with_capacity(actions.len() + 4), final_iou: 0.0 };
+    let mut out = Rollout {
+        ious: Vec::with_capacity(actions.len() + 4),
+        path: Vec::with_capacity(actions.len() + 4),
+        final_iou: 0.0,
+    };
     let mut queued = actions.iter().copied();
     while sim.step_index() < max_steps && !sim.is_placed() {
         let a = match queued.next() {
@@ -54,7 +58,12 @@ pub fn rollout(env: &HalfFold, actions: &[[f32; 3]], aim: [f32; 3], v: f32) -> R
 }
 
 /// The cost J of every candidate, rolled out on clones of `env` in parallel.
-pub fn oracle_costs(env: &HalfFold, candidates: &Candidates, cost: &CostConfig, geometry: &FoldGeometry) -> Result<Vec<f32>> {
+pub fn oracle_costs(
+    env: &HalfFold,
+    candidates: &Candidates,
+    cost: &CostConfig,
+    geometry: &FoldGeometry,
+) -> Result<Vec<f32>> {
     Ok(oracle_costs_counted(env, candidates, cost, geometry)?.0)
 }
 

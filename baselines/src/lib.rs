@@ -18,8 +18,8 @@ mod scripted;
 pub mod trajectories;
 
 pub use halffold_env::{
-    actions_along, constrained_action, place_reaching, run_episode, straight_step, Bounds, Episode, FoldGeometry, Policy,
-    REACH_TOLERANCE,
+    actions_along, constrained_action, place_reaching, run_episode, straight_step, Bounds, Episode, FoldGeometry,
+    Policy, REACH_TOLERANCE,
 };
 pub use scripted::{FixedShape, RandomPolicy};
 pub use trajectories::{interpolate, reference_grid, Shape, Split, TRIANGULAR_HEIGHT};

@@ -28,7 +28,10 @@ fn main() {
             let mad = diffs.iter().map(|d| d.abs()).sum::<f32>() / diffs.len() as f32;
             format!(", change of the mean {mean_diff:+.3}, mean |change| per cloth {mad:.3}")
         });
-        println!("mass {mass} kg, substeps {s:>3}: mean IoU {mean:.3} over {cloths} cloths{}", change.unwrap_or_default());
+        println!(
+            "mass {mass} kg, substeps {s:>3}: mean IoU {mean:.3} over {cloths} cloths{}",
+            change.unwrap_or_default()
+        );
         previous = Some(ious);
     }
 }

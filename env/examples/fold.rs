@@ -8,10 +8,18 @@ use halffold_env::prelude::*;
 fn main() {
     let args: Vec<f32> = std::env::args().skip(1).map(|a| a.parse().expect("a number")).collect();
     let mut config = EnvConfig::default();
-    if let Some(e) = args.first() { config.cloth.elastic = *e; }
-    if let Some(b) = args.get(1) { config.cloth.bending = *b; }
-    if let Some(s) = args.get(2) { config.sim.substeps = *s as usize; }
-    if let Some(m) = args.get(3) { config.cloth.mass = *m; }
+    if let Some(e) = args.first() {
+        config.cloth.elastic = *e;
+    }
+    if let Some(b) = args.get(1) {
+        config.cloth.bending = *b;
+    }
+    if let Some(s) = args.get(2) {
+        config.sim.substeps = *s as usize;
+    }
+    if let Some(m) = args.get(3) {
+        config.cloth.mass = *m;
+    }
     let mut env = HalfFold::new(config).unwrap();
     let t0 = Instant::now();
     env.reset(Some(0), &ResetOptions::default()).unwrap();
@@ -23,16 +31,23 @@ fn main() {
         let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         let k = (len / 0.03).ceil() as usize;
-        for _ in 0..k { waypoints.push([d[0] / k as f32, d[1] / k as f32, d[2] / k as f32]); }
+        for _ in 0..k {
+            waypoints.push([d[0] / k as f32, d[1] / k as f32, d[2] / k as f32]);
+        }
     }
     let t1 = Instant::now();
     let mut steps = 0;
     for a in &waypoints {
         let o = env.step(*a).unwrap();
         steps += 1;
-        if o.terminated { break; }
+        if o.terminated {
+            break;
+        }
     }
-    while !env.is_done() { env.step([0.0, 0.0, 0.0]).unwrap(); steps += 1; }
+    while !env.is_done() {
+        env.step([0.0, 0.0, 0.0]).unwrap();
+        steps += 1;
+    }
     let t_ep = t1.elapsed();
     let pos = env.positions();
     let minz = pos.iter().map(|p| p[2]).fold(f32::INFINITY, f32::min);

@@ -15,9 +15,15 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let preset = args.get(2).map(String::as_str).unwrap_or("default");
     let mut config = EnvConfig::preset(preset).unwrap();
-    if let Some(s) = args.first() { config.sim.substeps = s.parse().unwrap(); }
-    if let Some(m) = args.get(1) { config.cloth.mass = m.parse().unwrap(); }
-    if let Some(d) = args.get(3) { config.cloth.damping = d.parse().unwrap(); }
+    if let Some(s) = args.first() {
+        config.sim.substeps = s.parse().unwrap();
+    }
+    if let Some(m) = args.get(1) {
+        config.cloth.mass = m.parse().unwrap();
+    }
+    if let Some(d) = args.get(3) {
+        config.cloth.damping = d.parse().unwrap();
+    }
     let seeds: u64 = args.get(4).map(|s| s.parse().unwrap()).unwrap_or(1);
     if seeds > 1 {
         config.jitter.translation = 0.003;

@@ -61,7 +61,8 @@ fn main() {
         at = *target;
         let body = &world.soft_bodies[handle];
         for e in body.edges().iter().filter(|e| e.kind == SoftBodyEdgeKind::Structural) {
-            let len = (body.particle_position(e.vertices[0] as usize) - body.particle_position(e.vertices[1] as usize)).length();
+            let len = (body.particle_position(e.vertices[0] as usize) - body.particle_position(e.vertices[1] as usize))
+                .length();
             stretch = stretch.max(len / e.rest_length);
         }
     }

@@ -86,13 +86,7 @@ impl Batch {
             .envs
             .par_iter_mut()
             .enumerate()
-            .map(|(i, env)| {
-                if mask.is_none_or(|m| m[i]) {
-                    env.reset(seeds[i], options)
-                } else {
-                    Ok(env.current(0.0))
-                }
-            })
+            .map(|(i, env)| if mask.is_none_or(|m| m[i]) { env.reset(seeds[i], options) } else { Ok(env.current(0.0)) })
             .collect();
         collect(results)
     }
@@ -105,7 +99,11 @@ impl Batch {
     pub fn step(&mut self, actions: &[[f32; 3]], autoreset: bool) -> Result<BatchStep> {
         let n = self.len();
         if actions.len() != n {
-            return Err(Error::ActionShape { what: "actions", expected: format!("({n}, 3)"), got: format!("({}, 3)", actions.len()) });
+            return Err(Error::ActionShape {
+                what: "actions",
+                expected: format!("({n}, 3)"),
+                got: format!("({}, 3)", actions.len()),
+            });
         }
         let reset: Vec<bool> = self.envs.iter().map(|e| autoreset && e.task().is_done()).collect();
         for (i, (env, a)) in self.envs.iter().zip(actions).enumerate() {

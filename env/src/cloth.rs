@@ -97,7 +97,10 @@ impl ClothMesh {
             }
         }
         if cells.len() < 9 {
-            return Err(Error::config("cloth.polygon", format!("holds only {} lattice points: raise cloth.resolution", cells.len())));
+            return Err(Error::config(
+                "cloth.polygon",
+                format!("holds only {} lattice points: raise cloth.resolution", cells.len()),
+            ));
         }
         // Centre the cloth frame on the bounding box, like the rectangle.
         let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
@@ -172,15 +175,7 @@ impl ClothMesh {
 
 /// A pants outline with 7 vertices (one leg pair, waist on top), 0.20 m wide, in metres.
 pub fn pants_outline() -> Vec<[f32; 2]> {
-    vec![
-        [-0.10, 0.12],
-        [-0.10, -0.12],
-        [-0.02, -0.12],
-        [0.0, 0.0],
-        [0.02, -0.12],
-        [0.10, -0.12],
-        [0.10, 0.12],
-    ]
+    vec![[-0.10, 0.12], [-0.10, -0.12], [-0.02, -0.12], [0.0, 0.0], [0.02, -0.12], [0.10, -0.12], [0.10, 0.12]]
 }
 
 #[cfg(test)]

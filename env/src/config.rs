@@ -217,8 +217,8 @@ impl EnvConfig {
 
     /// Parses a JSON config (missing fields take defaults) and validates it.
     pub fn from_json(json: &str) -> Result<Self> {
-        let config: Self = serde_json::from_str(json)
-            .map_err(|e| Error::Parse { what: "config", message: e.to_string() })?;
+        let config: Self =
+            serde_json::from_str(json).map_err(|e| Error::Parse { what: "config", message: e.to_string() })?;
         config.validate()?;
         Ok(config)
     }
@@ -238,7 +238,10 @@ impl EnvConfig {
         }
         if let Some(polygon) = &c.polygon {
             if polygon.len() < 3 {
-                return Err(Error::config("cloth.polygon", format!("needs at least 3 vertices, got {}", polygon.len())));
+                return Err(Error::config(
+                    "cloth.polygon",
+                    format!("needs at least 3 vertices, got {}", polygon.len()),
+                ));
             }
             if polygon.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(Error::config("cloth.polygon", "vertices must be finite"));

@@ -18,11 +18,13 @@ impl ConvexHull {
         if p.len() < 3 {
             return Self { vertices: p };
         }
-        let cross = |o: [f32; 2], a: [f32; 2], b: [f32; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+        let cross =
+            |o: [f32; 2], a: [f32; 2], b: [f32; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
         let mut hull: Vec<[f32; 2]> = Vec::with_capacity(2 * p.len());
         for pass in 0..2 {
             let start = hull.len();
-            let iter: Box<dyn Iterator<Item = &[f32; 2]>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+            let iter: Box<dyn Iterator<Item = &[f32; 2]>> =
+                if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
             for &q in iter {
                 while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
                     hull.pop();
@@ -65,7 +67,8 @@ mod tests {
 
     #[test]
     fn square_hull_contains_its_inside_and_edge() {
-        let pts: Vec<[f32; 3]> = (0..25).map(|i| [(i % 5) as f32 * 0.05 - 0.1, (i / 5) as f32 * 0.05 - 0.1, 0.0]).collect();
+        let pts: Vec<[f32; 3]> =
+            (0..25).map(|i| [(i % 5) as f32 * 0.05 - 0.1, (i / 5) as f32 * 0.05 - 0.1, 0.0]).collect();
         let hull = ConvexHull::of(&pts);
         assert_eq!(hull.vertices.len(), 4);
         assert!(hull.contains([0.0, 0.0], 0.0));

@@ -54,8 +54,8 @@ mod variation;
 pub use args::{reset_options_from_json, EnvArgs, GEOMETRY_FIELDS};
 pub use batch::{Batch, BatchStep};
 pub use camera::{
-    Camera, CameraError, CameraIntrinsics, CameraPose, CloudPoint, FoldLine, InitialSegmentation, LabelNoise, PaddedCloud,
-    PolygonFitOptions, RenderOptions, UNLABELLED,
+    Camera, CameraError, CameraIntrinsics, CameraPose, CloudPoint, FoldLine, InitialSegmentation, LabelNoise,
+    PaddedCloud, PolygonFitOptions, RenderOptions, UNLABELLED,
 };
 pub use cloth::{pants_outline, ClothMesh, Spring, SpringKind};
 pub use config::{ClothConfig, EnvConfig, JitterConfig, PoseConfig, RandomizeConfig, SimConfig, TaskConfig, PRESETS};
@@ -64,13 +64,14 @@ pub use fold::{
     actions_along, constrained_action, place_reaching, straight_step, Bounds, FoldGeometry, REACH_TOLERANCE,
 };
 pub use hull::ConvexHull;
-pub use observed::{
-    CameraObs, CameraSpec, ObsSpec, Observation, ObservedEnv, ParticleObs, SpaceBounds, StepInfo, StepResult, OBS_MODES, SUCCESS_IOU,
-};
 pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
+pub use observed::{
+    CameraObs, CameraSpec, ObsSpec, Observation, ObservedEnv, ParticleObs, SpaceBounds, StepInfo, StepResult,
+    OBS_MODES, SUCCESS_IOU,
+};
 pub use palette::{Palette, PALETTE};
 pub use perception::{
-    CameraImages, CameraObservation, ObsMode, PerceptionConfig, Perceiver, PerceiverState, RgbImage, NOISY_TRACKER,
+    CameraImages, CameraObservation, ObsMode, Perceiver, PerceiverState, PerceptionConfig, RgbImage, NOISY_TRACKER,
 };
 pub use policy::{run_episode, Episode, Policy};
 pub use solver::ClothState;
@@ -80,7 +81,7 @@ pub use variation::{Variations, PAPER_SIZES};
 /// The names most users need.
 pub mod prelude {
     pub use crate::{
-        fold_iou, run_episode, EnvArgs, EnvConfig, Episode, Error, FoldGeometry, HalfFold, ObsMode, ObsSpec, ObservedEnv,
-        PerceptionConfig, Perceiver, Policy, ResetOptions, Snapshot, StepOutcome,
+        fold_iou, run_episode, EnvArgs, EnvConfig, Episode, Error, FoldGeometry, HalfFold, ObsMode, ObsSpec,
+        ObservedEnv, Perceiver, PerceptionConfig, Policy, ResetOptions, Snapshot, StepOutcome,
     };
 }

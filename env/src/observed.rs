@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ClothConfig, EnvConfig};
 use crate::error::{Error, Result};
-use crate::perception::{CameraObservation, ObsMode, PerceptionConfig, Perceiver, RgbImage};
+use crate::perception::{CameraObservation, ObsMode, Perceiver, PerceptionConfig, RgbImage};
 use crate::task::{HalfFold, ResetOptions, StepOutcome};
 
 /// `info["is_success"]`: the final IoU is at least this.
@@ -36,9 +36,7 @@ impl ObsSpec {
             "particles_flat" => Self::ParticlesFlat,
             name => match ObsMode::parse(name) {
                 Ok(mode) => return Ok(Self::Camera(CameraSpec::new(mode, perception.unwrap_or_default())?)),
-                Err(_) => {
-                    return Err(Error::config("obs_mode", format!("must be one of {OBS_MODES:?}, got {name:?}")))
-                }
+                Err(_) => return Err(Error::config("obs_mode", format!("must be one of {OBS_MODES:?}, got {name:?}"))),
             },
         };
         if perception.is_some() {
@@ -240,9 +238,9 @@ impl SpaceBounds {
         let (w, h) = match &config.cloth.polygon {
             Some(poly) => {
                 let span = |k: usize| {
-                    let (lo, hi) = poly.iter().fold((f64::MAX, f64::MIN), |(lo, hi), v| {
-                        (lo.min(f64::from(v[k])), hi.max(f64::from(v[k])))
-                    });
+                    let (lo, hi) = poly
+                        .iter()
+                        .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(f64::from(v[k])), hi.max(f64::from(v[k]))));
                     hi - lo
                 };
                 (span(0), span(1))
@@ -259,11 +257,22 @@ impl SpaceBounds {
         let (images, depth_max) = match perception {
             Some(p) if rgbd => {
                 let i = p.cameras[0].intrinsics;
-                (Some([p.cameras.len(), i.height as usize, i.width as usize]), Some(depth_max(p, points[0].map(f64::from), points[1].map(f64::from))))
+                (
+                    Some([p.cameras.len(), i.height as usize, i.width as usize]),
+                    Some(depth_max(p, points[0].map(f64::from), points[1].map(f64::from))),
+                )
             }
             _ => (None, None),
         };
-        Self { particles, max_steps: t.max_steps, gripper, points, max_points: perception.map(|p| p.max_points), images, depth_max }
+        Self {
+            particles,
+            max_steps: t.max_steps,
+            gripper,
+            points,
+            max_points: perception.map(|p| p.max_points),
+            images,
+            depth_max,
+        }
     }
 }
 
@@ -434,7 +443,9 @@ impl ObservedEnv {
     pub fn render_camera(&mut self) -> Result<RgbImage> {
         match &mut self.camera {
             Some(c) => c.perceiver.render_rgb(&self.task),
-            None => Err(Error::config("obs_mode", "render_camera needs a camera obs_mode (camera, camera_nolabel, rgbd)")),
+            None => {
+                Err(Error::config("obs_mode", "render_camera needs a camera obs_mode (camera, camera_nolabel, rgbd)"))
+            }
         }
     }
 

@@ -33,10 +33,16 @@ pub struct Episode {
 }
 
 /// Resets `env` with `seed` and `options`, lets `policy` fold it, and scores the fold.
-pub fn run_episode(env: &mut HalfFold, policy: &mut dyn Policy, seed: Option<u64>, options: &ResetOptions) -> Result<Episode> {
+pub fn run_episode(
+    env: &mut HalfFold,
+    policy: &mut dyn Policy,
+    seed: Option<u64>,
+    options: &ResetOptions,
+) -> Result<Episode> {
     env.reset(seed, options)?;
     policy.reset(env);
-    let mut episode = Episode { final_iou: 0.0, actions: vec![], grippers: vec![env.gripper()], ious: vec![], hull_exits: 0 };
+    let mut episode =
+        Episode { final_iou: 0.0, actions: vec![], grippers: vec![env.gripper()], ious: vec![], hull_exits: 0 };
     while !env.is_done() {
         let action = policy.act(env);
         let outcome = env.step(action)?;

@@ -107,7 +107,13 @@ impl Solver {
             .iter()
             .map(|s| {
                 let k = if s.kind == SpringKind::Bending { cloth.bending } else { cloth.elastic };
-                SolverSpring { a: s.a, b: s.b, rest: s.rest, compliance: 1.0 / k, structural: s.kind == SpringKind::Structural }
+                SolverSpring {
+                    a: s.a,
+                    b: s.b,
+                    rest: s.rest,
+                    compliance: 1.0 / k,
+                    structural: s.kind == SpringKind::Structural,
+                }
             })
             .collect();
         let spacing = mesh.spacing[0].min(mesh.spacing[1]);
@@ -490,11 +496,17 @@ impl Grid {
             visit(slot + 1..self.starts[self.key([x1, cy, cz]) + 1] as usize);
             // The next row along y in this layer, and the three rows of the next layer.
             if cy + 1 < ny {
-                visit(self.starts[self.key([x0, cy + 1, cz])] as usize..self.starts[self.key([x1, cy + 1, cz]) + 1] as usize);
+                visit(
+                    self.starts[self.key([x0, cy + 1, cz])] as usize
+                        ..self.starts[self.key([x1, cy + 1, cz]) + 1] as usize,
+                );
             }
             if cz + 1 < nz {
                 for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
-                    visit(self.starts[self.key([x0, y, cz + 1])] as usize..self.starts[self.key([x1, y, cz + 1]) + 1] as usize);
+                    visit(
+                        self.starts[self.key([x0, y, cz + 1])] as usize
+                            ..self.starts[self.key([x1, y, cz + 1]) + 1] as usize,
+                    );
                 }
             }
         }

@@ -212,6 +212,13 @@ impl HalfFold {
         if j.rotation > 0.0 {
             pose.rotation += rng.random_range(-j.rotation..=j.rotation);
         }
+        // Jitter and randomised rotations may cross +-180 degrees: the same pose, wrapped back
+        // (rotations within the range, every one before this, are left bit-identical).
+        if pose.rotation > 180.0 {
+            pose.rotation -= 360.0;
+        } else if pose.rotation < -180.0 {
+            pose.rotation += 360.0;
+        }
         apply_overrides(&mut cloth, &options.cloth);
         let mut check = self.config.clone();
         check.cloth = cloth.clone();
@@ -276,7 +283,10 @@ impl HalfFold {
         if lifted[2] < z_lo {
             return Err(Error::config(
                 "task.min_gripper_z",
-                format!("the lifted grasp is at z = {:.4} m, below the gripper's floor {z_lo} m: raise task.lift", lifted[2]),
+                format!(
+                    "the lifted grasp is at z = {:.4} m, below the gripper's floor {z_lo} m: raise task.lift",
+                    lifted[2]
+                ),
             ));
         }
         if lifted[2] > wz[1] {
@@ -355,7 +365,8 @@ impl HalfFold {
         let steps = self.config.steps_per_action();
         for s in 1..=steps {
             let t = s as f32 / steps as f32;
-            let target = [from[0] + (to[0] - from[0]) * t, from[1] + (to[1] - from[1]) * t, from[2] + (to[2] - from[2]) * t];
+            let target =
+                [from[0] + (to[0] - from[0]) * t, from[1] + (to[1] - from[1]) * t, from[2] + (to[2] - from[2]) * t];
             self.solver.step(&mut self.episode.state, Some(target), &mut self.work);
             self.track_stretch();
         }
@@ -396,7 +407,14 @@ impl HalfFold {
     }
 
     fn points_labelled(&self, label: u8) -> Vec<[f32; 3]> {
-        self.episode.state.positions.iter().zip(self.labels.iter()).filter(|(_, l)| **l == label).map(|(p, _)| *p).collect()
+        self.episode
+            .state
+            .positions
+            .iter()
+            .zip(self.labels.iter())
+            .filter(|(_, l)| **l == label)
+            .map(|(p, _)| *p)
+            .collect()
     }
 
     /// Whether the gripper's xy lies outside the flat cloth's convex hull grown by 1 mm.

@@ -118,7 +118,8 @@ mod tests {
         }
         // Every paper size drawn builds an environment.
         for size in PAPER_SIZES {
-            let c = configs.iter().find(|c| [c.cloth.width, c.cloth.height] == size).expect("all sizes drawn in 20 seeds");
+            let c =
+                configs.iter().find(|c| [c.cloth.width, c.cloth.height] == size).expect("all sizes drawn in 20 seeds");
             HalfFold::new(c.clone()).unwrap();
         }
     }

@@ -122,7 +122,11 @@ fn a_batch_equals_its_single_envs() {
             assert_eq!(single.iou().to_bits(), b.iou().to_bits(), "env {i} at step {t}: IoU");
             if single.is_done() {
                 ends += 1;
-                assert_eq!(single.final_iou().map(f32::to_bits), b.final_iou().map(f32::to_bits), "env {i} at step {t}");
+                assert_eq!(
+                    single.final_iou().map(f32::to_bits),
+                    b.final_iou().map(f32::to_bits),
+                    "env {i} at step {t}"
+                );
             }
             if ends >= n {
                 second_episode_steps += 1;

@@ -34,7 +34,8 @@ fn noisy_rgbd_depth_differs_from_clean_and_replays_with_its_seed() {
     for (clean, noisy) in c.iter().zip(&n) {
         let (clean, noisy): (Vec<f32>, Vec<f32>) =
             (clean.iter().map(|b| f32::from_bits(*b)).collect(), noisy.iter().map(|b| f32::from_bits(*b)).collect());
-        let seen: Vec<(f32, f32)> = clean.iter().zip(&noisy).filter(|(c, _)| **c > 0.0).map(|(c, n)| (*c, *n)).collect();
+        let seen: Vec<(f32, f32)> =
+            clean.iter().zip(&noisy).filter(|(c, _)| **c > 0.0).map(|(c, n)| (*c, *n)).collect();
         assert!(seen.len() > 1000, "{} pixels seen", seen.len());
         // Nearly every pixel moved, by about the noise's size; nothing appears where nothing is seen.
         let moved = seen.iter().filter(|(c, n)| c != n).count();

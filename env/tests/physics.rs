@@ -63,12 +63,9 @@ fn friction_holds_the_bottom_half() {
     fold_with(&mut env, |_| {});
     let bottom: Vec<_> = env.positions().iter().zip(env.labels()).filter(|(_, l)| **l == 0).map(|(p, _)| *p).collect();
     let reference = env.bottom_reference();
-    let drift: f32 = bottom
-        .iter()
-        .zip(reference)
-        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())
-        .sum::<f32>()
-        / bottom.len() as f32;
+    let drift: f32 =
+        bottom.iter().zip(reference).map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()).sum::<f32>()
+            / bottom.len() as f32;
     assert!(drift < 0.005, "the bottom half drifted {:.2} mm on average", drift * 1e3);
 }
 
@@ -160,6 +157,10 @@ fn the_outcome_depends_on_the_cloth() {
     // Stiffer structural springs stretch less under the same path, whatever the bending.
     for b in 0..3 {
         let s: Vec<f32> = (0..3).map(|e| runs[3 * e + b].3).collect();
-        assert!(s[0] > s[1] && s[1] > s[2], "max stretch does not fall with elastic at bending {}: {runs:?}", runs[b].1);
+        assert!(
+            s[0] > s[1] && s[1] > s[2],
+            "max stretch does not fall with elastic at bending {}: {runs:?}",
+            runs[b].1
+        );
     }
 }

@@ -228,9 +228,7 @@ class Batch:
         call is reset instead (NEXT_STEP)."""
     def render_camera(self, i: int) -> npt.NDArray[np.uint8]:
         """Env i's camera picture (H, W, 3), as ``Env.render_camera``. Camera modes only."""
-    def particles(
-        self, i: int
-    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int8], list[float], list[float]]:
+    def particles(self, i: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int8], list[float], list[float]]:
         """Env i's positions (P, 3), labels (P,), gripper and place, for rendering."""
     def snapshot(self, i: int) -> bytes:
         """Env i's whole state as bytes (as ``Env.snapshot``)."""

@@ -95,8 +95,11 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--no-gif", action="store_true", help="only print the final IoUs")
     demo.set_defaults(run=_demo)
 
-    info = sub.add_parser("info", help="print the version and the registered env ids", description="Prints "
-                          "HalfFold's version, the simulator version and the registered env ids.")
+    info = sub.add_parser(
+        "info",
+        help="print the version and the registered env ids",
+        description="Prints HalfFold's version, the simulator version and the registered env ids.",
+    )
     info.add_argument("--config", action="store_true", help="also print the preset's full config as JSON")
     info.add_argument("--preset", default="default", choices=["default", "reference"], help="config preset")
     info.set_defaults(run=_info)

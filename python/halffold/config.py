@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from typing import Any, TypedDict
+from typing import Any, TypedDict, cast
 
 import numpy as np
 
@@ -159,13 +159,13 @@ GEOMETRY_FIELDS = frozenset(_core.GEOMETRY_FIELDS)
 
 def preset(name: str = "default") -> EnvConfig:
     """The full config of a preset (every field filled in)."""
-    config: EnvConfig = _core.preset(name)
+    config = cast(EnvConfig, _core.preset(name))
     return config
 
 
 def default_perception() -> PerceptionConfig:
     """The default perception config (every field filled in)."""
-    config: PerceptionConfig = _core.perception_default()
+    config = cast(PerceptionConfig, _core.perception_default())
     return config
 
 
@@ -184,7 +184,7 @@ def build_config(
         ConfigError: an argument or field of the wrong type, unknown or out of range.
     """
     args = {"preset": preset_name, "config": config, "cloth": cloth, "randomize": randomize, "max_steps": max_steps}
-    full: EnvConfig = _core.Env(to_json(args)).config
+    full = cast(EnvConfig, _core.Env(to_json(args)).config)
     return full
 
 

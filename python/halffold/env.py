@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, NamedTuple, SupportsFloat
+from typing import Any, NamedTuple, SupportsFloat, cast
 
 import gymnasium as gym
 import numpy as np
@@ -98,7 +98,12 @@ def default_view(config: EnvConfig) -> View:
     else:
         span = max(float(cloth["width"]), float(cloth["height"]))
     tx, ty = config["pose"]["translation"]
-    return View(center=(float(tx), float(ty)), half_extent=0.75 * span + 0.03, panel=320, dot=0.45 * span / max(2, cloth["resolution"] - 1))
+    return View(
+        center=(float(tx), float(ty)),
+        half_extent=0.75 * span + 0.03,
+        panel=320,
+        dot=0.45 * span / max(2, cloth["resolution"] - 1),
+    )
 
 
 class HalfFoldEnv(gym.Env[Any, np.ndarray]):
@@ -242,13 +247,21 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         perception: Mapping[str, Any] | None = None,
     ) -> None:
         check_render_mode(render_mode, self.metadata["render_modes"])
-        args = env_args(cloth=cloth, randomize=randomize, obs_mode=obs_mode, max_steps=max_steps, preset=preset, config=config, perception=perception)
+        args = env_args(
+            cloth=cloth,
+            randomize=randomize,
+            obs_mode=obs_mode,
+            max_steps=max_steps,
+            preset=preset,
+            config=config,
+            perception=perception,
+        )
         self._core = _core.Env(args)
         self.obs_mode = obs_mode
         self._camera = obs_mode in CAMERA_OBS_MODES
-        self._config: EnvConfig = self._core.config
+        self._config = cast(EnvConfig, self._core.config)
         #: The full perception config in camera modes (None for particles).
-        self.perception: PerceptionConfig | None = self._core.perception
+        self.perception = cast("PerceptionConfig | None", self._core.perception)
         self.render_mode = render_mode
         self.num_particles: int = self._core.num_particles
         self.max_steps: int = self._core.max_steps
@@ -330,7 +343,7 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
     @property
     def config(self) -> EnvConfig:
         """The full, validated config of this env (a copy)."""
-        config: EnvConfig = self._core.config
+        config = cast(EnvConfig, self._core.config)
         return config
 
     @property

@@ -19,7 +19,7 @@ as in the Gymnasium vector env, so env i equals a single ``HalfFold-v0`` reset w
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -27,8 +27,8 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from halffold.exceptions import ConfigError
 from halffold.config import to_json
+from halffold.exceptions import ConfigError
 from halffold.vector import HalfFoldVectorEnv, batch_seeds
 
 __all__ = ["HalfFoldSB3VecEnv", "make_vec_env"]
@@ -93,7 +93,9 @@ class HalfFoldSB3VecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         raise AttributeError(f"HalfFold's batch shares its attributes; cannot set {attr_name!r} per env")
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+    ) -> list[Any]:
         raise AttributeError(f"HalfFold's batch has no per-env method {method_name!r}")
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:

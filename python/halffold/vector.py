@@ -12,7 +12,7 @@ in the camera modes too (one perceiver per env, seeded like the single env's).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -79,13 +79,21 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
     ) -> None:
         self.num_envs = _check_num_envs(num_envs)
         check_render_mode(render_mode, self.metadata["render_modes"])
-        args = env_args(cloth=cloth, randomize=randomize, obs_mode=obs_mode, max_steps=max_steps, preset=preset, config=config, perception=perception)
+        args = env_args(
+            cloth=cloth,
+            randomize=randomize,
+            obs_mode=obs_mode,
+            max_steps=max_steps,
+            preset=preset,
+            config=config,
+            perception=perception,
+        )
         self._core = _core.Batch(args, self.num_envs)
         self.obs_mode = obs_mode
         self._camera = obs_mode in CAMERA_OBS_MODES
-        self._config: EnvConfig = self._core.config
+        self._config = cast(EnvConfig, self._core.config)
         #: The full perception config in camera modes (None for particles).
-        self.perception: PerceptionConfig | None = self._core.perception
+        self.perception = cast("PerceptionConfig | None", self._core.perception)
         self.render_mode = render_mode
         self.num_particles: int = self._core.num_particles
         self.max_steps: int = int(self._config["task"]["max_steps"])
@@ -143,7 +151,9 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         """The native batch (``halffold._core.Batch``)."""
         return self._core
 
-    def step_raw(self, actions: Any, autoreset: bool) -> tuple[Any, np.ndarray, np.ndarray, list[dict[str, Any]], np.ndarray]:
+    def step_raw(
+        self, actions: Any, autoreset: bool
+    ) -> tuple[Any, np.ndarray, np.ndarray, list[dict[str, Any]], np.ndarray]:
         """One native step: ``(obs, reward, terminated, per-env infos, was_reset)``."""
         a = np.ascontiguousarray(actions, dtype=np.float32)
         if a.shape != (self.num_envs, 3):

@@ -10,7 +10,10 @@ use halffold_baselines::{FixedShape, RandomPolicy, Shape, Split};
 use halffold_env::{Bounds, FoldGeometry, Policy};
 use halffold_env::{ConvexHull, Error};
 use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray4, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray4,
+    PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 
 use crate::env::Env;
@@ -85,7 +88,8 @@ impl PyMppi {
         bounds: ([f32; 3], [f32; 3]),
     ) -> BindResult<Self> {
         let config = parse_mppi(config_json)?;
-        let g = FoldGeometry::new(start, place, [centre.0, centre.1], action_norm, Bounds { lo: bounds.0, hi: bounds.1 });
+        let g =
+            FoldGeometry::new(start, place, [centre.0, centre.1], action_norm, Bounds { lo: bounds.0, hi: bounds.1 });
         Ok(Self { inner: Mppi::new(config, g, seed)? })
     }
 
@@ -182,18 +186,27 @@ impl PyMppi {
             let expected = format!("({}, {}, P, 3), got {:?}", c.count, c.max_len, shape);
             return Err(halffold_agents::Error::Shape { what: "upper", expected, got: shape.iter().product() }.into());
         }
-        let costs = cost_of(py, &self.inner.config().cost, c.horizon, &c.lengths, c.max_len, &c.paths, &upper, &bottom, &hull)?;
+        let costs =
+            cost_of(py, &self.inner.config().cost, c.horizon, &c.lengths, c.max_len, &c.paths, &upper, &bottom, &hull)?;
         Ok(costs.into_pyarray(py))
     }
 
     /// Updates the mean from (N,) costs and returns the action to execute, (3,) metres.
-    fn tell<'py>(&mut self, py: Python<'py>, costs: PyReadonlyArray1<'py, f32>) -> BindResult<Bound<'py, PyArray1<f32>>> {
+    fn tell<'py>(
+        &mut self,
+        py: Python<'py>,
+        costs: PyReadonlyArray1<'py, f32>,
+    ) -> BindResult<Bound<'py, PyArray1<f32>>> {
         let a = self.inner.tell(costs.as_slice()?)?;
         Ok(array3(py, a))
     }
 
     /// Eq. (3) without executing (another MPPI iteration at the same t): the updated plan.
-    fn update<'py>(&mut self, py: Python<'py>, costs: PyReadonlyArray1<'py, f32>) -> BindResult<Bound<'py, PyArray2<f32>>> {
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        costs: PyReadonlyArray1<'py, f32>,
+    ) -> BindResult<Bound<'py, PyArray2<f32>>> {
         let plan = self.inner.update(costs.as_slice()?)?.to_vec();
         Ok(rows(py, &plan))
     }
@@ -204,14 +217,26 @@ impl PyMppi {
     }
 
     /// A straight step of at most v from `gripper` towards the place, (3,) metres.
-    fn straight_step<'py>(&self, py: Python<'py>, gripper: PyReadonlyArray1<'py, f32>) -> BindResult<Bound<'py, PyArray1<f32>>> {
+    fn straight_step<'py>(
+        &self,
+        py: Python<'py>,
+        gripper: PyReadonlyArray1<'py, f32>,
+    ) -> BindResult<Bound<'py, PyArray1<f32>>> {
         let g = vec3_of("gripper", gripper.as_slice()?)?;
         Ok(array3(py, self.inner.straight_step(g)))
     }
 
     fn __repr__(&self) -> String {
         let c = self.inner.config();
-        format!("Mppi(N={}, H={}, T={}, t={}, lambda={}, covariance={})", c.candidates, c.horizon, c.planned_steps, self.inner.step_index(), c.temperature, c.covariance)
+        format!(
+            "Mppi(N={}, H={}, T={}, t={}, lambda={}, covariance={})",
+            c.candidates,
+            c.horizon,
+            c.planned_steps,
+            self.inner.step_index(),
+            c.temperature,
+            c.covariance
+        )
     }
 }
 
@@ -291,7 +316,11 @@ type PyReadonlyArray3Like<'py> = numpy::PyReadonlyArray3<'py, f32>;
 
 /// The MPPI weights of Eq. (3) for (N,) costs at temperature λ (shifted by the minimum).
 #[pyfunction]
-fn mppi_weights<'py>(py: Python<'py>, costs: PyReadonlyArray1<'py, f32>, temperature: f32) -> BindResult<Bound<'py, PyArray1<f32>>> {
+fn mppi_weights<'py>(
+    py: Python<'py>,
+    costs: PyReadonlyArray1<'py, f32>,
+    temperature: f32,
+) -> BindResult<Bound<'py, PyArray1<f32>>> {
     Ok(halffold_agents::mppi_weights(costs.as_slice()?, temperature).into_pyarray(py))
 }
 
@@ -300,7 +329,12 @@ fn mppi_weights<'py>(py: Python<'py>, costs: PyReadonlyArray1<'py, f32>, tempera
 /// reference code does (`int(len / v)` steps).
 #[pyfunction]
 #[pyo3(signature = (env, shape_json, reference_split=false))]
-fn fixed_path<'py>(py: Python<'py>, env: PyRef<'py, Env>, shape_json: &str, reference_split: bool) -> BindResult<Bound<'py, PyArray2<f32>>> {
+fn fixed_path<'py>(
+    py: Python<'py>,
+    env: PyRef<'py, Env>,
+    shape_json: &str,
+    reference_split: bool,
+) -> BindResult<Bound<'py, PyArray2<f32>>> {
     let shape = parse_shape(shape_json)?;
     let g = geometry_of_env(&env);
     let split = if reference_split { Split::Reference } else { Split::AtMostV };

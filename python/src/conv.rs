@@ -178,7 +178,8 @@ pub fn batch_obs_to_py(py: Python<'_>, results: Vec<StepResult>, flat: bool) -> 
     }
     let p = particles.first().map_or(0, |o| o.labels.len());
     let (mut points, mut labels) = (Vec::with_capacity(n * p * 3), Vec::with_capacity(n * p));
-    let (mut gripper, mut place, mut step) = (Vec::with_capacity(n * 3), Vec::with_capacity(n * 3), Vec::with_capacity(n));
+    let (mut gripper, mut place, mut step) =
+        (Vec::with_capacity(n * 3), Vec::with_capacity(n * 3), Vec::with_capacity(n));
     for o in &particles {
         points.extend_from_slice(o.points.as_flattened());
         labels.extend(o.labels.iter().map(|&l| l as i8));
@@ -193,7 +194,13 @@ pub fn batch_obs_to_py(py: Python<'_>, results: Vec<StepResult>, flat: bool) -> 
     Ok(d.into_any())
 }
 
-fn set_common(py: Python<'_>, d: &Bound<'_, PyDict>, gripper: Vec<f32>, place: Vec<f32>, step: Vec<i64>) -> PyResult<()> {
+fn set_common(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    gripper: Vec<f32>,
+    place: Vec<f32>,
+    step: Vec<i64>,
+) -> PyResult<()> {
     let n = step.len();
     d.set_item("gripper", Array2::from_shape_vec((n, 3), gripper).expect("n x 3").into_pyarray(py))?;
     d.set_item("place", Array2::from_shape_vec((n, 3), place).expect("n x 3").into_pyarray(py))?;
@@ -205,7 +212,8 @@ fn set_common(py: Python<'_>, d: &Bound<'_, PyDict>, gripper: Vec<f32>, place: V
 fn batch_camera_obs_to_py(py: Python<'_>, batch: Vec<CameraObs>) -> PyResult<Bound<'_, PyAny>> {
     let n = batch.len();
     let d = PyDict::new(py);
-    let (mut gripper, mut place, mut step) = (Vec::with_capacity(n * 3), Vec::with_capacity(n * 3), Vec::with_capacity(n));
+    let (mut gripper, mut place, mut step) =
+        (Vec::with_capacity(n * 3), Vec::with_capacity(n * 3), Vec::with_capacity(n));
     for b in &batch {
         gripper.extend_from_slice(&b.gripper);
         place.extend_from_slice(&b.place);
@@ -227,7 +235,8 @@ fn batch_camera_obs_to_py(py: Python<'_>, batch: Vec<CameraObs>) -> PyResult<Bou
         d.set_item("rgb", Array5::from_shape_vec((n, c, h, w, 3), rgb).expect("n x c x h x w x 3").into_pyarray(py))?;
     } else {
         let m = batch.first().map_or(0, |b| b.camera.cloud.labels.len());
-        let (mut points, mut labels, mut valid) = (Vec::with_capacity(n * m * 3), Vec::with_capacity(n * m), Vec::with_capacity(n * m));
+        let (mut points, mut labels, mut valid) =
+            (Vec::with_capacity(n * m * 3), Vec::with_capacity(n * m), Vec::with_capacity(n * m));
         for b in &batch {
             points.extend_from_slice(b.camera.cloud.points.as_flattened());
             labels.extend_from_slice(&b.camera.cloud.labels);

@@ -110,7 +110,12 @@ impl Env {
     /// given, draws one from entropy). `options_json`: `{"cloth": {...}, "pose": {...}}`.
     /// Returns `(obs, info)`.
     #[pyo3(signature = (seed=None, options_json=None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>, options_json: Option<&str>) -> BindResult<Bound<'py, PyTuple>> {
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        options_json: Option<&str>,
+    ) -> BindResult<Bound<'py, PyTuple>> {
         let options = reset_options(options_json)?;
         let env = &mut self.inner;
         let r = enter(py, move || env.reset(seed, &options))?;
@@ -254,7 +259,13 @@ impl Env {
 
     fn __repr__(&self) -> String {
         let t = self.inner.task();
-        format!("Env(particles={}, step={}, done={}, obs_mode={})", t.positions().len(), t.step_index(), t.is_done(), self.obs_mode())
+        format!(
+            "Env(particles={}, step={}, done={}, obs_mode={})",
+            t.positions().len(),
+            t.step_index(),
+            t.is_done(),
+            self.obs_mode()
+        )
     }
 }
 

@@ -20,8 +20,15 @@ use pyo3::types::{PyDict, PyType};
 const EXCEPTIONS_PY: &str = include_str!("exceptions.py");
 
 /// The exception classes, by name.
-pub const EXCEPTIONS: [&str; 7] =
-    ["HalfFoldError", "ConfigError", "ActionError", "EpisodeOverError", "SnapshotError", "PlannerError", "InternalError"];
+pub const EXCEPTIONS: [&str; 7] = [
+    "HalfFoldError",
+    "ConfigError",
+    "ActionError",
+    "EpisodeOverError",
+    "SnapshotError",
+    "PlannerError",
+    "InternalError",
+];
 
 static CLASSES: PyOnceLock<Py<PyModule>> = PyOnceLock::new();
 

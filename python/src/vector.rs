@@ -89,7 +89,12 @@ impl Batch {
     /// stepping an ended env raises `EpisodeOverError`. Returns `(obs, rewards (N,),
     /// terminated (N,), infos, was_reset (N,))`.
     #[pyo3(signature = (actions, autoreset=true))]
-    fn step<'py>(&mut self, py: Python<'py>, actions: PyReadonlyArray2<'py, f32>, autoreset: bool) -> BindResult<Bound<'py, PyTuple>> {
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f32>,
+        autoreset: bool,
+    ) -> BindResult<Bound<'py, PyTuple>> {
         let actions = actions3(&actions, Some(self.inner.len()))?;
         let batch = &mut self.inner;
         let BatchStep { results, reset } = enter(py, move || batch.step(&actions, autoreset))?;
@@ -131,7 +136,12 @@ impl Batch {
     }
 
     fn __repr__(&self) -> String {
-        format!("Batch(num_envs={}, particles={}, obs_mode={})", self.inner.len(), self.num_particles(), self.obs_mode())
+        format!(
+            "Batch(num_envs={}, particles={}, obs_mode={})",
+            self.inner.len(),
+            self.num_particles(),
+            self.obs_mode()
+        )
     }
 }
 

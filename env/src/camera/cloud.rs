@@ -7,9 +7,9 @@
 
 use rand::Rng;
 
-use crate::math::finite3;
 use super::raster::{render_into, ClothScene, Frame, RenderOptions, Surface};
 use super::{Camera, CameraError};
+use crate::math::finite3;
 
 /// Label value of points without a label (and of padding).
 pub const UNLABELLED: i8 = -1;
@@ -29,10 +29,7 @@ fn check_nonneg(field: &'static str, v: f32) -> Result<(), CameraError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(CameraError::InvalidOption {
-            field,
-            reason: format!("must be finite and >= 0, got {v}"),
-        })
+        Err(CameraError::InvalidOption { field, reason: format!("must be finite and >= 0, got {v}") })
     }
 }
 
@@ -40,10 +37,7 @@ fn check_positive(field: &'static str, v: f32) -> Result<(), CameraError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(CameraError::InvalidOption {
-            field,
-            reason: format!("must be finite and > 0, got {v}"),
-        })
+        Err(CameraError::InvalidOption { field, reason: format!("must be finite and > 0, got {v}") })
     }
 }
 
@@ -121,11 +115,7 @@ pub fn backproject(
             None => UNLABELLED,
         };
         let position = camera.backproject(&pose, (i % w) as u32, (i / w) as u32, z);
-        out.push(CloudPoint {
-            position,
-            particle,
-            label,
-        });
+        out.push(CloudPoint { position, particle, label });
     }
     Ok(())
 }
@@ -223,11 +213,7 @@ fn cell_of(v: f32, inv_cell: f32) -> i32 {
 }
 
 fn cell3(p: [f32; 3], inv_cell: f32) -> [i64; 3] {
-    [
-        cell_of(p[0], inv_cell) as i64,
-        cell_of(p[1], inv_cell) as i64,
-        cell_of(p[2], inv_cell) as i64,
-    ]
+    [cell_of(p[0], inv_cell) as i64, cell_of(p[1], inv_cell) as i64, cell_of(p[2], inv_cell) as i64]
 }
 
 fn key_of(p: [f32; 3], inv_cell: f32) -> Key {
@@ -240,17 +226,11 @@ type CellRuns = Vec<(Key, usize, usize)>;
 
 fn sorted_cells(points: &[CloudPoint], cell: f32) -> Result<(Vec<u32>, CellRuns), CameraError> {
     if let Some(i) = points.iter().position(|p| !finite3(p.position)) {
-        return Err(CameraError::InvalidInput {
-            field: "points",
-            reason: format!("point {i} is not finite"),
-        });
+        return Err(CameraError::InvalidInput { field: "points", reason: format!("point {i} is not finite") });
     }
     let inv = 1.0 / cell;
-    let mut keyed: Vec<(Key, u32)> = points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (key_of(p.position, inv), i as u32))
-        .collect();
+    let mut keyed: Vec<(Key, u32)> =
+        points.iter().enumerate().map(|(i, p)| (key_of(p.position, inv), i as u32)).collect();
     keyed.sort_unstable();
     let mut cells = Vec::new();
     let mut start = 0;
@@ -318,12 +298,7 @@ pub fn remove_outliers(
             keep[pi as usize] = count >= min_neighbours;
         }
     }
-    Ok(points
-        .iter()
-        .zip(keep)
-        .filter(|(_, k)| *k)
-        .map(|(p, _)| *p)
-        .collect())
+    Ok(points.iter().zip(keep).filter(|(_, k)| *k).map(|(p, _)| *p).collect())
 }
 
 /// Voxel downsampling: one point per occupied `voxel`-sized cell at its points' centroid,
@@ -349,11 +324,7 @@ pub fn voxel_downsample(points: &[CloudPoint], voxel: f32) -> Result<Vec<CloudPo
             }
         }
         let n = members.len() as f64;
-        let c = [
-            (sum[0] / n) as f32,
-            (sum[1] / n) as f32,
-            (sum[2] / n) as f32,
-        ];
+        let c = [(sum[0] / n) as f32, (sum[1] / n) as f32, (sum[2] / n) as f32];
         let mut best = (f32::INFINITY, members[0]);
         for &i in members {
             let p = points[i as usize].position;
@@ -369,11 +340,7 @@ pub fn voxel_downsample(points: &[CloudPoint], voxel: f32) -> Result<Vec<CloudPo
         } else {
             0
         };
-        out.push(CloudPoint {
-            position: c,
-            particle: points[best.1 as usize].particle,
-            label,
-        });
+        out.push(CloudPoint { position: c, particle: points[best.1 as usize].particle, label });
     }
     Ok(out)
 }
@@ -409,11 +376,7 @@ impl PaddedCloud {
         };
         for slot in 0..kept {
             // Strided pick: slot * n / kept is strictly increasing, so indices are distinct.
-            let src = if n > max_points {
-                slot * n / kept
-            } else {
-                slot
-            };
+            let src = if n > max_points { slot * n / kept } else { slot };
             out.points[slot] = points[src].position;
             out.labels[slot] = points[src].label;
             out.valid[slot] = true;
@@ -444,8 +407,7 @@ mod tests {
         let cam = Camera::new(k, [0.0, 0.0, 0.5], [0.0; 3], [0.0, 1.0, 0.0]).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let opts = PerceptionConfig::default();
-        let pts = cloth.capture(&[cam], true, &opts, &mut rng)
-        .unwrap();
+        let pts = cloth.capture(&[cam], true, &opts, &mut rng).unwrap();
         let v = opts.voxel_size;
         let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
         for p in &pts {
@@ -456,23 +418,13 @@ mod tests {
             }
         }
         for k in 0..2 {
-            assert!(
-                (lo[k] + 0.1).abs() < v && (hi[k] - 0.1).abs() < v,
-                "extent {lo:?} {hi:?}"
-            );
+            assert!((lo[k] + 0.1).abs() < v && (hi[k] - 0.1).abs() < v, "extent {lo:?} {hi:?}");
         }
         // One point per voxel of the 0.2 m square: 25 x 25 voxels, plus partial ones at the edges.
         let full = (0.2 / v) * (0.2 / v);
-        assert!(
-            pts.len() as f32 >= full && (pts.len() as f32) <= (0.2 / v + 1.0).powi(2),
-            "{} points",
-            pts.len()
-        );
+        assert!(pts.len() as f32 >= full && (pts.len() as f32) <= (0.2 / v + 1.0).powi(2), "{} points", pts.len());
         // Ideal labels follow the geometric split away from the fold line.
-        let wrong = pts
-            .iter()
-            .filter(|p| p.position[1].abs() > v && p.label != i8::from(p.position[1] > 0.0))
-            .count();
+        let wrong = pts.iter().filter(|p| p.position[1].abs() > v && p.label != i8::from(p.position[1] > 0.0)).count();
         assert_eq!(wrong, 0);
     }
 
@@ -481,26 +433,17 @@ mod tests {
         let cloth = folded_cloth();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let opts = PerceptionConfig::default();
-        let pts = cloth.capture(&Camera::default_pair(), true, &opts, &mut rng)
-        .unwrap();
+        let pts = cloth.capture(&Camera::default_pair(), true, &opts, &mut rng).unwrap();
         // Region covered by the folded upper layer, away from its edges (cameras see under
         // an edge by about height / tan(elevation) ~ 1 cm).
-        let covered = |p: &CloudPoint| {
-            p.position[0].abs() < 0.08 && p.position[1] < -0.015 && p.position[1] > -0.085
-        };
+        let covered = |p: &CloudPoint| p.position[0].abs() < 0.08 && p.position[1] < -0.015 && p.position[1] > -0.085;
         let in_region: Vec<_> = pts.iter().filter(|p| covered(p)).collect();
         let bottom = in_region.iter().filter(|p| p.label == 0).count();
         assert!(in_region.len() > 100, "{}", in_region.len());
-        assert!(
-            bottom * 50 <= in_region.len(),
-            "bottom {bottom} of {}",
-            in_region.len()
-        );
+        assert!(bottom * 50 <= in_region.len(), "bottom {bottom} of {}", in_region.len());
         // And what is seen there is the top layer.
         let top_z = FLAT_Z + 0.0075;
-        assert!(in_region
-            .iter()
-            .all(|p| (p.position[2] - top_z).abs() < 2e-3));
+        assert!(in_region.iter().all(|p| (p.position[2] - top_z).abs() < 2e-3));
         // Nothing is seen on the now-empty upper half of the table.
         assert_eq!(pts.iter().filter(|p| p.position[1] > 0.01).count(), 0);
     }
@@ -508,25 +451,18 @@ mod tests {
     #[test]
     fn same_seed_same_noisy_cloud() {
         let cloth = flat_cloth();
-        let opts = PerceptionConfig {
-            depth_noise_std: 0.002,
-            ..Default::default()
-        };
+        let opts = PerceptionConfig { depth_noise_std: 0.002, ..Default::default() };
         let cams = Camera::default_pair();
         let run = |seed| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            cloth.capture(&cams, true, &opts, &mut rng)
-            .unwrap()
+            cloth.capture(&cams, true, &opts, &mut rng).unwrap()
         };
         let (a, b, c) = (run(42), run(42), run(43));
         assert!(!a.is_empty());
         assert_eq!(a, b);
         assert_ne!(a, c);
         // The noise is there: the noisy cloud is thicker than the flat one.
-        let spread = a
-            .iter()
-            .map(|p| (p.position[2] - FLAT_Z).abs())
-            .fold(0.0f32, f32::max);
+        let spread = a.iter().map(|p| (p.position[2] - FLAT_Z).abs()).fold(0.0f32, f32::max);
         assert!(spread > 5e-4, "{spread}");
     }
 
@@ -539,11 +475,7 @@ mod tests {
                 label: 1,
             })
             .collect();
-        pts.push(CloudPoint {
-            position: [0.5, 0.5, 0.5],
-            particle: 0,
-            label: 0,
-        });
+        pts.push(CloudPoint { position: [0.5, 0.5, 0.5], particle: 0, label: 0 });
         let kept = remove_outliers(&pts, 0.01, 4).unwrap();
         assert_eq!(kept.len(), 100);
         assert!(remove_outliers(&pts, 0.0, 4).is_err());
@@ -551,11 +483,7 @@ mod tests {
 
     #[test]
     fn voxel_majority_and_padding() {
-        let p = |x: f32, label| CloudPoint {
-            position: [x, 0.001, 0.001],
-            particle: 0,
-            label,
-        };
+        let p = |x: f32, label| CloudPoint { position: [x, 0.001, 0.001], particle: 0, label };
         let pts = vec![p(0.001, 1), p(0.002, 0), p(0.003, 0), p(0.011, 1)];
         let v = voxel_downsample(&pts, 0.01).unwrap();
         assert_eq!(v.len(), 2);
@@ -563,17 +491,11 @@ mod tests {
         assert!((v[0].position[0] - 0.002).abs() < 1e-6);
         assert_eq!(v[1].label, 1);
         let padded = PaddedCloud::from_points(&v, 4);
-        assert_eq!(
-            (padded.len_valid(), padded.dropped, padded.labels[3]),
-            (2, 0, UNLABELLED)
-        );
+        assert_eq!((padded.len_valid(), padded.dropped, padded.labels[3]), (2, 0, UNLABELLED));
         let many: Vec<_> = (0..10).map(|i| p(i as f32, 1)).collect();
         let padded = PaddedCloud::from_points(&many, 4);
         assert_eq!((padded.len_valid(), padded.dropped), (4, 6));
-        assert_eq!(
-            padded.points.iter().map(|q| q[0]).collect::<Vec<_>>(),
-            vec![0.0, 2.0, 5.0, 7.0]
-        );
+        assert_eq!(padded.points.iter().map(|q| q[0]).collect::<Vec<_>>(), vec![0.0, 2.0, 5.0, 7.0]);
     }
 
     #[test]
@@ -586,9 +508,7 @@ mod tests {
         let t0 = Instant::now();
         let mut n = 0;
         for _ in 0..iters {
-            n = cloth.capture(&cams, true, &opts, &mut rng)
-            .unwrap()
-            .len();
+            n = cloth.capture(&cams, true, &opts, &mut rng).unwrap().len();
         }
         println!(
             "pipeline capture (2 views, outliers, voxel 8 mm): {:.1} us, {n} points",

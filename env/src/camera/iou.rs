@@ -28,15 +28,9 @@ pub fn estimate_fold_iou(
             reason: format!("must be finite and > 0, got {cell}"),
         });
     }
-    for (field, pts) in [
-        ("upper_xy", upper_xy),
-        ("bottom_reference_xy", bottom_reference_xy),
-    ] {
+    for (field, pts) in [("upper_xy", upper_xy), ("bottom_reference_xy", bottom_reference_xy)] {
         if pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
-            return Err(CameraError::InvalidInput {
-                field,
-                reason: "points must be finite".to_string(),
-            });
+            return Err(CameraError::InvalidInput { field, reason: "points must be finite".to_string() });
         }
     }
     if upper_xy.is_empty() && bottom_reference_xy.is_empty() {
@@ -61,11 +55,7 @@ pub(crate) fn fold_iou_from_cloud(
     bottom_reference_xy: &[[f32; 2]],
     cell: f32,
 ) -> Result<f32, CameraError> {
-    let upper: Vec<[f32; 2]> = points
-        .iter()
-        .filter(|p| p.label == 1)
-        .map(|p| [p.position[0], p.position[1]])
-        .collect();
+    let upper: Vec<[f32; 2]> = points.iter().filter(|p| p.label == 1).map(|p| [p.position[0], p.position[1]]).collect();
     estimate_fold_iou(&upper, bottom_reference_xy, cell)
 }
 
@@ -74,9 +64,7 @@ mod tests {
     use super::*;
 
     fn grid(x0: f32, y0: f32, n: usize, h: f32) -> Vec<[f32; 2]> {
-        (0..n * n)
-            .map(|k| [x0 + (k % n) as f32 * h, y0 + (k / n) as f32 * h])
-            .collect()
+        (0..n * n).map(|k| [x0 + (k % n) as f32 * h, y0 + (k / n) as f32 * h]).collect()
     }
 
     #[test]

@@ -11,14 +11,14 @@
 use rand::Rng;
 
 use super::cloud::CloudPoint;
-use crate::math::{dot2, sub2, V2};
 use super::polygon::{fit_polygon, PolygonFitOptions};
-use crate::math::point_in_polygon;
 #[cfg(test)]
 use super::raster::{Frame, Surface};
 #[cfg(test)]
 use super::Camera;
 use super::CameraError;
+use crate::math::point_in_polygon;
+use crate::math::{dot2, sub2, V2};
 
 /// Label of the half that gets folded.
 pub const UPPER: u8 = 1;
@@ -38,10 +38,7 @@ impl FoldLine {
     /// From pick and place positions, projected onto the table plane (z is ignored).
     pub fn from_pick_place(pick: [f32; 3], place: [f32; 3]) -> Result<Self, CameraError> {
         if !(pick.iter().chain(place.iter()).all(|v| v.is_finite())) {
-            return Err(CameraError::InvalidInput {
-                field: "pick/place",
-                reason: "must be finite".to_string(),
-            });
+            return Err(CameraError::InvalidInput { field: "pick/place", reason: "must be finite".to_string() });
         }
         let d = [pick[0] - place[0], pick[1] - place[1]];
         let len = dot2(d, d).sqrt();
@@ -51,10 +48,7 @@ impl FoldLine {
                 reason: "projected pick and place must be at least 1e-6 m apart".to_string(),
             });
         }
-        Ok(Self {
-            origin: [0.5 * (pick[0] + place[0]), 0.5 * (pick[1] + place[1])],
-            normal: [d[0] / len, d[1] / len],
-        })
+        Ok(Self { origin: [0.5 * (pick[0] + place[0]), 0.5 * (pick[1] + place[1])], normal: [d[0] / len, d[1] / len] })
     }
 
     /// Signed distance in the table plane, positive on the pick side.
@@ -71,16 +65,9 @@ impl FoldLine {
 /// Labels points by the fold line alone (1 strictly on the pick side, else 0): what a
 /// representation without semantics can do.
 #[cfg(test)] // the Perceiver splits by FoldLine::signed_distance itself
-pub(crate) fn split_by_fold_line(
-    points: &[[f32; 3]],
-    pick: [f32; 3],
-    place: [f32; 3],
-) -> Result<Vec<i8>, CameraError> {
+pub(crate) fn split_by_fold_line(points: &[[f32; 3]], pick: [f32; 3], place: [f32; 3]) -> Result<Vec<i8>, CameraError> {
     let line = FoldLine::from_pick_place(pick, place)?;
-    Ok(points
-        .iter()
-        .map(|p| i8::from(line.signed_distance([p[0], p[1]]) > 0.0))
-        .collect())
+    Ok(points.iter().map(|p| i8::from(line.signed_distance([p[0], p[1]]) > 0.0)).collect())
 }
 
 /// Pixel masks of one view (row-major, like [`Frame`]).
@@ -119,12 +106,7 @@ impl InitialSegmentation {
         let fold_line = FoldLine::from_pick_place(pick, place)?;
         let polygon = fit_polygon(cloth_xy, vertices, opts)?;
         let fold_segment = chord(&polygon, &fold_line);
-        Ok(Self {
-            polygon,
-            fold_line,
-            fold_segment,
-            tolerance: 2.0 * opts.cell,
-        })
+        Ok(Self { polygon, fold_line, fold_segment, tolerance: 2.0 * opts.cell })
     }
 
     /// Label of a table-plane point: upper if inside the polygon (within tolerance) on the pick side.
@@ -172,8 +154,7 @@ impl InitialSegmentation {
 #[cfg(test)]
 fn check_frame(camera: &Camera, frame: &Frame) -> Result<(), CameraError> {
     let k = camera.intrinsics;
-    if frame.width != k.width || frame.height != k.height || frame.surface.len() != k.pixel_count()
-    {
+    if frame.width != k.width || frame.height != k.height || frame.surface.len() != k.pixel_count() {
         return Err(CameraError::InvalidInput {
             field: "frame",
             reason: format!(
@@ -222,10 +203,7 @@ pub(crate) fn tracked_masks(frame: &Frame, particle_labels: &[u8]) -> Result<Mas
         let Some(&l) = particle_labels.get(pid as usize) else {
             return Err(CameraError::InvalidInput {
                 field: "particle_labels",
-                reason: format!(
-                    "no label for particle {pid} ({} labels)",
-                    particle_labels.len()
-                ),
+                reason: format!("no label for particle {pid} ({} labels)", particle_labels.len()),
             });
         };
         upper[i] = l == UPPER;
@@ -256,19 +234,11 @@ pub struct LabelNoiseModel {
 impl LabelNoiseModel {
     /// Precomputes the band. A particle's distance to the boundary is half the table-plane
     /// distance to the nearest rest particle of the other label (the boundary lies between).
-    pub fn new(
-        rest_positions: &[[f32; 3]],
-        labels: &[u8],
-        noise: LabelNoise,
-    ) -> Result<Self, CameraError> {
+    pub fn new(rest_positions: &[[f32; 3]], labels: &[u8], noise: LabelNoise) -> Result<Self, CameraError> {
         if rest_positions.len() != labels.len() {
             return Err(CameraError::InvalidInput {
                 field: "labels",
-                reason: format!(
-                    "length {} must equal rest_positions length {}",
-                    labels.len(),
-                    rest_positions.len()
-                ),
+                reason: format!("length {} must equal rest_positions length {}", labels.len(), rest_positions.len()),
             });
         }
         if !(noise.boundary_distance.is_finite() && noise.boundary_distance >= 0.0) {
@@ -283,18 +253,10 @@ impl LabelNoiseModel {
                 reason: format!("must be in [0, 1], got {}", noise.flip_probability),
             });
         }
-        let upper: Vec<V2> = rest_positions
-            .iter()
-            .zip(labels)
-            .filter(|(_, &l)| l == UPPER)
-            .map(|(p, _)| [p[0], p[1]])
-            .collect();
-        let bottom: Vec<V2> = rest_positions
-            .iter()
-            .zip(labels)
-            .filter(|(_, &l)| l != UPPER)
-            .map(|(p, _)| [p[0], p[1]])
-            .collect();
+        let upper: Vec<V2> =
+            rest_positions.iter().zip(labels).filter(|(_, &l)| l == UPPER).map(|(p, _)| [p[0], p[1]]).collect();
+        let bottom: Vec<V2> =
+            rest_positions.iter().zip(labels).filter(|(_, &l)| l != UPPER).map(|(p, _)| [p[0], p[1]]).collect();
         let limit2 = (2.0 * noise.boundary_distance).powi(2);
         let candidates = rest_positions
             .iter()
@@ -303,17 +265,11 @@ impl LabelNoiseModel {
             .filter(|(_, (p, &l))| {
                 let others = if l == UPPER { &bottom } else { &upper };
                 let q = [p[0], p[1]];
-                others
-                    .iter()
-                    .any(|o| dot2(sub2(*o, q), sub2(*o, q)) <= limit2)
+                others.iter().any(|o| dot2(sub2(*o, q), sub2(*o, q)) <= limit2)
             })
             .map(|(i, _)| i as u32)
             .collect();
-        Ok(Self {
-            labels: labels.to_vec(),
-            candidates,
-            flip_probability: noise.flip_probability,
-        })
+        Ok(Self { labels: labels.to_vec(), candidates, flip_probability: noise.flip_probability })
     }
 
     /// Particles inside the band (sorted).
@@ -327,11 +283,7 @@ impl LabelNoiseModel {
         let mut out = self.labels.clone();
         for &i in &self.candidates {
             if rng.random::<f32>() < self.flip_probability {
-                out[i as usize] = if out[i as usize] == UPPER {
-                    BOTTOM
-                } else {
-                    UPPER
-                };
+                out[i as usize] = if out[i as usize] == UPPER { BOTTOM } else { UPPER };
             }
         }
         out
@@ -343,8 +295,8 @@ mod tests {
     use super::super::iou::fold_iou_from_cloud;
     use super::super::raster::{render, RenderOptions};
     use super::super::test_util::{flat_cloth, folded_cloth};
-    use crate::PerceptionConfig;
     use super::*;
+    use crate::PerceptionConfig;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -355,16 +307,11 @@ mod tests {
     fn labels_at_t0_match_the_geometric_split() {
         let cloth = flat_cloth();
         let cams = Camera::default_pair();
-        let dense = PerceptionConfig {
-            voxel_size: 0.0,
-            outlier_min_neighbours: 0,
-            ..Default::default()
-        };
+        let dense = PerceptionConfig { voxel_size: 0.0, outlier_min_neighbours: 0, ..Default::default() };
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let pts = cloth.capture(&cams, false, &dense, &mut rng).unwrap();
         let xy: Vec<[f32; 2]> = pts.iter().map(|p| [p.position[0], p.position[1]]).collect();
-        let seg =
-            InitialSegmentation::fit(&xy, PICK, PLACE, 4, &PolygonFitOptions::default()).unwrap();
+        let seg = InitialSegmentation::fit(&xy, PICK, PLACE, 4, &PolygonFitOptions::default()).unwrap();
         // The polygon is the cloth square.
         for corner in [[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]] {
             let e = seg
@@ -378,10 +325,7 @@ mod tests {
         let [a, b] = seg.fold_segment.unwrap();
         let (l, r) = if a[0] < b[0] { (a, b) } else { (b, a) };
         assert!(
-            (l[0] + 0.1).abs() < 0.01
-                && (r[0] - 0.1).abs() < 0.01
-                && l[1].abs() < 1e-6
-                && r[1].abs() < 1e-6,
+            (l[0] + 0.1).abs() < 0.01 && (r[0] - 0.1).abs() < 0.01 && l[1].abs() < 1e-6 && r[1].abs() < 1e-6,
             "{l:?} {r:?}"
         );
         // Particle labels from the segmentation equal the geometric split, all 625.
@@ -389,28 +333,12 @@ mod tests {
         assert_eq!(labels, cloth.labels);
         // Pixel masks agree with the ideal tracker except along the fold line.
         for cam in &cams {
-            let f = render(
-                cam,
-                &cloth.scene(None),
-                &RenderOptions {
-                    rgb: false,
-                    ..Default::default()
-                },
-            )
-            .unwrap();
+            let f = render(cam, &cloth.scene(None), &RenderOptions { rgb: false, ..Default::default() }).unwrap();
             let m0 = seg.pixel_masks(cam, &f).unwrap();
             let m1 = tracked_masks(&f, &cloth.labels).unwrap();
             let cloth_px = f.cloth_mask().iter().filter(|v| **v).count();
-            let disagree = m0
-                .upper
-                .iter()
-                .zip(&m1.upper)
-                .filter(|(a, b)| a != b)
-                .count();
-            assert!(
-                (disagree as f32) < 0.03 * cloth_px as f32,
-                "{disagree} of {cloth_px}"
-            );
+            let disagree = m0.upper.iter().zip(&m1.upper).filter(|(a, b)| a != b).count();
+            assert!((disagree as f32) < 0.03 * cloth_px as f32, "{disagree} of {cloth_px}");
             assert!(m0.upper.iter().zip(&m0.bottom).all(|(u, b)| !(*u && *b)));
         }
     }
@@ -419,8 +347,7 @@ mod tests {
     fn fold_line_split_and_iou_of_a_folded_cloud() {
         let cloth = folded_cloth();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let pts = cloth.capture(&Camera::default_pair(), true, &PerceptionConfig::default(), &mut rng)
-        .unwrap();
+        let pts = cloth.capture(&Camera::default_pair(), true, &PerceptionConfig::default(), &mut rng).unwrap();
         // After the fold, every visible point lies on the place side: the semantics-free
         // split labels nothing upper, while tracked labels still see the upper layer.
         let positions: Vec<[f32; 3]> = pts.iter().map(|p| p.position).collect();
@@ -429,20 +356,11 @@ mod tests {
         let tracked_upper = pts.iter().filter(|p| p.label == 1).count();
         assert!(split_upper * 50 < pts.len(), "{split_upper}");
         // (The rest is bottom seen along the hinge row and under the folded layer's edges.)
-        assert!(
-            tracked_upper * 10 > pts.len() * 7,
-            "{tracked_upper} of {}",
-            pts.len()
-        );
+        assert!(tracked_upper * 10 > pts.len() * 7, "{tracked_upper} of {}", pts.len());
         // IoU of the folded layer against the bottom half's rest layout.
         let flat = flat_cloth();
-        let reference: Vec<[f32; 2]> = flat
-            .positions
-            .iter()
-            .zip(&flat.labels)
-            .filter(|(_, &l)| l == 0)
-            .map(|(p, _)| [p[0], p[1]])
-            .collect();
+        let reference: Vec<[f32; 2]> =
+            flat.positions.iter().zip(&flat.labels).filter(|(_, &l)| l == 0).map(|(p, _)| [p[0], p[1]]).collect();
         let iou = fold_iou_from_cloud(&pts, &reference, 0.01).unwrap();
         println!("folded cloud IoU estimate: {iou:.3}");
         assert!(iou > 0.8, "{iou}");
@@ -452,43 +370,22 @@ mod tests {
     #[test]
     fn label_noise_flips_only_near_the_boundary_and_is_seeded() {
         let cloth = flat_cloth();
-        let noise = LabelNoise {
-            boundary_distance: 0.02,
-            flip_probability: 1.0,
-        };
+        let noise = LabelNoise { boundary_distance: 0.02, flip_probability: 1.0 };
         let model = LabelNoiseModel::new(&cloth.positions, &cloth.labels, noise).unwrap();
         // Rows 9..=16 lie within 2 cm of the boundary at y = 1/2 spacing: 8 rows of 25.
         assert_eq!(model.candidates().len(), 200);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let all = model.sample(&mut rng);
-        let flipped = all
-            .iter()
-            .zip(&cloth.labels)
-            .filter(|(a, b)| a != b)
-            .count();
+        let flipped = all.iter().zip(&cloth.labels).filter(|(a, b)| a != b).count();
         assert_eq!(flipped, 200);
-        let half = LabelNoiseModel::new(
-            &cloth.positions,
-            &cloth.labels,
-            LabelNoise {
-                flip_probability: 0.5,
-                ..noise
-            },
-        )
-        .unwrap();
+        let half = LabelNoiseModel::new(&cloth.positions, &cloth.labels, LabelNoise { flip_probability: 0.5, ..noise })
+            .unwrap();
         let a = half.sample(&mut ChaCha8Rng::seed_from_u64(9));
         let b = half.sample(&mut ChaCha8Rng::seed_from_u64(9));
         assert_eq!(a, b);
         let n = a.iter().zip(&cloth.labels).filter(|(x, y)| x != y).count();
         assert!((60..=140).contains(&n), "{n}");
-        assert!(LabelNoiseModel::new(
-            &cloth.positions,
-            &cloth.labels,
-            LabelNoise {
-                flip_probability: 1.5,
-                ..noise
-            }
-        )
-        .is_err());
+        assert!(LabelNoiseModel::new(&cloth.positions, &cloth.labels, LabelNoise { flip_probability: 1.5, ..noise })
+            .is_err());
     }
 }

@@ -71,10 +71,7 @@ pub enum CameraError {
 }
 
 fn cam_err(field: &'static str, reason: impl Into<String>) -> CameraError {
-    CameraError::InvalidCamera {
-        field,
-        reason: reason.into(),
-    }
+    CameraError::InvalidCamera { field, reason: reason.into() }
 }
 
 /// Largest accepted image side, in pixels.
@@ -101,20 +98,10 @@ impl CameraIntrinsics {
     /// Square-pixel intrinsics from a vertical field of view in degrees (0, 180), principal point centred.
     pub fn from_fov_y(width: u32, height: u32, fov_y_deg: f32) -> Result<Self, CameraError> {
         if !(fov_y_deg.is_finite() && fov_y_deg > 0.0 && fov_y_deg < 180.0) {
-            return Err(cam_err(
-                "fov_y_deg",
-                format!("must be in (0, 180) degrees, got {fov_y_deg}"),
-            ));
+            return Err(cam_err("fov_y_deg", format!("must be in (0, 180) degrees, got {fov_y_deg}")));
         }
         let fy = 0.5 * height as f32 / (0.5 * fov_y_deg.to_radians()).tan();
-        let k = Self {
-            width,
-            height,
-            fx: fy,
-            fy,
-            cx: 0.5 * width as f32,
-            cy: 0.5 * height as f32,
-        };
+        let k = Self { width, height, fx: fy, fy, cx: 0.5 * width as f32, cy: 0.5 * height as f32 };
         k.validate()?;
         Ok(k)
     }
@@ -122,16 +109,10 @@ impl CameraIntrinsics {
     /// Checks ranges; the error names the field and the allowed range.
     pub fn validate(&self) -> Result<(), CameraError> {
         if !(1..=MAX_IMAGE_SIDE).contains(&self.width) {
-            return Err(cam_err(
-                "intrinsics.width",
-                format!("must be in 1..={MAX_IMAGE_SIDE}, got {}", self.width),
-            ));
+            return Err(cam_err("intrinsics.width", format!("must be in 1..={MAX_IMAGE_SIDE}, got {}", self.width)));
         }
         if !(1..=MAX_IMAGE_SIDE).contains(&self.height) {
-            return Err(cam_err(
-                "intrinsics.height",
-                format!("must be in 1..={MAX_IMAGE_SIDE}, got {}", self.height),
-            ));
+            return Err(cam_err("intrinsics.height", format!("must be in 1..={MAX_IMAGE_SIDE}, got {}", self.height)));
         }
         for (field, v) in [("intrinsics.fx", self.fx), ("intrinsics.fy", self.fy)] {
             if !(v.is_finite() && v > 0.0) {
@@ -214,12 +195,7 @@ impl Camera {
         target: [f32; 3],
         up: [f32; 3],
     ) -> Result<Self, CameraError> {
-        let c = Self {
-            intrinsics,
-            eye,
-            target,
-            up,
-        };
+        let c = Self { intrinsics, eye, target, up };
         c.validate()?;
         Ok(c)
     }
@@ -229,30 +205,18 @@ impl Camera {
         self.intrinsics.validate()?;
         for (field, v) in [("eye", self.eye), ("target", self.target), ("up", self.up)] {
             if !finite3(v) {
-                return Err(cam_err(
-                    field,
-                    format!("all components must be finite, got {v:?}"),
-                ));
+                return Err(cam_err(field, format!("all components must be finite, got {v:?}")));
             }
         }
         let f = sub(self.target, self.eye);
         if norm(f) < 1e-6 {
-            return Err(cam_err(
-                "target",
-                "must differ from eye by at least 1e-6 m".to_string(),
-            ));
+            return Err(cam_err("target", "must differ from eye by at least 1e-6 m".to_string()));
         }
         let (Some(f), Some(u)) = (normalize(f), normalize(self.up)) else {
-            return Err(cam_err(
-                "up",
-                format!("must be a non-zero vector, got {:?}", self.up),
-            ));
+            return Err(cam_err("up", format!("must be a non-zero vector, got {:?}", self.up)));
         };
         if norm(cross(f, u)) < 1e-4 {
-            return Err(cam_err(
-                "up",
-                "must not be parallel to the viewing direction target - eye".to_string(),
-            ));
+            return Err(cam_err("up", "must not be parallel to the viewing direction target - eye".to_string()));
         }
         Ok(())
     }
@@ -261,18 +225,11 @@ impl Camera {
     pub fn pose(&self) -> Result<CameraPose, CameraError> {
         self.validate()?;
         // validate() guarantees these normalisations succeed; map to errors anyway (no unwrap).
-        let forward =
-            normalize(sub(self.target, self.eye)).ok_or_else(|| cam_err("target", "degenerate"))?;
+        let forward = normalize(sub(self.target, self.eye)).ok_or_else(|| cam_err("target", "degenerate"))?;
         let up = normalize(self.up).ok_or_else(|| cam_err("up", "degenerate"))?;
-        let right =
-            normalize(cross(forward, up)).ok_or_else(|| cam_err("up", "parallel to view"))?;
+        let right = normalize(cross(forward, up)).ok_or_else(|| cam_err("up", "parallel to view"))?;
         let down = cross(forward, right);
-        Ok(CameraPose {
-            eye: self.eye,
-            right,
-            down,
-            forward,
-        })
+        Ok(CameraPose { eye: self.eye, right, down, forward })
     }
 
     /// Projects a world point to continuous pixel coordinates and depth; `None` if not in front.
@@ -305,10 +262,7 @@ impl Camera {
     /// bottom from one side only).
     pub fn default_pair() -> [Camera; 2] {
         let k = Self::default_intrinsics();
-        [
-            Self::z_up(k, [0.20, -0.32, 0.36], DEFAULT_TARGET),
-            Self::z_up(k, [-0.20, 0.32, 0.36], DEFAULT_TARGET),
-        ]
+        [Self::z_up(k, [0.20, -0.32, 0.36], DEFAULT_TARGET), Self::z_up(k, [-0.20, 0.32, 0.36], DEFAULT_TARGET)]
     }
 
     /// A camera at `eye` looking at `target` with z up (every preset pair's orientation).
@@ -335,32 +289,19 @@ impl Camera {
     pub fn reference_pair() -> [Camera; 2] {
         let k = Self::square_720();
         let t = [0.0, 0.0, 0.17];
-        [
-            Self::z_up(k, [0.60, 0.0, 0.17], t),
-            Self::z_up(k, [-0.15, 0.2, 0.17], t),
-        ]
+        [Self::z_up(k, [0.60, 0.0, 0.17], t), Self::z_up(k, [-0.15, 0.2, 0.17], t)]
     }
 
     /// The reference code's data-collection cameras (SPEC §3): 720x720, FOV 60°,
     /// eyes `(0, -0.60, 0.23)` and `(0.4, 0.2, 0.23)` looking at the origin.
     pub fn reference_collection_pair() -> [Camera; 2] {
         let k = Self::square_720();
-        [
-            Self::z_up(k, [0.0, -0.60, 0.23], [0.0; 3]),
-            Self::z_up(k, [0.4, 0.2, 0.23], [0.0; 3]),
-        ]
+        [Self::z_up(k, [0.0, -0.60, 0.23], [0.0; 3]), Self::z_up(k, [0.4, 0.2, 0.23], [0.0; 3])]
     }
 
     fn square_720() -> CameraIntrinsics {
         let f = 360.0 / (30.0f32).to_radians().tan();
-        CameraIntrinsics {
-            width: 720,
-            height: 720,
-            fx: f,
-            fy: f,
-            cx: 360.0,
-            cy: 360.0,
-        }
+        CameraIntrinsics { width: 720, height: 720, fx: f, fy: f, cx: 360.0, cy: 360.0 }
     }
 }
 
@@ -410,19 +351,13 @@ mod tests {
         c = good;
         c.up = sub(c.target, c.eye);
         assert_eq!(field_of(c.validate().unwrap_err()), "up");
-        assert_eq!(
-            field_of(CameraIntrinsics::from_fov_y(320, 240, 0.0).unwrap_err()),
-            "fov_y_deg"
-        );
+        assert_eq!(field_of(CameraIntrinsics::from_fov_y(320, 240, 0.0).unwrap_err()), "fov_y_deg");
         let msg = {
             let mut c = good;
             c.intrinsics.width = 0;
             c.validate().unwrap_err().to_string()
         };
-        assert!(
-            msg.contains("intrinsics.width") && msg.contains("1..=4096"),
-            "{msg}"
-        );
+        assert!(msg.contains("intrinsics.width") && msg.contains("1..=4096"), "{msg}");
         // Rendering with a bad camera reports the same error.
         let mut c = good;
         c.intrinsics.fx = 0.0;
@@ -447,10 +382,7 @@ mod tests {
                 let q = cam.project(&pose, p).unwrap();
                 let margin = 10.0;
                 assert!(
-                    q[0] > margin
-                        && q[0] < k.width as f32 - margin
-                        && q[1] > margin
-                        && q[1] < k.height as f32 - margin,
+                    q[0] > margin && q[0] < k.width as f32 - margin && q[1] > margin && q[1] < k.height as f32 - margin,
                     "{p:?} -> {q:?}"
                 );
             }
@@ -458,10 +390,7 @@ mod tests {
         // Opposite sides of the fold line y = 0.
         let [a, b] = Camera::default_pair();
         assert!(a.eye[1] * b.eye[1] < 0.0);
-        for c in Camera::reference_pair()
-            .iter()
-            .chain(Camera::reference_collection_pair().iter())
-        {
+        for c in Camera::reference_pair().iter().chain(Camera::reference_collection_pair().iter()) {
             assert!(c.validate().is_ok());
         }
     }

@@ -4,8 +4,8 @@
 //! changes the area least), then corner refinement by intersecting lines fitted to the
 //! contour between vertices. Works on the contour, so non-convex outlines (pants) are kept.
 
-use crate::math::{cross2, dot2, sub2, V2};
 use super::CameraError;
+use crate::math::{cross2, dot2, sub2, V2};
 
 /// Options of the t = 0 polygon fit to the cloth's outline.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -22,11 +22,7 @@ pub struct PolygonFitOptions {
 
 impl Default for PolygonFitOptions {
     fn default() -> Self {
-        Self {
-            cell: 0.005,
-            closing: 0,
-            refine: true,
-        }
+        Self { cell: 0.005, closing: 0, refine: true }
     }
 }
 
@@ -34,10 +30,7 @@ impl Default for PolygonFitOptions {
 const MAX_GRID_CELLS: usize = 1 << 24;
 
 fn opt_err(field: &'static str, reason: impl Into<String>) -> CameraError {
-    CameraError::InvalidOption {
-        field,
-        reason: reason.into(),
-    }
+    CameraError::InvalidOption { field, reason: reason.into() }
 }
 
 /// Fits a `vertices`-gon (>= 3) to the outline of `points` (table-plane xy), counter-clockwise.
@@ -54,10 +47,7 @@ pub fn fit_polygon(
     if contour.len() < vertices {
         return Err(CameraError::InvalidInput {
             field: "points",
-            reason: format!(
-                "outline has only {} contour cells, fewer than {vertices} vertices",
-                contour.len()
-            ),
+            reason: format!("outline has only {} contour cells, fewer than {vertices} vertices", contour.len()),
         });
     }
     let keep = simplify_closed(&contour, vertices);
@@ -81,25 +71,13 @@ struct Traced {
 
 fn trace(points: &[[f32; 2]], opts: &PolygonFitOptions) -> Result<Traced, CameraError> {
     if !(opts.cell.is_finite() && opts.cell > 0.0) {
-        return Err(opt_err(
-            "cell",
-            format!("must be finite and > 0, got {}", opts.cell),
-        ));
+        return Err(opt_err("cell", format!("must be finite and > 0, got {}", opts.cell)));
     }
     if points.is_empty() {
-        return Err(CameraError::InvalidInput {
-            field: "points",
-            reason: "no points".to_string(),
-        });
+        return Err(CameraError::InvalidInput { field: "points", reason: "no points".to_string() });
     }
-    if points
-        .iter()
-        .any(|p| !(p[0].is_finite() && p[1].is_finite()))
-    {
-        return Err(CameraError::InvalidInput {
-            field: "points",
-            reason: "points must be finite".to_string(),
-        });
+    if points.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        return Err(CameraError::InvalidInput { field: "points", reason: "points must be finite".to_string() });
     }
     let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
     for p in points {
@@ -113,10 +91,7 @@ fn trace(points: &[[f32; 2]], opts: &PolygonFitOptions) -> Result<Traced, Camera
     let nx = ((hi[0] - lo[0]) / c).floor() as usize + 1 + 2 * pad;
     let ny = ((hi[1] - lo[1]) / c).floor() as usize + 1 + 2 * pad;
     if nx.saturating_mul(ny) > MAX_GRID_CELLS {
-        return Err(opt_err(
-            "cell",
-            format!("grid of {nx}x{ny} cells is too large; use a larger cell"),
-        ));
+        return Err(opt_err("cell", format!("grid of {nx}x{ny} cells is too large; use a larger cell")));
     }
     let ox = lo[0] - pad as f32 * c;
     let oy = lo[1] - pad as f32 * c;
@@ -126,11 +101,7 @@ fn trace(points: &[[f32; 2]], opts: &PolygonFitOptions) -> Result<Traced, Camera
         let j = (((p[1] - oy) / c) as usize).min(ny - 1);
         j * nx + i
     };
-    let mut by_cell: Vec<(usize, u32)> = points
-        .iter()
-        .enumerate()
-        .map(|(k, p)| (cell_index(p), k as u32))
-        .collect();
+    let mut by_cell: Vec<(usize, u32)> = points.iter().enumerate().map(|(k, p)| (cell_index(p), k as u32)).collect();
     by_cell.sort_unstable();
     for &(ci, _) in &by_cell {
         grid[ci] = true;
@@ -142,17 +113,10 @@ fn trace(points: &[[f32; 2]], opts: &PolygonFitOptions) -> Result<Traced, Camera
     }
     let comp = largest_component(&grid, nx, ny);
     let cells = moore_trace(&comp, nx, ny);
-    let centres: Vec<V2> = cells
-        .iter()
-        .map(|&(i, j)| [ox + (i as f32 + 0.5) * c, oy + (j as f32 + 0.5) * c])
-        .collect();
+    let centres: Vec<V2> = cells.iter().map(|&(i, j)| [ox + (i as f32 + 0.5) * c, oy + (j as f32 + 0.5) * c]).collect();
     // Outward normal from the contour's local direction; orientation from its signed area.
     let n = centres.len();
-    let orient = if signed_area(&centres) >= 0.0 {
-        1.0
-    } else {
-        -1.0
-    };
+    let orient = if signed_area(&centres) >= 0.0 { 1.0 } else { -1.0 };
     let edge_points = (0..n)
         .map(|k| {
             let d = sub2(centres[(k + 2) % n], centres[(k + n - 2) % n]);
@@ -168,10 +132,7 @@ fn trace(points: &[[f32; 2]], opts: &PolygonFitOptions) -> Result<Traced, Camera
                 .unwrap_or(centres[k])
         })
         .collect();
-    Ok(Traced {
-        centres,
-        edge_points,
-    })
+    Ok(Traced { centres, edge_points })
 }
 
 /// Square dilation (`dilate`) or erosion with radius `r`, separable (rows then columns).
@@ -191,11 +152,7 @@ fn morph(g: &[bool], nx: usize, ny: usize, r: usize, dilate: bool) -> Vec<bool> 
                     }
                 };
                 // Outside the grid counts as empty, so erosion near the border clears.
-                let v = if dilate {
-                    (a..=b).any(at)
-                } else {
-                    pos >= r && pos + r < n && (a..=b).all(at)
-                };
+                let v = if dilate { (a..=b).any(at) } else { pos >= r && pos + r < n && (a..=b).all(at) };
                 out[j * nx + i] = v;
             }
         }
@@ -247,30 +204,16 @@ fn largest_component(g: &[bool], nx: usize, ny: usize) -> Vec<bool> {
 /// cell about to repeat the first move". Grid must have an empty border.
 fn moore_trace(g: &[bool], nx: usize, ny: usize) -> Vec<(usize, usize)> {
     // The 8 neighbours in a fixed rotational order.
-    const DIRS: [(isize, isize); 8] = [
-        (1, 0),
-        (1, 1),
-        (0, 1),
-        (-1, 1),
-        (-1, 0),
-        (-1, -1),
-        (0, -1),
-        (1, -1),
-    ];
+    const DIRS: [(isize, isize); 8] = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)];
     let Some(start) = g.iter().position(|&v| v) else {
         return Vec::new();
     };
     let start = ((start % nx) as isize, (start / nx) as isize);
     let set = |c: (isize, isize)| {
-        c.0 >= 0
-            && c.1 >= 0
-            && (c.0 as usize) < nx
-            && (c.1 as usize) < ny
-            && g[c.1 as usize * nx + c.0 as usize]
+        c.0 >= 0 && c.1 >= 0 && (c.0 as usize) < nx && (c.1 as usize) < ny && g[c.1 as usize * nx + c.0 as usize]
     };
-    let dir_index = |from: (isize, isize), to: (isize, isize)| {
-        DIRS.iter().position(|d| (from.0 + d.0, from.1 + d.1) == to)
-    };
+    let dir_index =
+        |from: (isize, isize), to: (isize, isize)| DIRS.iter().position(|d| (from.0 + d.0, from.1 + d.1) == to);
     // The scan-order first cell has an empty cell before it (west).
     let mut back = (start.0 - 1, start.1);
     let mut cur = start;
@@ -283,10 +226,7 @@ fn moore_trace(g: &[bool], nx: usize, ny: usize) -> Vec<(usize, usize)> {
         for s in 1..=8 {
             let cand = (cur.0 + DIRS[(k + s) % 8].0, cur.1 + DIRS[(k + s) % 8].1);
             if set(cand) {
-                let prev = (
-                    cur.0 + DIRS[(k + s - 1) % 8].0,
-                    cur.1 + DIRS[(k + s - 1) % 8].1,
-                );
+                let prev = (cur.0 + DIRS[(k + s - 1) % 8].0, cur.1 + DIRS[(k + s - 1) % 8].1);
                 found = Some((cand, prev));
                 break;
             }
@@ -310,10 +250,7 @@ fn moore_trace(g: &[bool], nx: usize, ny: usize) -> Vec<(usize, usize)> {
 /// Signed area (positive for counter-clockwise).
 pub fn signed_area(poly: &[[f32; 2]]) -> f32 {
     let n = poly.len();
-    (0..n)
-        .map(|i| cross2(poly[i], poly[(i + 1) % n]))
-        .sum::<f32>()
-        * 0.5
+    (0..n).map(|i| cross2(poly[i], poly[(i + 1) % n])).sum::<f32>() * 0.5
 }
 
 /// Visvalingam–Whyatt on a closed polyline: indices (in contour order) of the `k` survivors.
@@ -325,9 +262,8 @@ pub fn simplify_closed(contour: &[[f32; 2]], k: usize) -> Vec<usize> {
     let mut prev: Vec<usize> = (0..n).map(|i| (i + n - 1) % n).collect();
     let mut next: Vec<usize> = (0..n).map(|i| (i + 1) % n).collect();
     let mut alive = vec![true; n];
-    let tri = |p: usize, i: usize, q: usize| {
-        (cross2(sub2(contour[p], contour[i]), sub2(contour[q], contour[i]))).abs() * 0.5
-    };
+    let tri =
+        |p: usize, i: usize, q: usize| (cross2(sub2(contour[p], contour[i]), sub2(contour[q], contour[i]))).abs() * 0.5;
     let mut area: Vec<f32> = (0..n).map(|i| tri(prev[i], i, next[i])).collect();
     let mut remaining = n;
     while remaining > k {
@@ -360,9 +296,7 @@ fn refine_corners(contour: &[V2], edge_points: &[V2], keep: &[usize], cell: f32)
             let (a, b) = (keep[e], keep[(e + 1) % m]);
             let len = (b + n - a) % n;
             let trim = len * 15 / 100;
-            let pts: Vec<V2> = (trim..=len.saturating_sub(trim))
-                .map(|t| edge_points[(a + t) % n])
-                .collect();
+            let pts: Vec<V2> = (trim..=len.saturating_sub(trim)).map(|t| edge_points[(a + t) % n]).collect();
             fit_line(&pts)
         })
         .collect();
@@ -394,10 +328,7 @@ fn fit_line(pts: &[V2]) -> Option<(V2, V2)> {
         return None;
     }
     let n = pts.len() as f32;
-    let c = [
-        pts.iter().map(|p| p[0]).sum::<f32>() / n,
-        pts.iter().map(|p| p[1]).sum::<f32>() / n,
-    ];
+    let c = [pts.iter().map(|p| p[0]).sum::<f32>() / n, pts.iter().map(|p| p[1]).sum::<f32>() / n];
     let (mut sxx, mut syy, mut sxy) = (0.0f32, 0.0f32, 0.0f32);
     for p in pts {
         let d = sub2(*p, c);
@@ -433,10 +364,7 @@ mod tests {
         while y <= hi[1] {
             let mut x = lo[0];
             while x <= hi[0] {
-                let q = [
-                    x + rng.random_range(-0.001..0.001),
-                    y + rng.random_range(-0.001..0.001),
-                ];
+                let q = [x + rng.random_range(-0.001..0.001), y + rng.random_range(-0.001..0.001)];
                 if crate::math::point_in_polygon(q, poly, 0.0) {
                     out.push(q);
                 }
@@ -449,25 +377,14 @@ mod tests {
 
     fn rotate(poly: &[V2], deg: f32, offset: V2) -> Vec<V2> {
         let (s, c) = deg.to_radians().sin_cos();
-        poly.iter()
-            .map(|p| {
-                [
-                    c * p[0] - s * p[1] + offset[0],
-                    s * p[0] + c * p[1] + offset[1],
-                ]
-            })
-            .collect()
+        poly.iter().map(|p| [c * p[0] - s * p[1] + offset[0], s * p[0] + c * p[1] + offset[1]]).collect()
     }
 
     /// Largest distance from a true vertex to its nearest fitted vertex.
     fn max_vertex_error(truth: &[V2], fit: &[V2]) -> f32 {
         truth
             .iter()
-            .map(|t| {
-                fit.iter()
-                    .map(|f| dot2(sub2(*t, *f), sub2(*t, *f)).sqrt())
-                    .fold(f32::INFINITY, f32::min)
-            })
+            .map(|t| fit.iter().map(|f| dot2(sub2(*t, *f), sub2(*t, *f)).sqrt()).fold(f32::INFINITY, f32::min))
             .fold(0.0, f32::max)
     }
 
@@ -486,25 +403,15 @@ mod tests {
             worst = worst.max(e);
             assert!(e < 0.01, "rotation {deg}: corner error {e} m, fit {fit:?}");
         }
-        println!(
-            "rectangle corner error, worst over rotations: {:.1} mm",
-            worst * 1e3
-        );
+        println!("rectangle corner error, worst over rotations: {:.1} mm", worst * 1e3);
     }
 
     #[test]
     fn finds_seven_vertices_of_pants() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         // Waist on top, two legs, crotch at (0, -0.02): non-convex.
-        let pants = [
-            [-0.12, -0.15],
-            [-0.03, -0.15],
-            [0.0, -0.02],
-            [0.03, -0.15],
-            [0.12, -0.15],
-            [0.10, 0.10],
-            [-0.10, 0.10],
-        ];
+        let pants =
+            [[-0.12, -0.15], [-0.03, -0.15], [0.0, -0.02], [0.03, -0.15], [0.12, -0.15], [0.10, 0.10], [-0.10, 0.10]];
         assert!(signed_area(&pants) > 0.0);
         for deg in [0.0, 20.0, -35.0] {
             let truth = rotate(&pants, deg, [0.0, 0.0]);
@@ -524,30 +431,15 @@ mod tests {
     fn polygon_fit_rejects_bad_input() {
         assert!(matches!(
             fit_polygon(&[], 4, &PolygonFitOptions::default()),
-            Err(CameraError::InvalidInput {
-                field: "points",
-                ..
-            })
+            Err(CameraError::InvalidInput { field: "points", .. })
         ));
         assert!(matches!(
             fit_polygon(&[[0.0, 0.0]], 2, &PolygonFitOptions::default()),
-            Err(CameraError::InvalidOption {
-                field: "vertices",
-                ..
-            })
+            Err(CameraError::InvalidOption { field: "vertices", .. })
         ));
-        let bad = PolygonFitOptions {
-            cell: 0.0,
-            ..Default::default()
-        };
-        assert!(matches!(
-            fit_polygon(&[[0.0, 0.0]], 4, &bad),
-            Err(CameraError::InvalidOption { field: "cell", .. })
-        ));
-        let tiny = PolygonFitOptions {
-            cell: 1e-6,
-            ..Default::default()
-        };
+        let bad = PolygonFitOptions { cell: 0.0, ..Default::default() };
+        assert!(matches!(fit_polygon(&[[0.0, 0.0]], 4, &bad), Err(CameraError::InvalidOption { field: "cell", .. })));
+        let tiny = PolygonFitOptions { cell: 1e-6, ..Default::default() };
         assert!(matches!(
             fit_polygon(&[[0.0, 0.0], [1.0, 1.0]], 4, &tiny),
             Err(CameraError::InvalidOption { field: "cell", .. })

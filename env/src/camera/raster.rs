@@ -6,9 +6,9 @@
 //! barycentric edge functions over their bounding boxes; the gripper sphere is
 //! ray-cast over its projected bounding box.
 
-use crate::palette::{Palette, PALETTE};
-use crate::math::{cross, dot, finite3, norm, sub};
 use super::{Camera, CameraError};
+use crate::math::{cross, dot, finite3, norm, sub};
+use crate::palette::{Palette, PALETTE};
 
 /// Id stored for pixels that do not see a cloth triangle / particle.
 pub const NO_ID: u32 = u32::MAX;
@@ -17,7 +17,6 @@ pub const NO_ID: u32 = u32::MAX;
 const NEAR: f32 = 1e-3;
 /// Barycentric tolerance: shared edges must not leave holes through which the table shows.
 const EDGE_EPS: f32 = 1e-5;
-
 
 /// What a pixel sees first along its ray.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
@@ -54,10 +53,7 @@ impl ClothScene<'_> {
         if self.labels.len() != n {
             return Err(CameraError::InvalidInput {
                 field: "labels",
-                reason: format!(
-                    "length {} must equal positions length {n}",
-                    self.labels.len()
-                ),
+                reason: format!("length {} must equal positions length {n}", self.labels.len()),
             });
         }
         if let Some(i) = self.positions.iter().position(|p| !finite3(*p)) {
@@ -66,11 +62,7 @@ impl ClothScene<'_> {
                 reason: format!("position {i} is not finite"),
             });
         }
-        if let Some(t) = self
-            .triangles
-            .iter()
-            .position(|t| t.iter().any(|&v| v as usize >= n))
-        {
+        if let Some(t) = self.triangles.iter().position(|t| t.iter().any(|&v| v as usize >= n)) {
             return Err(CameraError::InvalidInput {
                 field: "triangles",
                 reason: format!("triangle {t} indexes past the {n} positions"),
@@ -78,10 +70,7 @@ impl ClothScene<'_> {
         }
         if let Some(g) = self.gripper {
             if !finite3(g) {
-                return Err(CameraError::InvalidInput {
-                    field: "gripper",
-                    reason: "must be finite".to_string(),
-                });
+                return Err(CameraError::InvalidInput { field: "gripper", reason: "must be finite".to_string() });
             }
         }
         Ok(())
@@ -101,11 +90,7 @@ pub struct RenderOptions {
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        Self {
-            table_half_extent: 0.5,
-            gripper_radius: 0.012,
-            rgb: true,
-        }
+        Self { table_half_extent: 0.5, gripper_radius: 0.012, rgb: true }
     }
 }
 
@@ -169,11 +154,7 @@ impl Frame {
 
 /// Renders one view into a new [`Frame`] (the pipeline renders into reused frames).
 #[cfg(test)]
-pub(crate) fn render(
-    camera: &Camera,
-    scene: &ClothScene<'_>,
-    opts: &RenderOptions,
-) -> Result<Frame, CameraError> {
+pub(crate) fn render(camera: &Camera, scene: &ClothScene<'_>, opts: &RenderOptions) -> Result<Frame, CameraError> {
     let mut f = Frame::default();
     render_into(camera, scene, opts, &mut f)?;
     Ok(f)
@@ -202,16 +183,8 @@ pub fn render_into(
     frame.particle.resize(n, NO_ID);
 
     // Ray direction (camera z = 1) of pixel (u, v): D = A u + B v + C in world coordinates.
-    let a_dir = [
-        pose.right[0] / k.fx,
-        pose.right[1] / k.fx,
-        pose.right[2] / k.fx,
-    ];
-    let b_dir = [
-        pose.down[0] / k.fy,
-        pose.down[1] / k.fy,
-        pose.down[2] / k.fy,
-    ];
+    let a_dir = [pose.right[0] / k.fx, pose.right[1] / k.fx, pose.right[2] / k.fx];
+    let b_dir = [pose.down[0] / k.fy, pose.down[1] / k.fy, pose.down[2] / k.fy];
     let c_dir = [
         pose.forward[0] - a_dir[0] * k.cx - b_dir[0] * k.cy,
         pose.forward[1] - a_dir[1] * k.cx - b_dir[1] * k.cy,
@@ -234,11 +207,7 @@ pub fn render_into(
         }));
         for (row, iz_row) in frame.inv_z.chunks_exact_mut(w).enumerate() {
             let v = row as f32 + 0.5;
-            let base = [
-                b_dir[0] * v + c_dir[0],
-                b_dir[1] * v + c_dir[1],
-                b_dir[2] * v + c_dir[2],
-            ];
+            let base = [b_dir[0] * v + c_dir[0], b_dir[1] * v + c_dir[1], b_dir[2] * v + c_dir[2]];
             for (iz, t) in iz_row.iter_mut().zip(frame.col_terms.iter()) {
                 // 1/z of the plane hit; x*w = e.x*w + D.x avoids a division for the extent test.
                 let wz = -(t[2] + base[2]) * inv_ez;
@@ -253,11 +222,7 @@ pub fn render_into(
         frame.inv_z.fill(0.0);
     }
     for (s, &wz) in frame.surface.iter_mut().zip(frame.inv_z.iter()) {
-        *s = if wz > 0.0 {
-            Surface::Table
-        } else {
-            Surface::Empty
-        };
+        *s = if wz > 0.0 { Surface::Table } else { Surface::Empty };
     }
 
     // Vertex transform, once per particle.
@@ -268,9 +233,7 @@ pub fn render_into(
         frame.cam.push(c);
         if c[2] > NEAR {
             let iz = 1.0 / c[2];
-            frame
-                .scr
-                .push([k.fx * c[0] * iz + k.cx, k.fy * c[1] * iz + k.cy, iz]);
+            frame.scr.push([k.fx * c[0] * iz + k.cx, k.fy * c[1] * iz + k.cy, iz]);
         } else {
             frame.scr.push([0.0, 0.0, -1.0]);
         }
@@ -313,27 +276,11 @@ pub fn render_into(
         }
         let ia_ = 1.0 / area;
         // l0 = edge(b, c, p) / area etc.; each is affine: A x + B y + C.
-        let (a0, b0, c0) = (
-            -(cy - by) * ia_,
-            (cx - bx) * ia_,
-            ((cy - by) * bx - (cx - bx) * by) * ia_,
-        );
-        let (a1, b1, c1) = (
-            -(ay - cy) * ia_,
-            (ax - cx) * ia_,
-            ((ay - cy) * cx - (ax - cx) * cy) * ia_,
-        );
-        let (a2, b2, c2) = (
-            -(by - ay) * ia_,
-            (bx - ax) * ia_,
-            ((by - ay) * ax - (bx - ax) * ay) * ia_,
-        );
+        let (a0, b0, c0) = (-(cy - by) * ia_, (cx - bx) * ia_, ((cy - by) * bx - (cx - bx) * by) * ia_);
+        let (a1, b1, c1) = (-(ay - cy) * ia_, (ax - cx) * ia_, ((ay - cy) * cx - (ax - cx) * cy) * ia_);
+        let (a2, b2, c2) = (-(by - ay) * ia_, (bx - ax) * ia_, ((by - ay) * ax - (bx - ax) * ay) * ia_);
         let (wa, wb, wc) = (pa[2], pb[2], pc[2]);
-        let (aw, bw, cw) = (
-            a0 * wa + a1 * wb + a2 * wc,
-            b0 * wa + b1 * wb + b2 * wc,
-            c0 * wa + c1 * wb + c2 * wc,
-        );
+        let (aw, bw, cw) = (a0 * wa + a1 * wb + a2 * wc, b0 * wa + b1 * wb + b2 * wc, c0 * wa + c1 * wb + c2 * wc);
         for row in row0..=row1 {
             let y = (row - row0) as f32;
             let mut l0 = b0 * y + c0;
@@ -367,10 +314,7 @@ pub fn render_into(
 
     // Gripper pass: ray-cast a sphere over its projected bounding box.
     let r = opts.gripper_radius;
-    let gripper_cam = scene
-        .gripper
-        .map(|g| pose.world_to_camera(g))
-        .filter(|c| c[2] - r > NEAR);
+    let gripper_cam = scene.gripper.map(|g| pose.world_to_camera(g)).filter(|c| c[2] - r > NEAR);
     if let Some(gc) = gripper_cam {
         let (mut minx, mut maxx, mut miny, mut maxy) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
         for corner in 0..8 {
@@ -424,39 +368,24 @@ pub fn render_into(
     }
     frame.shade.clear();
     for tri in scene.triangles {
-        let (a, b, c) = (
-            frame.cam[tri[0] as usize],
-            frame.cam[tri[1] as usize],
-            frame.cam[tri[2] as usize],
-        );
+        let (a, b, c) = (frame.cam[tri[0] as usize], frame.cam[tri[1] as usize], frame.cam[tri[2] as usize]);
         let nrm = cross(sub(b, a), sub(c, a));
-        let centroid = [
-            (a[0] + b[0] + c[0]) / 3.0,
-            (a[1] + b[1] + c[1]) / 3.0,
-            (a[2] + b[2] + c[2]) / 3.0,
-        ];
+        let centroid = [(a[0] + b[0] + c[0]) / 3.0, (a[1] + b[1] + c[1]) / 3.0, (a[2] + b[2] + c[2]) / 3.0];
         let denom = norm(nrm) * norm(centroid);
-        frame.shade.push(if denom > 0.0 {
-            (dot(nrm, centroid) / denom).abs()
-        } else {
-            1.0
-        });
+        frame.shade.push(if denom > 0.0 { (dot(nrm, centroid) / denom).abs() } else { 1.0 });
     }
     frame.rgb.resize(3 * n, 0);
     let to_u8 = |c: [f32; 3]| [c[0] as u8, c[1] as u8, c[2] as u8];
     let (bg, table) = (PALETTE.background, PALETTE.table);
-    let (upper, bottom, gripper) = (Palette::f32(PALETTE.upper), Palette::f32(PALETTE.bottom), Palette::f32(PALETTE.gripper));
+    let (upper, bottom, gripper) =
+        (Palette::f32(PALETTE.upper), Palette::f32(PALETTE.bottom), Palette::f32(PALETTE.gripper));
     for (i, px) in frame.rgb.chunks_exact_mut(3).enumerate() {
         let color = match frame.surface[i] {
             Surface::Empty => bg,
             Surface::Table => table,
             Surface::Cloth => {
                 let s = 0.3 + 0.7 * frame.shade[frame.triangle[i] as usize];
-                let base = if scene.labels[frame.particle[i] as usize] == 1 {
-                    upper
-                } else {
-                    bottom
-                };
+                let base = if scene.labels[frame.particle[i] as usize] == 1 { upper } else { bottom };
                 to_u8([base[0] * s, base[1] * s, base[2] * s])
             }
             Surface::Gripper => {
@@ -506,24 +435,11 @@ mod tests {
         for row in 0..f.height {
             for col in 0..f.width {
                 let i = f.index(col, row);
-                let p = cam.backproject(
-                    &pose,
-                    col,
-                    row,
-                    if f.depth[i].is_finite() {
-                        f.depth[i]
-                    } else {
-                        1.0
-                    },
-                );
+                let p = cam.backproject(&pose, col, row, if f.depth[i].is_finite() { f.depth[i] } else { 1.0 });
                 let inside = p[0].abs() < 0.098 && p[1].abs() < 0.098;
                 if f.surface[i] == Surface::Cloth {
                     cloth_px += 1;
-                    assert!(
-                        (f.depth[i] - (0.5 - FLAT_Z)).abs() < 1e-4,
-                        "depth {}",
-                        f.depth[i]
-                    );
+                    assert!((f.depth[i] - (0.5 - FLAT_Z)).abs() < 1e-4, "depth {}", f.depth[i]);
                 } else if inside {
                     inner_holes += 1;
                 }
@@ -561,27 +477,15 @@ mod tests {
     fn gripper_is_drawn_and_occludes() {
         let cloth = flat_cloth();
         let cam = top_camera();
-        let f = render(
-            &cam,
-            &cloth.scene(Some([0.0, 0.0, 0.1])),
-            &RenderOptions::default(),
-        )
-        .unwrap();
+        let f = render(&cam, &cloth.scene(Some([0.0, 0.0, 0.1])), &RenderOptions::default()).unwrap();
         let centre = f.index(160, 120);
         assert_eq!(f.surface[centre], Surface::Gripper);
-        assert!(
-            (f.depth[centre] - (0.4 - 0.012)).abs() < 1e-3,
-            "{}",
-            f.depth[centre]
-        );
+        assert!((f.depth[centre] - (0.4 - 0.012)).abs() < 1e-3, "{}", f.depth[centre]);
         let g = f.surface.iter().filter(|s| **s == Surface::Gripper).count();
         // Disc radius in pixels ~ r f / z.
         let rp = 0.012 * cam.intrinsics.fx / 0.4;
         let expected = std::f32::consts::PI * rp * rp;
-        assert!(
-            (g as f32 - expected).abs() / expected < 0.15,
-            "{g} vs {expected}"
-        );
+        assert!((g as f32 - expected).abs() / expected < 0.15, "{g} vs {expected}");
         assert!(f.rgb[3 * centre] < 60);
     }
 
@@ -603,13 +507,7 @@ mod tests {
         assert_eq!(scene.triangles.len(), 1152);
         let cams = Camera::default_pair();
         let mut frames = [Frame::default(), Frame::default()];
-        for opts in [
-            RenderOptions::default(),
-            RenderOptions {
-                rgb: false,
-                ..Default::default()
-            },
-        ] {
+        for opts in [RenderOptions::default(), RenderOptions { rgb: false, ..Default::default() }] {
             let iters = 300;
             let t0 = Instant::now();
             for _ in 0..iters {
@@ -618,31 +516,13 @@ mod tests {
                 }
             }
             let per_view = t0.elapsed().as_secs_f64() / (2 * iters) as f64;
-            println!(
-                "render 320x240, 1152 triangles, rgb={}: {:.1} us per view",
-                opts.rgb,
-                per_view * 1e6
-            );
+            println!("render 320x240, 1152 triangles, rgb={}: {:.1} us per view", opts.rgb, per_view * 1e6);
         }
         // Breakdown: the per-pixel passes alone (no triangles).
-        let empty = ClothScene {
-            positions: &[],
-            triangles: &[],
-            labels: &[],
-            gripper: None,
-        };
+        let empty = ClothScene { positions: &[], triangles: &[], labels: &[], gripper: None };
         let t0 = Instant::now();
         for _ in 0..300 {
-            render_into(
-                &cams[0],
-                &empty,
-                &RenderOptions {
-                    rgb: false,
-                    ..Default::default()
-                },
-                &mut frames[0],
-            )
-            .unwrap();
+            render_into(&cams[0], &empty, &RenderOptions { rgb: false, ..Default::default() }, &mut frames[0]).unwrap();
         }
         println!(
             "per-pixel passes only (table, clear, depth): {:.1} us per view",

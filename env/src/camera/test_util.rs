@@ -32,12 +32,7 @@ impl TestCloth {
     }
 
     pub fn scene(&self, gripper: Option<[f32; 3]>) -> ClothScene<'_> {
-        ClothScene {
-            positions: &self.positions,
-            triangles: &self.triangles,
-            labels: &self.labels,
-            gripper,
-        }
+        ClothScene { positions: &self.positions, triangles: &self.triangles, labels: &self.labels, gripper }
     }
 }
 
@@ -69,11 +64,7 @@ pub(crate) fn flat_cloth() -> TestCloth {
             triangles.push([a, d, c]);
         }
     }
-    TestCloth {
-        positions,
-        triangles,
-        labels,
-    }
+    TestCloth { positions, triangles, labels }
 }
 
 /// Upper half mirrored onto the bottom at z + 0.0075 (a finished half fold).

@@ -1,8 +1,8 @@
 //! The [`Perceiver`]: the t = 0 segmentation, the tracker, one observation per step and the
 //! IoU estimate (see the [module docs](super)).
 
-use rand_chacha::ChaCha8Rng;
 use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::config::{camera_error, ObsMode, PerceptionConfig};

@@ -58,8 +58,13 @@ class FixedShape(RustAgent):
     ``FixedShape(env, shape=dict)``; ``reference_split`` cuts legs into ``int(len / v)`` steps."""
 
     def __init__(
-        self, env: Any, kind: str | None = None, *, shape: dict[str, Any] | None = None,
-        reference_split: bool = False, **params: float,
+        self,
+        env: Any,
+        kind: str | None = None,
+        *,
+        shape: dict[str, Any] | None = None,
+        reference_split: bool = False,
+        **params: float,
     ) -> None:
         if shape is None:
             if kind is None:
