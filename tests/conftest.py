@@ -19,6 +19,17 @@ def toward_place(obs: Any, v: float = 0.03) -> np.ndarray:
     return (d / max(v, float(np.linalg.norm(d)))).astype(np.float32)
 
 
+def env_makers(**kwargs: Any) -> tuple[Any, Any]:
+    """Makers of a single env and of a native vector env of 2 with ``kwargs`` (for checks that
+    must hold for both)."""
+    import gymnasium as gym
+
+    return (
+        lambda: gym.make("HalfFold-v0", **kwargs),
+        lambda: gym.make_vec("HalfFold-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs),
+    )
+
+
 def random_actions(seed: int, n: int, shape: tuple[int, ...] = (3,)) -> list[np.ndarray]:
     rng = np.random.default_rng(seed)
     return [rng.uniform(-1, 1, size=shape).astype(np.float32) for _ in range(n)]

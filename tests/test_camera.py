@@ -14,7 +14,7 @@ import gymnasium as gym
 import halffold
 import numpy as np
 import pytest
-from conftest import assert_same, random_actions
+from conftest import assert_same, env_makers, random_actions
 from halffold.baselines import Triangular
 
 MODES = ["camera", "camera_nolabel", "rgbd"]
@@ -199,10 +199,7 @@ def test_render_shows_the_cameras_and_the_cloud(mode: str) -> None:
     ],
 )
 def test_bad_values_raise_config_errors_naming_the_field(kwargs: dict[str, Any], field: str) -> None:
-    for factory in (
-        lambda: gym.make("HalfFold-v0", **kwargs),
-        lambda: gym.make_vec("HalfFold-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs),
-    ):
+    for factory in env_makers(**kwargs):
         with pytest.raises(halffold.ConfigError) as excinfo:
             factory()
         assert isinstance(excinfo.value, ValueError)

@@ -6,11 +6,10 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import halffold
 import numpy as np
 import pytest
-from conftest import random_actions
-
-import halffold
+from conftest import env_makers, random_actions
 
 SMALL_CLOTH = {"resolution": 7}
 
@@ -69,10 +68,7 @@ def test_reset_options_at_the_extremes_stay_in_the_space() -> None:
     ],
 )
 def test_unreachable_starts_are_refused_naming_the_field(kwargs: dict[str, Any], field: str) -> None:
-    for make in (
-        lambda: gym.make("HalfFold-v0", **kwargs),
-        lambda: gym.make_vec("HalfFold-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs),
-    ):
+    for make in env_makers(**kwargs):
         with pytest.raises(halffold.ConfigError) as excinfo:
             make()
         assert excinfo.value.field == field, excinfo.value

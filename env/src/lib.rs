@@ -47,6 +47,7 @@ mod observed;
 mod palette;
 mod perception;
 mod policy;
+mod render;
 mod solver;
 mod task;
 mod variation;
@@ -74,6 +75,7 @@ pub use perception::{
     CameraImages, CameraObservation, ObsMode, Perceiver, PerceiverState, PerceptionConfig, RgbImage, NOISY_TRACKER,
 };
 pub use policy::{run_episode, Episode, Policy};
+pub use render::{render_particles, ParticleView};
 pub use solver::ClothState;
 pub use task::{version, HalfFold, PhysicsOverrides, ResetOptions, Snapshot, StepOutcome, ENV_VERSION};
 pub use variation::{Variations, PAPER_SIZES};

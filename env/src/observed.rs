@@ -337,7 +337,7 @@ impl ObservedEnv {
             }
             _ => None,
         };
-        let initial_iou = task.iou();
+        let initial_iou = task.last_iou();
         Ok(Self { task, spec, camera, initial_iou })
     }
 
@@ -345,7 +345,7 @@ impl ObservedEnv {
     /// for it, its noise seeded from the reset.
     pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<StepResult> {
         self.task.reset(seed, options)?;
-        self.initial_iou = self.task.iou();
+        self.initial_iou = self.task.last_iou();
         if let Some(c) = &mut self.camera {
             c.perceiver.reset(&self.task, perceiver_seed(&self.task))?;
             c.last = c.perceiver.observe(&self.task, c.mode)?;
@@ -398,7 +398,7 @@ impl ObservedEnv {
             }
         };
         let info = StepInfo {
-            iou: t.iou(),
+            iou: t.last_iou(),
             initial_iou: self.initial_iou,
             final_iou: None,
             hull_exit: t.hull_exit(),

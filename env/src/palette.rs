@@ -1,7 +1,6 @@
 //! The one palette of HalfFold's pictures: the cameras' RGB images, the camera modes' compositor
-//! (`render_mode = "rgb_array"` with a perceiver) and the Python top/side view of the particle
-//! modes (`halffold.render`, which reads it from `halffold._core.PALETTE`). The same thing has
-//! the same colour in all of them.
+//! (`render_mode = "rgb_array"` with a perceiver) and the top/side picture of the particle
+//! modes ([`crate::render_particles`]). The same thing has the same colour in all of them.
 
 /// Colours, RGB.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -25,6 +24,10 @@ pub struct Palette {
     pub background: [u8; 3],
     /// The background of the compositor's cloud panel (dark slate).
     pub panel: [u8; 3],
+    /// The background of the particle modes' picture (off-white paper).
+    pub paper: [u8; 3],
+    /// Lines and labels on the paper (grey).
+    pub rule: [u8; 3],
 }
 
 /// HalfFold's palette.
@@ -38,11 +41,13 @@ pub const PALETTE: Palette = Palette {
     table: [140, 140, 135],
     background: [25, 25, 30],
     panel: [40, 40, 46],
+    paper: [250, 250, 248],
+    rule: [180, 180, 180],
 };
 
 impl Palette {
     /// Every colour by its field's name, for the bindings.
-    pub const fn entries(&self) -> [(&'static str, [u8; 3]); 9] {
+    pub const fn entries(&self) -> [(&'static str, [u8; 3]); 11] {
         [
             ("upper", self.upper),
             ("bottom", self.bottom),
@@ -53,6 +58,8 @@ impl Palette {
             ("table", self.table),
             ("background", self.background),
             ("panel", self.panel),
+            ("paper", self.paper),
+            ("rule", self.rule),
         ]
     }
 

@@ -199,6 +199,7 @@ impl HalfFold {
 
         let mut cloth = self.config.cloth.clone();
         let mut pose = options.pose.clone().unwrap_or_else(|| self.config.pose.clone());
+        let requested_rotation = pose.rotation;
         if self.config.randomize.enabled {
             if let Some(rotation) = Variations::of_randomize(&self.config.randomize).draw(&mut rng, &mut cloth) {
                 pose.rotation += rotation;
@@ -212,12 +213,15 @@ impl HalfFold {
         if j.rotation > 0.0 {
             pose.rotation += rng.random_range(-j.rotation..=j.rotation);
         }
-        // Jitter and randomised rotations may cross +-180 degrees: the same pose, wrapped back
-        // (rotations within the range, every one before this, are left bit-identical).
-        if pose.rotation > 180.0 {
-            pose.rotation -= 360.0;
-        } else if pose.rotation < -180.0 {
-            pose.rotation += 360.0;
+        // Jitter and randomised rotations may carry a valid pose past +-180 degrees: the same pose,
+        // wrapped back (rotations within the range are left bit-identical; an invalid requested
+        // rotation is left for the check below to name).
+        if (-180.0..=180.0).contains(&requested_rotation) {
+            if pose.rotation > 180.0 {
+                pose.rotation -= 360.0;
+            } else if pose.rotation < -180.0 {
+                pose.rotation += 360.0;
+            }
         }
         apply_overrides(&mut cloth, &options.cloth);
         let mut check = self.config.clone();
@@ -390,6 +394,12 @@ impl HalfFold {
     /// Fold IoU ([`fold_iou`]) of the current upper half against the frozen bottom half.
     pub fn iou(&self) -> f32 {
         fold_iou(&self.upper_points(), &self.episode.bottom_reference, FOLD_IOU_CELL)
+    }
+
+    /// The fold IoU the last reset or step computed (what [`HalfFold::iou`] gives then, without
+    /// computing it again).
+    pub fn last_iou(&self) -> f32 {
+        self.episode.iou
     }
 
     /// The area-based fold IoU ([`fold_iou_area`]: discs of 0.71 x spacing on a 1 mm grid).

@@ -14,18 +14,10 @@
 
 from __future__ import annotations
 
-from halffold import _core
+from halffold import _core, exceptions
 from halffold.config import PRESETS, EnvConfig, ResetOptions, build_config, preset
 from halffold.env import HalfFoldEnv, HalfFoldState
-from halffold.exceptions import (
-    ActionError,
-    ConfigError,
-    EpisodeOverError,
-    HalfFoldError,
-    InternalError,
-    PlannerError,
-    SnapshotError,
-)
+from halffold.exceptions import *  # noqa: F403  (the exception classes, listed in exceptions.__all__)
 from halffold.vector import HalfFoldVectorEnv
 
 __version__: str = _core.__version__
@@ -41,13 +33,7 @@ __all__ = [
     "HalfFoldEnv",
     "HalfFoldState",
     "HalfFoldVectorEnv",
-    "HalfFoldError",
-    "ConfigError",
-    "ActionError",
-    "EpisodeOverError",
-    "SnapshotError",
-    "PlannerError",
-    "InternalError",
+    *exceptions.__all__,
     "EnvConfig",
     "ResetOptions",
     "PRESETS",

@@ -151,6 +151,9 @@ class Env:
     ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], bool, float | None]:
         """Runs actions (float32 (K, 3), [-1, 1] units) in one call, stopping when the episode
         ends. Returns ``(rewards (k,), iou (k,), terminated, final_iou)`` for the k <= K steps taken."""
+    def render_particles(self, header: int = 0) -> npt.NDArray[np.uint8]:
+        """The particle modes' picture (H, W, 3): top view beside side view, ``header`` blank rows
+        on top (for a caption)."""
     def positions(self) -> npt.NDArray[np.float32]:
         """Particle positions (P, 3) in metres."""
     def labels(self) -> npt.NDArray[np.int8]:
@@ -228,8 +231,8 @@ class Batch:
         call is reset instead (NEXT_STEP)."""
     def render_camera(self, i: int) -> npt.NDArray[np.uint8]:
         """Env i's camera picture (H, W, 3), as ``Env.render_camera``. Camera modes only."""
-    def particles(self, i: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int8], list[float], list[float]]:
-        """Env i's positions (P, 3), labels (P,), gripper and place, for rendering."""
+    def render_particles(self, i: int, header: int = 0) -> npt.NDArray[np.uint8]:
+        """Env i's picture in the particle modes, as ``Env.render_particles``."""
     def snapshot(self, i: int) -> bytes:
         """Env i's whole state as bytes (as ``Env.snapshot``)."""
     def pending_reset(self) -> list[bool]:

@@ -16,7 +16,7 @@ import numpy as np
 from halffold import _core
 from halffold.config import EnvConfig, PerceptionConfig, to_json
 from halffold.exceptions import ActionError, ConfigError, SnapshotError
-from halffold.render import View, render_frame
+from halffold.render import CAPTION_ROWS, annotate
 from halffold.spaces import flat_slices, make_spaces
 
 __all__ = [
@@ -28,7 +28,6 @@ __all__ = [
     "SUCCESS_IOU",
     "check_seed",
     "env_args",
-    "default_view",
 ]
 
 #: Observation modes accepted by ``obs_mode``.
@@ -87,23 +86,6 @@ def check_render_mode(render_mode: str | None, render_modes: list[str]) -> None:
         raise ConfigError(
             f"render_mode must be None or one of {list(render_modes)}, got {render_mode!r}", field="render_mode"
         )
-
-
-def default_view(config: EnvConfig) -> View:
-    """A render view that frames the cloth of ``config`` with room for the gripper."""
-    cloth = config["cloth"]
-    if cloth.get("polygon"):
-        poly = np.asarray(cloth["polygon"], dtype=np.float64)
-        span = float(np.max(poly.max(axis=0) - poly.min(axis=0)))
-    else:
-        span = max(float(cloth["width"]), float(cloth["height"]))
-    tx, ty = config["pose"]["translation"]
-    return View(
-        center=(float(tx), float(ty)),
-        half_extent=0.75 * span + 0.03,
-        panel=320,
-        dot=0.45 * span / max(2, cloth["resolution"] - 1),
-    )
 
 
 class HalfFoldEnv(gym.Env[Any, np.ndarray]):
@@ -268,7 +250,6 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         self.action_norm: float = self._core.action_norm
         self.observation_space, self.action_space = make_spaces(self._core.bounds, obs_mode)
         self.flat_slices = flat_slices(self.num_particles)
-        self._view = default_view(self._config)
 
     # -- Gymnasium API -------------------------------------------------------------------------
 
@@ -316,10 +297,8 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         return self._core.render_camera()  # type: ignore[no-any-return]
 
     def render_rgb(self, caption: str | None = None) -> np.ndarray:
-        """Draws the current state, whatever the ``render_mode``."""
-        return render_frame(
-            self._core.positions(), self._core.labels(), self._core.gripper, self._core.place, self._view, caption
-        )
+        """Draws the current state (top view beside side view), whatever the ``render_mode``."""
+        return annotate(self._core.render_particles(CAPTION_ROWS if caption else 0), caption)
 
     # -- state -----------------------------------------------------------------------------------
 

@@ -20,9 +20,9 @@ from gymnasium.vector.utils import batch_space
 
 from halffold import _core
 from halffold.config import EnvConfig, PerceptionConfig, to_json
-from halffold.env import CAMERA_OBS_MODES, check_render_mode, check_seed, default_view, env_args
+from halffold.env import CAMERA_OBS_MODES, check_render_mode, check_seed, env_args
 from halffold.exceptions import ActionError, ConfigError
-from halffold.render import render_frame
+from halffold.render import annotate
 from halffold.spaces import flat_slices, make_spaces
 
 __all__ = ["HalfFoldVectorEnv", "batch_seeds"]
@@ -102,7 +102,6 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.flat_slices = flat_slices(self.num_particles)
-        self._view = default_view(self._config)
         self._reset_once = False
 
     # -- Gymnasium API -------------------------------------------------------------------------
@@ -139,7 +138,7 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
             return None
         if self._camera:
             return tuple(self._core.render_camera(i) for i in range(self.num_envs))
-        return tuple(render_frame(*self._core.particles(i), self._view) for i in range(self.num_envs))
+        return tuple(annotate(self._core.render_particles(i)) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs: Any) -> None:
         self._reset_once = False

@@ -4,6 +4,7 @@
 use halffold_env::{CameraObs, Observation, ParticleObs, RgbImage, StepInfo, StepResult};
 use numpy::ndarray::{Array1, Array2, Array3, Array4, Array5};
 use numpy::IntoPyArray;
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyList, PyType};
@@ -66,11 +67,11 @@ pub fn obs_to_py(py: Python<'_>, obs: Observation, flat: bool) -> PyResult<Bound
             let n = p.labels.len();
             let labels = labels_i8(&p.labels);
             let points = Array2::from_shape_vec((n, 3), p.points.into_flattened()).expect("n x 3");
-            d.set_item("points", points.into_pyarray(py))?;
-            d.set_item("labels", labels.into_pyarray(py))?;
-            d.set_item("gripper", vec3(py, p.gripper))?;
-            d.set_item("place", vec3(py, p.place))?;
-            d.set_item("step", int64(py, p.step)?)?;
+            d.set_item(intern!(py, "points"), points.into_pyarray(py))?;
+            d.set_item(intern!(py, "labels"), labels.into_pyarray(py))?;
+            d.set_item(intern!(py, "gripper"), vec3(py, p.gripper))?;
+            d.set_item(intern!(py, "place"), vec3(py, p.place))?;
+            d.set_item(intern!(py, "step"), int64(py, p.step)?)?;
             Ok(d.into_any())
         }
         Observation::Camera(c) => camera_obs_to_py(py, c),
@@ -92,22 +93,28 @@ fn camera_obs_to_py(py: Python<'_>, obs: CameraObs) -> PyResult<Bound<'_, PyAny>
                 depth.extend_from_slice(&im.depth);
                 rgb.extend_from_slice(&im.rgb);
             }
-            d.set_item("depth", Array3::from_shape_vec((c, h, w), depth).expect("c x h x w").into_pyarray(py))?;
-            d.set_item("rgb", Array4::from_shape_vec((c, h, w, 3), rgb).expect("c x h x w x 3").into_pyarray(py))?;
+            d.set_item(
+                intern!(py, "depth"),
+                Array3::from_shape_vec((c, h, w), depth).expect("c x h x w").into_pyarray(py),
+            )?;
+            d.set_item(
+                intern!(py, "rgb"),
+                Array4::from_shape_vec((c, h, w, 3), rgb).expect("c x h x w x 3").into_pyarray(py),
+            )?;
         }
         None => {
             let cloud = camera.cloud;
             let m = cloud.labels.len();
             let points = Array2::from_shape_vec((m, 3), cloud.points.into_flattened()).expect("m x 3");
             let valid: Vec<i8> = cloud.valid.iter().map(|&v| i8::from(v)).collect();
-            d.set_item("points", points.into_pyarray(py))?;
-            d.set_item("labels", cloud.labels.into_pyarray(py))?;
-            d.set_item("valid", valid.into_pyarray(py))?;
+            d.set_item(intern!(py, "points"), points.into_pyarray(py))?;
+            d.set_item(intern!(py, "labels"), cloud.labels.into_pyarray(py))?;
+            d.set_item(intern!(py, "valid"), valid.into_pyarray(py))?;
         }
     }
-    d.set_item("gripper", vec3(py, gripper))?;
-    d.set_item("place", vec3(py, place))?;
-    d.set_item("step", int64(py, step)?)?;
+    d.set_item(intern!(py, "gripper"), vec3(py, gripper))?;
+    d.set_item(intern!(py, "place"), vec3(py, place))?;
+    d.set_item(intern!(py, "step"), int64(py, step)?)?;
     Ok(d.into_any())
 }
 
@@ -117,26 +124,26 @@ fn camera_obs_to_py(py: Python<'_>, obs: CameraObs) -> PyResult<Bound<'_, PyAny>
 pub fn info_to_py<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let iou = f64::from(info.iou);
-    d.set_item("iou", iou)?;
-    d.set_item("is_success", info.is_success())?;
-    d.set_item("gripper", vec3(py, info.gripper))?;
-    d.set_item("place", vec3(py, info.place))?;
-    d.set_item("hull_exit", info.hull_exit)?;
-    d.set_item("performance", iou)?;
-    d.set_item("normalized_performance", info.normalized_performance())?;
-    d.set_item("step", info.step)?;
-    d.set_item("max_stretch", f64::from(info.max_stretch))?;
+    d.set_item(intern!(py, "iou"), iou)?;
+    d.set_item(intern!(py, "is_success"), info.is_success())?;
+    d.set_item(intern!(py, "gripper"), vec3(py, info.gripper))?;
+    d.set_item(intern!(py, "place"), vec3(py, info.place))?;
+    d.set_item(intern!(py, "hull_exit"), info.hull_exit)?;
+    d.set_item(intern!(py, "performance"), iou)?;
+    d.set_item(intern!(py, "normalized_performance"), info.normalized_performance())?;
+    d.set_item(intern!(py, "step"), info.step)?;
+    d.set_item(intern!(py, "max_stretch"), f64::from(info.max_stretch))?;
     if let Some(f) = info.final_iou {
-        d.set_item("final_iou", f64::from(f))?;
+        d.set_item(intern!(py, "final_iou"), f64::from(f))?;
     }
     if let Some(cloth) = &info.cloth {
-        d.set_item("cloth", to_py(py, cloth)?)?;
+        d.set_item(intern!(py, "cloth"), to_py(py, cloth)?)?;
     }
     if let Some(e) = info.estimated_iou {
-        d.set_item("estimated_iou", f64::from(e))?;
+        d.set_item(intern!(py, "estimated_iou"), f64::from(e))?;
     }
     if let Some(n) = info.points_dropped {
-        d.set_item("points_dropped", n)?;
+        d.set_item(intern!(py, "points_dropped"), n)?;
     }
     Ok(d)
 }
@@ -188,8 +195,8 @@ pub fn batch_obs_to_py(py: Python<'_>, results: Vec<StepResult>, flat: bool) -> 
         step.push(o.step as i64);
     }
     let d = PyDict::new(py);
-    d.set_item("points", Array3::from_shape_vec((n, p, 3), points).expect("n x p x 3").into_pyarray(py))?;
-    d.set_item("labels", Array2::from_shape_vec((n, p), labels).expect("n x p").into_pyarray(py))?;
+    d.set_item(intern!(py, "points"), Array3::from_shape_vec((n, p, 3), points).expect("n x p x 3").into_pyarray(py))?;
+    d.set_item(intern!(py, "labels"), Array2::from_shape_vec((n, p), labels).expect("n x p").into_pyarray(py))?;
     set_common(py, &d, gripper, place, step)?;
     Ok(d.into_any())
 }
@@ -202,9 +209,9 @@ fn set_common(
     step: Vec<i64>,
 ) -> PyResult<()> {
     let n = step.len();
-    d.set_item("gripper", Array2::from_shape_vec((n, 3), gripper).expect("n x 3").into_pyarray(py))?;
-    d.set_item("place", Array2::from_shape_vec((n, 3), place).expect("n x 3").into_pyarray(py))?;
-    d.set_item("step", Array1::from_vec(step).into_pyarray(py))?;
+    d.set_item(intern!(py, "gripper"), Array2::from_shape_vec((n, 3), gripper).expect("n x 3").into_pyarray(py))?;
+    d.set_item(intern!(py, "place"), Array2::from_shape_vec((n, 3), place).expect("n x 3").into_pyarray(py))?;
+    d.set_item(intern!(py, "step"), Array1::from_vec(step).into_pyarray(py))?;
     Ok(())
 }
 
@@ -231,8 +238,14 @@ fn batch_camera_obs_to_py(py: Python<'_>, batch: Vec<CameraObs>) -> PyResult<Bou
                 rgb.extend_from_slice(&im.rgb);
             }
         }
-        d.set_item("depth", Array4::from_shape_vec((n, c, h, w), depth).expect("n x c x h x w").into_pyarray(py))?;
-        d.set_item("rgb", Array5::from_shape_vec((n, c, h, w, 3), rgb).expect("n x c x h x w x 3").into_pyarray(py))?;
+        d.set_item(
+            intern!(py, "depth"),
+            Array4::from_shape_vec((n, c, h, w), depth).expect("n x c x h x w").into_pyarray(py),
+        )?;
+        d.set_item(
+            intern!(py, "rgb"),
+            Array5::from_shape_vec((n, c, h, w, 3), rgb).expect("n x c x h x w x 3").into_pyarray(py),
+        )?;
     } else {
         let m = batch.first().map_or(0, |b| b.camera.cloud.labels.len());
         let (mut points, mut labels, mut valid) =
@@ -242,9 +255,12 @@ fn batch_camera_obs_to_py(py: Python<'_>, batch: Vec<CameraObs>) -> PyResult<Bou
             labels.extend_from_slice(&b.camera.cloud.labels);
             valid.extend(b.camera.cloud.valid.iter().map(|&v| i8::from(v)));
         }
-        d.set_item("points", Array3::from_shape_vec((n, m, 3), points).expect("n x m x 3").into_pyarray(py))?;
-        d.set_item("labels", Array2::from_shape_vec((n, m), labels).expect("n x m").into_pyarray(py))?;
-        d.set_item("valid", Array2::from_shape_vec((n, m), valid).expect("n x m").into_pyarray(py))?;
+        d.set_item(
+            intern!(py, "points"),
+            Array3::from_shape_vec((n, m, 3), points).expect("n x m x 3").into_pyarray(py),
+        )?;
+        d.set_item(intern!(py, "labels"), Array2::from_shape_vec((n, m), labels).expect("n x m").into_pyarray(py))?;
+        d.set_item(intern!(py, "valid"), Array2::from_shape_vec((n, m), valid).expect("n x m").into_pyarray(py))?;
     }
     set_common(py, &d, gripper, place, step)?;
     Ok(d.into_any())

@@ -2,7 +2,9 @@
 //! and `step` is one call returning Gymnasium's tuple, its `info` built here, with the GIL
 //! released during physics.
 
-use halffold_env::{reset_options_from_json, EnvArgs, ObsSpec, ObservedEnv, ResetOptions};
+use halffold_env::{
+    render_particles, reset_options_from_json, EnvArgs, ObsSpec, ObservedEnv, ParticleView, ResetOptions,
+};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyTuple, PyType};
@@ -165,6 +167,15 @@ impl Env {
         let env = &mut self.inner;
         let image = enter(py, move || env.render_camera())?;
         Ok(conv::rgb_image_to_py(py, image))
+    }
+
+    /// The particle modes' picture (H, W, 3) u8: top view beside side view, `header` blank rows
+    /// on top (for a caption).
+    #[pyo3(signature = (header=0))]
+    fn render_particles<'py>(&self, py: Python<'py>, header: u32) -> Bound<'py, PyAny> {
+        let task = self.inner.task();
+        let view = ParticleView { header, ..ParticleView::framing(task.config()) };
+        conv::rgb_image_to_py(py, render_particles(task, &view))
     }
 
     /// Particle positions (P, 3) in metres (a fresh array).

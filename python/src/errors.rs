@@ -19,17 +19,6 @@ use pyo3::types::{PyDict, PyType};
 /// The Python source of the exception classes.
 const EXCEPTIONS_PY: &str = include_str!("exceptions.py");
 
-/// The exception classes, by name.
-pub const EXCEPTIONS: [&str; 7] = [
-    "HalfFoldError",
-    "ConfigError",
-    "ActionError",
-    "EpisodeOverError",
-    "SnapshotError",
-    "PlannerError",
-    "InternalError",
-];
-
 static CLASSES: PyOnceLock<Py<PyModule>> = PyOnceLock::new();
 
 /// The module holding the exception classes (built on first use).
@@ -43,11 +32,12 @@ fn classes(py: Python<'_>) -> PyResult<&Bound<'_, PyModule>> {
         .map(|m| m.bind(py))
 }
 
-/// Adds the exception classes to `_core`.
+/// Adds the exception classes (the source's `__all__`) to `_core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let classes = classes(m.py())?;
-    for name in EXCEPTIONS {
-        m.add(name, classes.getattr(name)?)?;
+    for name in classes.getattr("__all__")?.try_iter()? {
+        let name: String = name?.extract()?;
+        m.add(name.as_str(), classes.getattr(name.as_str())?)?;
     }
     Ok(())
 }

@@ -17,6 +17,16 @@ exception                  also a                      raised when
 =========================  ==========================  =========================================
 """
 
+__all__ = [
+    "HalfFoldError",
+    "ConfigError",
+    "ActionError",
+    "EpisodeOverError",
+    "SnapshotError",
+    "PlannerError",
+    "InternalError",
+]
+
 
 class HalfFoldError(Exception):
     """Base class of every HalfFold error.
@@ -70,5 +80,5 @@ class InternalError(HalfFoldError, RuntimeError):
     """The simulator panicked. This is a bug in HalfFold: please report it with the message."""
 
 
-for _cls in (HalfFoldError, ConfigError, ActionError, EpisodeOverError, SnapshotError, PlannerError, InternalError):
-    _cls.__module__ = "halffold"
+for _name in __all__:
+    globals()[_name].__module__ = "halffold"

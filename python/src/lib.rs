@@ -56,7 +56,7 @@ mod _core {
 
     /// The one palette of every picture (cameras, compositor, `halffold.render`): `(name, rgb)`.
     #[pymodule_export]
-    const PALETTE: [(&str, [u8; 3]); 9] = halffold_env::PALETTE.entries();
+    const PALETTE: [(&str, [u8; 3]); 11] = halffold_env::PALETTE.entries();
 
     /// The full config of a preset (`"default"` or `"reference"`), as a dict.
     #[pyfunction]

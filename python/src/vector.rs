@@ -2,7 +2,7 @@
 //! (`halffold_env::Batch`, which owns the autoreset and the action checks). Each call returns
 //! the batched observation and one `info` dict per env, built like the single env's.
 
-use halffold_env::{Batch as CoreBatch, BatchStep, EnvArgs, ObsSpec};
+use halffold_env::{render_particles, Batch as CoreBatch, BatchStep, EnvArgs, ObsSpec, ParticleView};
 use numpy::ndarray::Array1;
 use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -118,11 +118,12 @@ impl Batch {
         Ok(conv::rgb_image_to_py(py, image))
     }
 
-    /// Env i's particle positions (P, 3) and labels (P,), for rendering.
-    fn particles<'py>(&self, py: Python<'py>, i: usize) -> BindResult<Bound<'py, PyTuple>> {
-        let t = self.inner.env(i)?.task();
-        let labels: Vec<i8> = t.labels().iter().map(|&l| l as i8).collect();
-        Ok((crate::env::rows(py, t.positions()), labels.into_pyarray(py), t.gripper(), t.place()).into_pyobject(py)?)
+    /// Env i's picture in the particle modes, as `Env.render_particles`.
+    #[pyo3(signature = (i, header=0))]
+    fn render_particles<'py>(&self, py: Python<'py>, i: usize, header: u32) -> BindResult<Bound<'py, PyAny>> {
+        let task = self.inner.env(i)?.task();
+        let view = ParticleView { header, ..ParticleView::framing(task.config()) };
+        Ok(conv::rgb_image_to_py(py, render_particles(task, &view)))
     }
 
     /// Env i's whole state as bytes (as `Env.snapshot`).
