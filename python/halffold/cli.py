@@ -104,6 +104,10 @@ def _parser() -> argparse.ArgumentParser:
     from halffold.learn.cli import add_commands
 
     add_commands(sub)  # collect, train (AdaFold's dataset and model)
+
+    from halffold.bench.cli import add_commands as add_bench
+
+    add_bench(sub)  # bench (the frozen evaluation suite)
     return parser
 
 

@@ -1,0 +1,18 @@
+"""The HalfFold benchmark: the frozen evaluation suite and the ``halffold bench`` runner.
+
+- :mod:`halffold.bench.suite`: the folds of each track (``sim``, ``camera``), published as data
+  versioned with ``ENV_VERSION``;
+- :mod:`halffold.bench.registry`: agent name -> ``factory(env, seed, **config)``;
+- :mod:`halffold.bench.runner`: agents x folds, one JSON record per fold (:mod:`~halffold.bench.records`),
+  resumable, ``--jobs`` through a process pool;
+- :mod:`halffold.bench.summary`: ``summary.md`` / ``summary.csv`` / ``table1.png``;
+- :mod:`halffold.bench.check`: does a results directory match the frozen suite.
+
+From Python::
+
+    from halffold.bench import runner, summary
+
+    agents = [runner.parse_agent("triangular"), runner.parse_agent("oracle,candidates=10")]
+    runner.run("out/bench", runner.tasks(agents, ["sim"], ["train-00", "cloth-00-0"]))
+    summary.write_summary("out/bench")
+"""

@@ -1,0 +1,121 @@
+"""The ``halffold bench`` subcommand (registered by :mod:`halffold.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = ["add_commands"]
+
+
+def _entries(values: list[str]) -> dict[str, str]:
+    """``--agent-entry [NAME=]module:function`` -> name -> target."""
+    out = {}
+    for value in values:
+        name, eq, target = value.partition("=")
+        if not eq:
+            name, target = value, value
+        out[name] = target
+    return out
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The command line that reproduces this run."""
+    words = ["halffold", "bench", "--preset", args.preset, "--out", args.out]
+    for flag, values in (("--agents", args.agents), ("--track", args.track), ("--folds", args.folds)):
+        if values:
+            words += [flag, *values]
+    for entry in args.agent_entry:
+        words += ["--agent-entry", entry]
+    if args.jobs != 1:
+        words += ["--jobs", str(args.jobs)]
+    return shlex.join(words)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from halffold import _core
+    from halffold.bench import check, runner, suite, summary
+
+    if args.ray is not None:
+        print("halffold bench: --ray is not implemented yet (issue 11: spreading folds over a Ray cluster); "
+              "use --jobs N on one machine", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    if args.check:
+        ok, lines = check.check(out)
+        print("\n".join(lines))
+        return 0 if ok else 1
+    preset = runner.PRESETS[args.preset]
+    entries = _entries(args.agent_entry)
+    specs = list(args.agents) if args.agents else list(preset["agents"])
+    specs += [name for name in entries if name not in {s.split(",")[0] for s in specs}]
+    agents = [runner.parse_agent(s, entries) for s in specs]
+    unavailable = runner.check_agents(agents)
+    explicit = set(args.agents or [])
+    for label, reason in unavailable.items():
+        if label in explicit:
+            print(f"halffold bench: {reason}", file=sys.stderr)
+            return 2
+        print(f"skipping {label}: {reason}", file=sys.stderr)
+    agents = [a for a in agents if a.label not in unavailable]
+    if not agents:
+        print("halffold bench: no agent can run", file=sys.stderr)
+        return 2
+    tracks = args.track or preset["tracks"]
+    fold_ids = args.folds or preset["folds"]
+    todo = runner.tasks(agents, tracks, fold_ids)
+    left = runner.pending(out, todo)
+    print(f"{len(todo)} folds ({len(agents)} agents x {len(todo) // len(agents)}), {len(todo) - len(left)} already "
+          f"done, {len(left)} to run -> {out}", file=sys.stderr)
+    out.mkdir(parents=True, exist_ok=True)
+    manifest_path = out / "bench.json"
+    manifest: dict[str, Any] = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
+    manifest.update({
+        "command": _command(args),
+        "preset": args.preset, "tracks": tracks, "folds": fold_ids, "agents": [a.as_dict() for a in agents],
+        "skipped": unavailable, "jobs": args.jobs, "env_version": _core.ENV_VERSION,
+        "suite_version": suite.SUITE_VERSION,
+    })
+    manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
+    start = time.perf_counter()
+    runner.run(out, todo, jobs=args.jobs, quiet=args.quiet)
+    wall = time.perf_counter() - start
+    manifest["wall_s_last_run"] = wall
+    manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
+    paths = summary.write_summary(out, plot=not args.no_plot)
+    print(paths["md"].read_text())
+    print(f"{len(left)} folds in {wall:.1f} s -> " + ", ".join(str(p) for p in paths.values()), file=sys.stderr)
+    return 0
+
+
+def add_commands(sub: Any) -> None:
+    """Adds ``bench`` to the ``halffold`` command's subparsers."""
+    from halffold.bench.registry import AGENTS
+    from halffold.bench.runner import PRESETS
+
+    names = ", ".join(sorted(AGENTS))
+    b = sub.add_parser(
+        "bench", help="run agents on the frozen evaluation suite; one JSON record per fold, then a summary",
+        description="Runs agents x folds of the frozen suite (halffold.bench.suite), writes one JSON record per "
+        "fold under OUT/records (resumable: finished folds are skipped), then OUT/summary.md, summary.csv and "
+        f"table1.png. Agents: {names}; an agent spec is NAME[,key=value,...] (e.g. oracle,candidates=10).",
+    )
+    b.add_argument("--preset", default="quick", choices=sorted(PRESETS),
+                   help="quick (~10 min on 2 cores) or table1 (the paper's protocol) (default: %(default)s)")
+    b.add_argument("--out", default="out/bench", help="results directory (default: %(default)s)")
+    b.add_argument("--agents", nargs="+", default=None, metavar="SPEC", help="agents instead of the preset's")
+    b.add_argument("--agent-entry", action="append", default=[], metavar="[NAME=]MODULE:FUNCTION",
+                   help="add an agent: FUNCTION(env, seed, **config) returns it (repeatable)")
+    b.add_argument("--track", nargs="+", default=None, choices=["sim", "camera"], help="tracks instead of the preset's")
+    b.add_argument("--folds", nargs="+", default=None, metavar="ID", help="fold ids instead of the preset's")
+    b.add_argument("--jobs", type=int, default=1, help="folds run in parallel, one process and one thread each")
+    b.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS", help="not implemented yet")
+    b.add_argument("--check", action="store_true", help="only check that OUT's records match the frozen suite")
+    b.add_argument("--no-plot", action="store_true", help="skip the PNG (no matplotlib needed)")
+    b.add_argument("--quiet", action="store_true", help="no progress bar")
+    b.set_defaults(run=_bench)

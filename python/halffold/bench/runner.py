@@ -1,0 +1,208 @@
+"""Runs agents x folds of the frozen suite, one record per fold, resumable, on one or more cores.
+
+An agent is given as a spec string ``NAME[,key=value,...]``: ``NAME`` is a registered agent
+(:mod:`halffold.bench.registry`) and the settings go to its factory (values are read as JSON
+where they parse, e.g. ``oracle,candidates=10``). The spec string is the agent's label in the
+records, so two settings of one agent never mix.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import time
+from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from halffold.bench import records, suite
+from halffold.bench.registry import AgentUnavailable, resolve
+
+__all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "run", "PRESETS"]
+
+#: ``halffold bench --preset``: tracks, fold ids (None: all) and agent specs.
+PRESETS: dict[str, dict[str, Any]] = {
+    # About 10 minutes on 2 cores: 4 training-cloth folds and 4 random cloths, the oracle with 10 candidates.
+    "quick": {
+        "tracks": ["sim"],
+        "folds": ["train-00", "train-01", "train-02", "train-03", "cloth-00-0", "cloth-03-0", "cloth-06-0", "cloth-09-0"],
+        "agents": ["random", "triangular", "tuned-shape", "oracle,candidates=10",
+                   "adafold,candidates=30", "adafold-ol,candidates=30", "adafold-nl,candidates=30"],
+    },
+    # The paper's protocol: every fold of the sim track; the learned agents at the paper's N = 100.
+    "table1": {
+        "tracks": ["sim"],
+        "folds": None,
+        "agents": ["random", "triangular", "tuned-shape", "oracle,candidates=30", "adafold", "adafold-ol", "adafold-nl"],
+    },
+}
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    label: str
+    entry: str
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"label": self.label, "entry": self.entry, "config": dict(self.config)}
+
+
+def _value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def parse_agent(spec: str, entries: dict[str, str] | None = None) -> AgentSpec:
+    """``NAME[,key=value,...]`` -> :class:`AgentSpec`; ``entries`` maps names given by
+    ``--agent-entry NAME=module:function`` to their target."""
+    name, *pairs = [p.strip() for p in spec.split(",")]
+    config = {}
+    for pair in pairs:
+        key, eq, value = pair.partition("=")
+        if not eq or not key:
+            raise ValueError(f"agent setting {pair!r} of {spec!r} is not key=value")
+        config[key] = _value(value)
+    entry = (entries or {}).get(name, name)
+    resolve(entry)  # fails early on an unknown name
+    return AgentSpec(label=spec, entry=entry, config=config)
+
+
+@dataclass(frozen=True)
+class Task:
+    agent: AgentSpec
+    track: str
+    fold: dict[str, Any]
+
+
+def tasks(agents: Iterable[AgentSpec], tracks: Iterable[str], fold_ids: list[str] | None) -> list[Task]:
+    """Every (agent, track, fold), agents outermost."""
+    tracks = list(tracks)
+    return [Task(a, t, f) for a in agents for t in tracks for f in suite.folds(t, fold_ids)]
+
+
+def pending(out: str | Path, todo: list[Task]) -> list[Task]:
+    """The tasks without a record under ``out``; a record of another setting under the same label
+    is an error (the two would mix)."""
+    left = []
+    for task in todo:
+        path = records.record_path(out, task.track, task.agent.label, task.fold["id"])
+        if not path.exists():
+            left.append(task)
+            continue
+        done = records.read(path)
+        if done["entry"] != task.agent.entry or done["agent_config"] != task.agent.config:
+            raise ValueError(f"{path} was run with {done['entry']} {done['agent_config']}, not "
+                             f"{task.agent.entry} {task.agent.config}: use another --out or another label")
+    return left
+
+
+class _Timed:
+    """Times an agent's ``act``."""
+
+    def __init__(self, agent: Any) -> None:
+        self.agent, self.seconds = agent, 0.0
+
+    def reset(self, obs: Any, info: dict[str, Any]) -> None:
+        self.agent.reset(obs, info)
+
+    def act(self, obs: Any, info: dict[str, Any]) -> Any:
+        t0 = time.perf_counter()
+        a = self.agent.act(obs, info)
+        self.seconds += time.perf_counter() - t0
+        return a
+
+
+def run_fold(task: Task) -> dict[str, Any]:
+    """Runs one fold and returns its record (does not write it)."""
+    import gymnasium as gym
+
+    import halffold
+    from halffold import _core
+    from halffold.agents import rollout
+
+    fold = task.fold
+    start = time.perf_counter()
+    env = gym.make("HalfFold-v0", **suite.env_kwargs(task.track, fold))
+    try:
+        agent = _Timed(resolve(task.agent.entry).factory(env, fold["agent_seed"], **task.agent.config))
+        result = rollout(env, agent, seed=fold["reset_seed"], options=suite.reset_options(fold))
+    finally:
+        env.close()
+    steps = len(result.actions)
+    return {
+        "schema": records.SCHEMA,
+        "agent": task.agent.label, "entry": task.agent.entry, "agent_config": dict(task.agent.config),
+        "track": task.track, "env": suite.env_kwargs(task.track, fold), "fold": fold["id"], "group": fold["group"],
+        "cloth_id": fold["cloth_id"], "cloth": fold["cloth"], "pose": fold["pose"], "jitter": fold["jitter"],
+        "reset_seed": fold["reset_seed"], "agent_seed": fold["agent_seed"],
+        "final_iou": result.final_iou, "success": result.final_iou >= 0.8, "steps": steps,
+        "hull_exits": result.hull_exits,
+        "planning_s_per_step": agent.seconds / max(steps, 1), "planning_s": agent.seconds,
+        "wall_s": time.perf_counter() - start,
+        "env_version": _core.ENV_VERSION, "halffold": halffold.__version__,
+        "simulator": halffold.SIMULATOR_VERSION, "suite_version": suite.SUITE_VERSION,
+        "machine": records.machine(), "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+
+
+def _init_worker() -> None:
+    # One core per worker: the folds themselves are the parallelism.
+    os.environ["RAYON_NUM_THREADS"] = "1"
+    os.environ["OMP_NUM_THREADS"] = "1"
+
+
+def _progress(total: int, quiet: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="fold", disable=quiet, dynamic_ncols=True)
+
+
+def _note(bar: Any, record: dict[str, Any]) -> None:
+    bar.set_postfix_str(f"{record['agent']} {record['track']}/{record['fold']} IoU {record['final_iou']:.3f}")
+    bar.update(1)
+
+
+def run(out: str | Path, todo: list[Task], *, jobs: int = 1, quiet: bool = False) -> list[dict[str, Any]]:
+    """Runs the tasks without a record under ``out`` and writes their records; returns the new ones.
+    ``jobs > 1`` runs folds in a process pool, one rayon thread each."""
+    left = pending(out, todo)
+    new: list[dict[str, Any]] = []
+    bar = _progress(len(left), quiet)
+    try:
+        if jobs <= 1:
+            for task in left:
+                record = run_fold(task)
+                records.write(out, record)
+                new.append(record)
+                _note(bar, record)
+        else:
+            ctx = multiprocessing.get_context("spawn")  # no fork of a process holding rayon's threads
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker) as pool:
+                futures = [pool.submit(run_fold, task) for task in left]
+                for future in as_completed(futures):
+                    record = future.result()
+                    records.write(out, record)
+                    new.append(record)
+                    _note(bar, record)
+    finally:
+        bar.close()
+    return new
+
+
+def check_agents(agents: list[AgentSpec]) -> dict[str, str]:
+    """Label -> why it cannot run here, for the agents that cannot."""
+    out = {}
+    for spec in agents:
+        reason = resolve(spec.entry).unavailable(spec.config)
+        if reason:
+            out[spec.label] = reason
+    return out
+
+
+__all__ += ["check_agents", "AgentUnavailable"]

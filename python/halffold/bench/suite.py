@@ -1,0 +1,143 @@
+"""The frozen evaluation suite: every fold of every track, fixed once and published as data.
+
+On a deterministic simulator only two things vary between a method's folds: the initial jitter
+(3 mm / 3 degrees of the cloth's pose, drawn from the reset seed) and the agent's own seed. A fold
+fixes both, with its cloth (``elastic``, ``bending``) and its nominal pose; the data live in
+``suite-<ENV_VERSION>.json`` next to this module and are versioned with
+:data:`halffold._core.ENV_VERSION`: a change of physics bumps the version and the file.
+
+Tracks (named configs of the env):
+
+- ``sim``: the paper's Table I. 20 folds on the training cloth (elastic 40, bending 60), and 10
+  cloths drawn once from [20, 100] (numpy ``default_rng(CLOTH_SEED)``, rounded to 0.1 N/m) with 2
+  folds each.
+- ``camera``: the same folds, the agents observing the labelled camera cloud
+  (``obs_mode="camera"``).
+
+``python -m halffold.bench.suite`` rewrites the data file from :func:`build_suite`; the tests
+check that the file and the generator agree.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from halffold import _core
+
+__all__ = [
+    "SUITE_VERSION", "TRAINING_CLOTH", "CLOTH_SEED", "JITTER", "TRACKS", "GROUPS",
+    "build_suite", "load_suite", "suite_path", "track", "folds", "env_kwargs",
+]
+
+#: Bumped when the folds change for the same env version.
+SUITE_VERSION = 1
+#: The paper's training cloth (N/m).
+TRAINING_CLOTH = {"elastic": 40.0, "bending": 60.0}
+#: The seed of the 10 random cloths (the cloths of ``bench/adafold_eval.py``).
+CLOTH_SEED = 2024
+#: The initial jitter of every fold: metres and degrees, drawn from the reset seed.
+JITTER = {"translation": 0.003, "rotation": 3.0}
+#: Nominal pose of every fold of the sim and camera tracks.
+POSE = {"rotation": 0.0, "translation": [0.0, 0.0]}
+#: The cloth groups (the columns of Table I).
+GROUPS = ("training", "random")
+#: Track name -> the env's kwargs besides the cloth (``gym.make("HalfFold-v0", **kwargs)``).
+TRACKS: dict[str, dict[str, Any]] = {
+    "sim": {"obs_mode": "particles", "config": {"jitter": JITTER}},
+    "camera": {"obs_mode": "camera", "config": {"jitter": JITTER}},
+}
+_TRAINING_FOLDS = 20
+_RANDOM_CLOTHS = 10
+_FOLDS_PER_CLOTH = 2
+_RANDOM_SEED0 = 1000  # reset seeds of the random-cloth folds: disjoint from the training folds'
+
+
+def _fold(fold_id: str, group: str, cloth_id: str, cloth: dict[str, float], seed: int) -> dict[str, Any]:
+    return {
+        "id": fold_id, "group": group, "cloth_id": cloth_id, "cloth": dict(cloth), "pose": json.loads(json.dumps(POSE)),
+        "jitter": dict(JITTER), "reset_seed": seed, "agent_seed": seed,
+    }
+
+
+def build_suite() -> dict[str, Any]:
+    """The suite as the generator defines it (what the data file holds)."""
+    folds = [_fold(f"train-{i:02d}", "training", "training", TRAINING_CLOTH, i) for i in range(_TRAINING_FOLDS)]
+    draws = np.random.default_rng(CLOTH_SEED).uniform(20.0, 100.0, (_RANDOM_CLOTHS, 2))
+    for k, (e, b) in enumerate(draws):
+        cloth = {"elastic": round(float(e), 1), "bending": round(float(b), 1)}
+        for j in range(_FOLDS_PER_CLOTH):
+            seed = _RANDOM_SEED0 + _FOLDS_PER_CLOTH * k + j
+            folds.append(_fold(f"cloth-{k:02d}-{j}", "random", f"cloth-{k:02d}", cloth, seed))
+    return {
+        "env_version": _core.ENV_VERSION,
+        "suite_version": SUITE_VERSION,
+        "cloth_seed": CLOTH_SEED,
+        "tracks": {name: {"env": env, "folds": folds} for name, env in TRACKS.items()},
+    }
+
+
+def suite_path(env_version: str | None = None) -> Path:
+    """The data file of ``env_version`` (default: this build's)."""
+    return Path(__file__).resolve().parent / f"suite-{env_version or _core.ENV_VERSION}.json"
+
+
+@lru_cache(maxsize=None)
+def _load(path: str) -> str:
+    return Path(path).read_text()
+
+
+def load_suite() -> dict[str, Any]:
+    """The published suite of this build's ``ENV_VERSION``; raises if there is none."""
+    path = suite_path()
+    if not path.exists():
+        raise FileNotFoundError(
+            f"no frozen suite for {_core.ENV_VERSION} ({path.name} is missing): results of this physics "
+            "are not comparable with a published suite; write one with `python -m halffold.bench.suite`"
+        )
+    suite: dict[str, Any] = json.loads(_load(str(path)))
+    if suite["env_version"] != _core.ENV_VERSION:
+        raise ValueError(f"{path.name} holds {suite['env_version']}, this build is {_core.ENV_VERSION}")
+    return suite
+
+
+def track(name: str) -> dict[str, Any]:
+    """One track of the published suite: ``{"env": kwargs, "folds": [...]}``."""
+    tracks = load_suite()["tracks"]
+    if name not in tracks:
+        raise KeyError(f"unknown track {name!r}; expected one of {sorted(tracks)}")
+    return dict(tracks[name], name=name)
+
+
+def folds(track_name: str, ids: list[str] | None = None) -> list[dict[str, Any]]:
+    """The folds of a track, all of them or those of ``ids`` (in the suite's order)."""
+    all_folds: list[dict[str, Any]] = track(track_name)["folds"]
+    if ids is None:
+        return all_folds
+    unknown = set(ids) - {f["id"] for f in all_folds}
+    if unknown:
+        raise KeyError(f"unknown fold id(s) {sorted(unknown)} in track {track_name!r}")
+    return [f for f in all_folds if f["id"] in set(ids)]
+
+
+def env_kwargs(track_name: str, fold: dict[str, Any]) -> dict[str, Any]:
+    """``gym.make`` kwargs for a fold of a track (the cloth itself goes in through the reset)."""
+    kwargs = json.loads(json.dumps(track(track_name)["env"]))
+    kwargs.setdefault("config", {})["jitter"] = dict(fold["jitter"])
+    return kwargs
+
+
+def reset_options(fold: dict[str, Any]) -> dict[str, Any]:
+    """The reset options of a fold: its cloth and its nominal pose."""
+    return {"cloth": dict(fold["cloth"]), "pose": {"rotation": fold["pose"]["rotation"],
+                                                   "translation": list(fold["pose"]["translation"])}}
+
+
+if __name__ == "__main__":
+    out = suite_path()
+    out.write_text(json.dumps(build_suite(), indent=1) + "\n")
+    print(f"wrote {out}")

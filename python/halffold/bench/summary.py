@@ -1,0 +1,183 @@
+"""The summary of a results directory: ``summary.md`` (Table I's layout, next to the paper's
+numbers), ``summary.csv`` and ``table1.png`` (bars with 95% bootstrap intervals).
+
+Statistics per (track, agent, cloth group) over the fold records: the mean, the sample standard
+deviation (``ddof=1``) and a 95% percentile bootstrap interval of the mean (10,000 resamples of
+the folds, numpy ``default_rng(0)``, so the same records give the same interval).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from halffold.bench import records
+from halffold.bench.registry import resolve
+from halffold.bench.suite import GROUPS
+
+__all__ = ["PAPER_TABLE1", "stats", "bootstrap_interval", "rows", "write_summary"]
+
+#: The paper's Table I (simulation, final IoU, mean ± std): 1 cloth, N = 10 cloths (SPEC §5).
+PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
+    "Random": {"training": (0.39, 0.14), "random": (0.40, 0.17)},
+    "Triangular": {"training": (0.41, 0.00), "random": (0.41, 0.02)},
+    "DDPG-Critic": {"training": (0.49, 0.09), "random": (0.48, 0.09)},
+    "AdaFold-OL": {"training": (0.53, 0.17), "random": (0.48, 0.16)},
+    "AdaFold-NL": {"training": (0.57, 0.08), "random": (0.57, 0.09)},
+    "AdaFold": {"training": (0.83, 0.09), "random": (0.78, 0.11)},
+}
+GROUP_TITLES = {"training": "training cloth (40, 60)", "random": "10 random cloths"}
+BOOTSTRAP_RESAMPLES = 10_000
+
+
+def bootstrap_interval(values: Any, *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES,
+                       seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean of ``values``."""
+    x = np.asarray(values, dtype=np.float64)
+    idx = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
+    means = x[idx].mean(axis=1)
+    tail = 100.0 * (1.0 - level) / 2.0
+    low, high = np.percentile(means, [tail, 100.0 - tail])
+    return float(low), float(high)
+
+
+def stats(values: Any) -> dict[str, float]:
+    """``n``, ``mean``, ``std`` (ddof = 1; 0 for one value), ``ci_low``, ``ci_high``, ``min``, ``max``."""
+    x = np.asarray(values, dtype=np.float64)
+    low, high = bootstrap_interval(x)
+    return {"n": int(len(x)), "mean": float(x.mean()), "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
+            "ci_low": low, "ci_high": high, "min": float(x.min()), "max": float(x.max())}
+
+
+def _paper_row(entry: str) -> str | None:
+    try:
+        return resolve(entry).paper
+    except (KeyError, ImportError, ValueError, AttributeError):
+        return None
+
+
+def rows(out: str | Path) -> list[dict[str, Any]]:
+    """One row per (track, agent, group) with its statistics and the paper's numbers, in the order
+    agents first appear in the records."""
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for r in records.iter_records(out):
+        groups.setdefault((r["track"], r["agent"], r["group"]), []).append(r)
+    result = []
+    for (track, agent, group), recs in groups.items():
+        paper = PAPER_TABLE1.get(_paper_row(recs[0]["entry"]) or "", {}).get(group)
+        steps = [r["steps"] for r in recs]
+        plan = [r["planning_s_per_step"] for r in recs]
+        result.append({
+            "track": track, "agent": agent, "group": group, **stats([r["final_iou"] for r in recs]),
+            "success_rate": float(np.mean([r["success"] for r in recs])), "steps": float(np.mean(steps)),
+            "planning_s_per_step": float(np.mean(plan)), "wall_s": float(sum(r["wall_s"] for r in recs)),
+            "paper_mean": paper[0] if paper else None, "paper_std": paper[1] if paper else None,
+        })
+    order = {name: i for i, name in enumerate(dict.fromkeys(r["agent"] for r in result))}
+    result.sort(key=lambda r: (r["track"], order[r["agent"]], GROUPS.index(r["group"])))
+    return result
+
+
+def _cell(row: dict[str, Any] | None) -> str:
+    if row is None:
+        return "—"
+    return f"{row['mean']:.3f} ± {row['std']:.3f} [{row['ci_low']:.3f}, {row['ci_high']:.3f}] ({row['n']})"
+
+
+def _paper(row: dict[str, Any] | None) -> str:
+    return "—" if row is None or row["paper_mean"] is None else f"{row['paper_mean']:.2f} ± {row['paper_std']:.2f}"
+
+
+def _markdown(table: list[dict[str, Any]], manifest: dict[str, Any]) -> str:
+    lines = ["# HalfFold bench summary", ""]
+    if manifest:
+        lines += [f"Command: `{manifest.get('command', '')}`  ", f"Machine: {json.dumps(records.machine())}  ",
+                  f"Env: {manifest.get('env_version')}, suite version {manifest.get('suite_version')}", ""]
+    lines += ["Final IoU per agent and cloth group: mean ± sample std [95% bootstrap interval of the mean] "
+              "(folds), next to the paper's Table I (20 folds per cloth and method).", ""]
+    for track in dict.fromkeys(r["track"] for r in table):
+        lines += [f"## Track `{track}`", "",
+                  f"| agent | {GROUP_TITLES['training']} | paper, 1 cloth | {GROUP_TITLES['random']} | "
+                  "paper, N = 10 cloths | success | steps | planning s/step |",
+                  "|---|---|---|---|---|---|---|---|"]
+        agents = dict.fromkeys(r["agent"] for r in table if r["track"] == track)
+        for agent in agents:
+            by_group = {r["group"]: r for r in table if r["track"] == track and r["agent"] == agent}
+            every = list(by_group.values())
+            n = sum(r["n"] for r in every)
+            success = sum(r["success_rate"] * r["n"] for r in every) / n
+            steps = sum(r["steps"] * r["n"] for r in every) / n
+            plan = sum(r["planning_s_per_step"] * r["n"] for r in every) / n
+            lines.append(f"| {agent} | {_cell(by_group.get('training'))} | {_paper(by_group.get('training'))} | "
+                         f"{_cell(by_group.get('random'))} | {_paper(by_group.get('random'))} | "
+                         f"{success:.0%} | {steps:.1f} | {plan:.3g} |")
+        lines.append("")
+    skipped = manifest.get("skipped") or {}
+    if skipped:
+        lines += ["Not run on this installation:", ""] + [f"- {k}: {v}" for k, v in skipped.items()] + [""]
+    return "\n".join(lines)
+
+
+def _plot(table: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tracks = list(dict.fromkeys(r["track"] for r in table))
+    fig, axes = plt.subplots(1, len(tracks), figsize=(7 * len(tracks), 4), squeeze=False)
+    for ax, track in zip(axes[0], tracks):
+        sub = [r for r in table if r["track"] == track]
+        agents = list(dict.fromkeys(r["agent"] for r in sub))
+        x = np.arange(len(agents))
+        width = 0.38
+        for k, group in enumerate(GROUPS):
+            pick = {r["agent"]: r for r in sub if r["group"] == group}
+            pos = [x[i] + (k - 0.5) * width for i, a in enumerate(agents) if a in pick]
+            got = [pick[a] for a in agents if a in pick]
+            if not got:
+                continue
+            means = np.array([r["mean"] for r in got])
+            err = np.array([[r["mean"] - r["ci_low"] for r in got], [r["ci_high"] - r["mean"] for r in got]])
+            ax.bar(pos, means, width, yerr=err, capsize=3, label=GROUP_TITLES[group])
+            paper = [(p, r["paper_mean"]) for p, r in zip(pos, got) if r["paper_mean"] is not None]
+            if paper:
+                ax.scatter(*zip(*paper), marker="D", s=22, color="black", zorder=3,
+                           label="paper" if k == 0 else None)
+        ax.set_xticks(x, agents, rotation=20, ha="right")
+        ax.set_ylim(0, 1)
+        ax.set_ylabel("final IoU (95% bootstrap interval)")
+        ax.set_title(f"track {track}")
+        ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+CSV_FIELDS = ["track", "agent", "group", "n", "mean", "std", "ci_low", "ci_high", "min", "max", "success_rate",
+              "steps", "planning_s_per_step", "wall_s", "paper_mean", "paper_std"]
+
+
+def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
+    """Writes ``summary.md``, ``summary.csv`` and (with matplotlib) ``table1.png`` into ``out``."""
+    out = Path(out)
+    table = rows(out)
+    if not table:
+        raise FileNotFoundError(f"no records under {out / 'records'}")
+    manifest_path = out / "bench.json"
+    manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
+    paths = {"md": out / "summary.md", "csv": out / "summary.csv"}
+    paths["md"].write_text(_markdown(table, manifest))
+    with paths["csv"].open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        for r in table:
+            writer.writerow({k: r[k] for k in CSV_FIELDS})
+    if plot:
+        paths["png"] = out / "table1.png"
+        _plot(table, paths["png"])
+    return paths
