@@ -60,13 +60,13 @@ def _paper_row(entry: str) -> str | None:
         return None
 
 
-def rows(out: str | Path) -> list[dict[str, Any]]:
-    """One row per (track, agent, group) with its statistics and the paper's numbers, in the order
-    agents first appear in the records."""
+def rows(out: str | Path, agents: list[str] | None = None) -> list[dict[str, Any]]:
+    """One row per (track, agent, group) with its statistics and the paper's numbers; agents in the
+    order of ``agents``, then the others by name."""
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for r in records.iter_records(out):
         groups.setdefault((r["track"], r["agent"], r["group"]), []).append(r)
-    result = []
+    result: list[dict[str, Any]] = []
     for (track, agent, group), recs in groups.items():
         paper = PAPER_TABLE1.get(_paper_row(recs[0]["entry"]) or "", {}).get(group)
         steps = [r["steps"] for r in recs]
@@ -77,7 +77,8 @@ def rows(out: str | Path) -> list[dict[str, Any]]:
             "planning_s_per_step": float(np.mean(plan)), "wall_s": float(sum(r["wall_s"] for r in recs)),
             "paper_mean": paper[0] if paper else None, "paper_std": paper[1] if paper else None,
         })
-    order = {name: i for i, name in enumerate(dict.fromkeys(r["agent"] for r in result))}
+    known = list(agents or [])
+    order = {name: i for i, name in enumerate(known + sorted({r["agent"] for r in result} - set(known)))}
     result.sort(key=lambda r: (r["track"], order[r["agent"]], GROUPS.index(r["group"])))
     return result
 
@@ -165,11 +166,11 @@ CSV_FIELDS = ["track", "agent", "group", "n", "mean", "std", "ci_low", "ci_high"
 def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
     """Writes ``summary.md``, ``summary.csv`` and (with matplotlib) ``table1.png`` into ``out``."""
     out = Path(out)
-    table = rows(out)
-    if not table:
-        raise FileNotFoundError(f"no records under {out / 'records'}")
     manifest_path = out / "bench.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
+    table = rows(out, [a["label"] for a in manifest.get("agents", [])])
+    if not table:
+        raise FileNotFoundError(f"no records under {out / 'records'}")
     paths = {"md": out / "summary.md", "csv": out / "summary.csv"}
     paths["md"].write_text(_markdown(table, manifest))
     with paths["csv"].open("w", newline="") as f:
