@@ -128,3 +128,30 @@ def test_core_env_pickles() -> None:
     core = pickle.loads(pickle.dumps(env.core))
     assert np.array_equal(core.positions(), env.core.positions())
     assert core.step_index == 1 and core.config_json == env.core.config_json
+
+
+def test_seedless_first_resets_draw_distinct_episodes() -> None:
+    """Gymnasium's convention: without a seed, the first reset seeds from entropy, so envs differ
+    (native batch, Gymnasium's own vector envs, SB3's adapter, fresh single envs)."""
+    import halffold.sb3
+
+    kwargs = {"randomize": True, **SMALL}
+
+    def distinct(values: Any) -> bool:
+        values = [float(v) for v in values]
+        return len(set(values)) == len(values)
+
+    native = gym.make_vec("HalfFold-v0", num_envs=3, vectorization_mode="vector_entry_point", **kwargs)
+    assert distinct(native.reset()[1]["cloth"]["elastic"])
+    assert distinct(native.reset()[1]["cloth"]["elastic"])  # and the streams go on apart
+    sync = gym.make_vec("HalfFold-v0", num_envs=3, vectorization_mode="sync", **kwargs)
+    assert distinct(sync.reset()[1]["cloth"]["elastic"])
+    sb3 = halffold.sb3.make_vec_env(3, monitor=False, **kwargs)
+    sb3.reset()
+    assert distinct(info["cloth"]["elastic"] for info in sb3.reset_infos)
+    fresh = [halffold.HalfFoldEnv(**kwargs).reset()[1]["cloth"]["elastic"] for _ in range(3)]
+    assert distinct(fresh)
+    # A seed still makes them equal, bit for bit.
+    a, _ = halffold.HalfFoldEnv(**kwargs).reset(seed=3)
+    b, _ = halffold.HalfFoldEnv(**kwargs).reset(seed=3)
+    assert_same(a, b)
