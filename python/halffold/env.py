@@ -80,6 +80,20 @@ def env_args(**kwargs: Any) -> str:
     return to_json({k: v for k, v in kwargs.items() if v is not None})
 
 
+def describe_core(face: Any, core: Any, render_mode: str | None) -> None:
+    """Sets what the single and the vector env read off their native core: ``obs_mode``, the full
+    ``perception`` config (camera modes), ``render_mode``, ``num_particles``, ``max_steps``,
+    ``action_norm``."""
+    face.obs_mode = core.obs_mode
+    face._camera = face.obs_mode in CAMERA_OBS_MODES
+    face._config = cast(EnvConfig, core.config)
+    face.perception = cast("PerceptionConfig | None", core.perception)
+    face.render_mode = render_mode
+    face.num_particles = int(core.num_particles)
+    face.max_steps = int(face._config["task"]["max_steps"])
+    face.action_norm = float(face._config["task"]["action_norm"])
+
+
 def check_render_mode(render_mode: str | None, render_modes: list[str]) -> None:
     """A :class:`ConfigError` unless ``render_mode`` is None or one of ``render_modes``."""
     if render_mode is not None and render_mode not in render_modes:
@@ -216,6 +230,14 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    #: The observation mode, the full perception config (camera modes; None for particles), the
+    #: particles P, the step limit and v (metres per action), read off the native core.
+    obs_mode: str
+    perception: PerceptionConfig | None
+    num_particles: int
+    max_steps: int
+    action_norm: float
+    _camera: bool
 
     def __init__(
         self,
@@ -239,15 +261,7 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
             perception=perception,
         )
         self._core = _core.Env(args)
-        self.obs_mode = obs_mode
-        self._camera = obs_mode in CAMERA_OBS_MODES
-        self._config = cast(EnvConfig, self._core.config)
-        #: The full perception config in camera modes (None for particles).
-        self.perception = cast("PerceptionConfig | None", self._core.perception)
-        self.render_mode = render_mode
-        self.num_particles: int = self._core.num_particles
-        self.max_steps: int = self._core.max_steps
-        self.action_norm: float = self._core.action_norm
+        describe_core(self, self._core, render_mode)
         self.observation_space, self.action_space = make_spaces(self._core.bounds, obs_mode)
         self.flat_slices = flat_slices(self.num_particles)
 

@@ -25,8 +25,16 @@ from halffold.bench.summary import stats
 __all__ = ["evaluate", "summary_of", "folds", "track", "load_suite", "TRACKS"]
 
 
-def evaluate(agent: str | Callable[..., Any], *, track: str = "sim", folds: list[str] | None = None,
-             out: str | None = None, jobs: int = 1, progress: bool = False, **config: Any) -> list[dict[str, Any]]:
+def evaluate(
+    agent: str | Callable[..., Any],
+    *,
+    track: str = "sim",
+    folds: list[str] | None = None,
+    out: str | None = None,
+    jobs: int = 1,
+    progress: bool = False,
+    **config: Any,
+) -> list[dict[str, Any]]:
     """Runs ``agent`` (a registered name or spec such as ``"oracle,candidates=10"``, or a factory)
     on the folds of ``track`` and returns their records; with ``out``, records are kept there and
     finished folds are not run again."""

@@ -12,15 +12,15 @@ in the camera modes too (one perceiver per env, seeded like the single env's).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from halffold import _core
-from halffold.config import EnvConfig, PerceptionConfig, to_json
-from halffold.env import CAMERA_OBS_MODES, check_render_mode, check_seed, env_args
+from halffold.config import PerceptionConfig, to_json
+from halffold.env import check_render_mode, check_seed, describe_core, env_args
 from halffold.exceptions import ActionError, ConfigError
 from halffold.render import annotate
 from halffold.spaces import flat_slices, make_spaces
@@ -64,6 +64,14 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    #: The observation mode, the full perception config (camera modes; None for particles), the
+    #: particles P, the step limit and v (metres per action), read off the native core.
+    obs_mode: str
+    perception: PerceptionConfig | None
+    num_particles: int
+    max_steps: int
+    action_norm: float
+    _camera: bool
 
     def __init__(
         self,
@@ -89,15 +97,7 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
             perception=perception,
         )
         self._core = _core.Batch(args, self.num_envs)
-        self.obs_mode = obs_mode
-        self._camera = obs_mode in CAMERA_OBS_MODES
-        self._config = cast(EnvConfig, self._core.config)
-        #: The full perception config in camera modes (None for particles).
-        self.perception = cast("PerceptionConfig | None", self._core.perception)
-        self.render_mode = render_mode
-        self.num_particles: int = self._core.num_particles
-        self.max_steps: int = int(self._config["task"]["max_steps"])
-        self.action_norm: float = float(self._config["task"]["action_norm"])
+        describe_core(self, self._core, render_mode)
         self.single_observation_space, self.single_action_space = make_spaces(self._core.bounds, obs_mode)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
