@@ -108,6 +108,10 @@ def _parser() -> argparse.ArgumentParser:
     from halffold.bench.cli import add_commands as add_bench
 
     add_bench(sub)  # bench (the frozen evaluation suite)
+
+    from halffold.rl.cli import add_commands as add_rl
+
+    add_rl(sub)  # rl train, rl eval (Stable-Baselines3)
     return parser
 
 

@@ -1,0 +1,32 @@
+"""``halffold rl eval``: a trained policy scored like any other agent, with
+:func:`halffold.agents.rollout` on ``HalfFold-v0`` (episode i reset with ``seed + i``)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["evaluate"]
+
+
+def evaluate(checkpoint: str | Path, *, episodes: int = 10, seed: int = 0, device: str = "cpu",
+             deterministic: bool = True) -> dict[str, Any]:
+    """Final IoUs of the checkpoint's policy on ``episodes`` episodes."""
+    import gymnasium as gym
+
+    import halffold  # noqa: F401  (registers HalfFold-v0)
+    from halffold.agents import rollout
+    from halffold.rl.agent import PolicyAgent
+
+    agent = PolicyAgent.load(checkpoint, device=device, deterministic=deterministic)
+    env = gym.make("HalfFold-v0", **agent.config["env_kwargs"])
+    start = time.perf_counter()
+    ious = [rollout(env, agent, seed=seed + i).final_iou for i in range(episodes)]
+    env.close()
+    ious_a = np.asarray(ious)
+    return {"agent": agent.name, "checkpoint": str(checkpoint), "episodes": episodes, "seeds": [seed, seed + episodes - 1],
+            "final_ious": ious, "mean_final_iou": float(ious_a.mean()), "std_final_iou": float(ious_a.std()),
+            "success_rate": float(np.mean(ious_a >= 0.8)), "seconds": time.perf_counter() - start}
