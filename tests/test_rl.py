@@ -152,3 +152,22 @@ def test_bench_entry(tmp_path: Path) -> None:
 def test_not_a_checkpoint(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="not a halffold rl checkpoint"):
         checkpoint.load_config(tmp_path)
+
+
+def test_registered_in_the_bench(tmp_path: Path) -> None:
+    from halffold.bench.registry import resolve
+
+    entry = resolve("rl")
+    assert "checkpoint=DIR" in (entry.unavailable({}) or "")
+    env_kwargs = dict(SMALL, obs_mode="particles")
+    hp = _tiny("sac")
+    model = build_model("sac", hp, num_envs=1, seed=0, env_kwargs=env_kwargs)
+    checkpoint.save(model, tmp_path, {"algo": "sac", "env_kwargs": env_kwargs, "hyperparams": hp})
+    model.env.close()
+    assert entry.unavailable({"checkpoint": str(tmp_path)}) is None
+    from halffold.agents import rollout
+
+    env = gym.make("HalfFold-v0", **SMALL)
+    result = rollout(env, entry.factory(env, 0, checkpoint=str(tmp_path)), seed=0)
+    assert 0.0 <= result.final_iou <= 1.0
+    env.close()

@@ -163,3 +163,19 @@ register("oracle", _oracle, description="AdaFold-Oracle: MPPI on the true simula
 for _name, _row in (("adafold", "AdaFold"), ("adafold-ol", "AdaFold-OL"), ("adafold-nl", "AdaFold-NL")):
     register(_name, _learned(_name), paper=_row, check=_learned_check(_name),
              description=f"{_row}: MPPI on the learned model (settings: model=PATH, candidates, threads, ...)")
+
+
+def _rl(env: Any, seed: int, **config: Any) -> Any:
+    from halffold.rl.agent import make_agent
+
+    return make_agent(env, seed, **config)
+
+
+def _rl_check(config: dict[str, Any]) -> str | None:
+    from halffold.rl.agent import check
+
+    return check(config)
+
+
+register("rl", _rl, check=_rl_check,
+         description="a policy of `halffold rl train` (SAC, TD3, PPO, DDPG; particle tracks; settings: checkpoint=DIR)")
