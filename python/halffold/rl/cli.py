@@ -16,7 +16,7 @@ def _train(args: argparse.Namespace) -> int:
     cfg = TrainConfig(algo=args.algo, steps=args.steps, envs=args.envs, obs=args.obs, env=json.loads(args.env), seed=args.seed, out=args.out,
                       device=args.device, overrides=list(args.hp), eval_every=args.eval_every,
                       eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
-                      checkpoint_every=args.checkpoint_every, threads=args.threads, verbose=args.verbose)
+                      checkpoint_every=args.checkpoint_every, threads=args.threads or None, verbose=args.verbose)
     s = train(cfg)
     print(f"{s['algo'].upper()} ({s['obs']}, {s['envs']} envs): {s['env_steps']} env steps in {s['wall_s']:.1f} s "
           f"({s['env_steps_per_s']:.0f} env steps/s with updates and evaluations, "
@@ -72,7 +72,8 @@ def add_commands(sub: Any) -> None:
                    help="evaluation episode i is reset with EVAL_SEED + i (default: %(default)s)")
     t.add_argument("--checkpoint-every", type=int, default=None,
                    help="env steps between checkpoints (default: --eval-every)")
-    t.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    t.add_argument("--threads", type=int, default=1,
+                   help="torch threads; 0: torch's default (default: 1, which keeps torch off the env's cores)")
     t.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (default: 0)")
     t.set_defaults(run=_train)
 

@@ -36,8 +36,10 @@ class TrainConfig:
     #: Evaluation episode i is reset with seed ``eval_seed + i`` (apart from the training seeds).
     eval_seed: int = 1_000_000
     checkpoint_every: int | None = None
-    #: torch threads (None: torch's default).
-    threads: int | None = None
+    #: torch threads (None: torch's default). One by default: on a small shared CPU torch's
+    #: OpenMP threads contend with the env's rayon threads (SAC ran 4.5x faster with 1 than with 2
+    #: threads on the 2-core machine).
+    threads: int | None = 1
     verbose: int = 0
 
 

@@ -1,0 +1,99 @@
+"""DDPG-Critic's offline pieces: the replay buffer filled from a `halffold collect` dataset holds its
+transitions, the per-point critic reads Q from the first point, and a tiny offline run lowers the
+critic loss (small cloth, one thread)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("h5py")
+torch = pytest.importorskip("torch")
+
+from halffold.rl import offline  # noqa: E402
+from halffold.rl.critic import PerPointCritic  # noqa: E402
+
+SMALL = {"cloth": {"resolution": 9}}
+
+
+@pytest.fixture(autouse=True)
+def _one_thread() -> None:
+    torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from halffold.learn.dataset import collect
+
+    path = tmp_path_factory.mktemp("rl_offline") / "tiny.h5"
+    collect(path, 6, steps=4, seed=0, num_envs=2, cloth=SMALL["cloth"], progress=False)
+    return path
+
+
+def _model(n: int) -> object:
+    return offline.make_model(buffer_size=n, env_kwargs=SMALL, seed=0, critic_hidden=16, learning_rate=3e-3,
+                              batch_size=16, policy_kwargs={"net_arch": [16, 16]})
+
+
+def test_buffer_holds_the_datasets_transitions(dataset: Path) -> None:
+    import h5py
+
+    with h5py.File(dataset, "r") as f:
+        total = int(f["traj/length"][:].sum())
+        v = float(f.attrs["action_norm"])
+        first = int(f["traj/start"][1]), int(f["traj/length"][1])
+        frames = {k: f[f"frames/{k}"][:] for k in ("points", "gripper", "action", "iou")}
+        labels = f["traj/labels"][1]
+    model = _model(total)
+    assert offline.fill_replay_buffer(model, dataset) == total
+    buf = model.replay_buffer
+    assert buf.size() == total and buf.full
+    # trajectory 1's first transition, at row length[0]
+    s, k = first
+    row = _trajs(dataset)[0][1]
+    obs = {key: buf.observations[key][row, 0] for key in buf.observations}
+    np.testing.assert_array_equal(obs["points"], frames["points"][s])
+    np.testing.assert_array_equal(obs["labels"], labels)
+    np.testing.assert_array_equal(obs["gripper"], frames["gripper"][s])
+    assert obs["step"] == 0
+    np.testing.assert_array_equal(buf.next_observations["points"][row, 0], frames["points"][s + 1])
+    np.testing.assert_allclose(buf.actions[row, 0], frames["action"][s] / v, rtol=1e-6)
+    assert buf.rewards[row, 0] == pytest.approx(frames["iou"][s + 1] - frames["iou"][s])
+    assert not buf.dones[row, 0] and buf.dones[row + k - 1, 0]
+    assert np.all(np.abs(buf.actions[:total]) <= 1.0)
+    # the returns telescope: each trajectory's rewards sum to final IoU - initial IoU
+    assert buf.rewards[:total, 0].sum() == pytest.approx(
+        sum(frames["iou"][st + ln] - frames["iou"][st] for st, ln in _trajs(dataset)), abs=1e-4)
+
+
+def _trajs(path: Path) -> list[tuple[int, int]]:
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return [(int(a), int(b)) for a, b in zip(f["traj/start"][:], f["traj/length"][:])]
+
+
+def test_critic_reads_the_first_point_and_takes_the_action_per_point() -> None:
+    model = _model(10)
+    critic = model.critic
+    assert isinstance(critic, PerPointCritic) and critic.n_critics == 1
+    obs = {k: torch.as_tensor(v) for k, v in model.env.reset().items()}  # a batch of one
+    a = torch.zeros(1, 3)
+    (q,) = critic(obs, a)
+    assert q.shape == (1, 1)
+    x = critic.point_inputs(obs, a)
+    assert x.shape == (1, obs["points"].shape[1], 13)
+    torch.testing.assert_close(critic.q1_forward(obs, a), q)
+    assert not torch.equal(critic.q1_forward(obs, torch.ones(1, 3)), q)
+
+
+def test_offline_training_lowers_the_critic_loss(dataset: Path) -> None:
+    total = sum(ln for _, ln in _trajs(dataset))
+    model = _model(total)
+    offline.fill_replay_buffer(model, dataset)
+    losses = offline.train_offline(model, 200, 16, chunk=20)
+    assert len(losses) == 10 and all(np.isfinite(losses))
+    assert np.mean(losses[-3:]) < losses[0]
