@@ -89,15 +89,16 @@ class AdaFold:
     :class:`~halffold.agents.MppiAgent` does; the model sees only the observations).
     ``model``: an ``AdaFoldModel``, a checkpoint path, or None for the shipped ``small``.
     ``seed`` seeds the planner; ``device`` ``"cpu"`` or ``"cuda"``; ``threads`` sets torch's
-    intra-op threads (None leaves them); ``zero_z`` plans with z = 0 (an ablation); other
-    keywords are MPPI settings (``candidates``, ``horizon``, ...)."""
+    intra-op threads (default 1: on the 2-core development machine, shared with other jobs, one
+    thread planned 6x faster than two; None leaves torch's setting); ``zero_z`` plans with
+    z = 0 (an ablation); other keywords are MPPI settings (``candidates``, ``horizon``, ...)."""
 
     #: Whether the model's points are the labelled upper half (False: the whole cloud).
     labels: bool = True
     default_checkpoint = "small"
 
     def __init__(self, env: Any, model: Any = None, *, seed: int = 0, device: str = "cpu",
-                 threads: int | None = None, zero_z: bool = False, open_loop: bool = False, **settings: Any) -> None:
+                 threads: int | None = 1, zero_z: bool = False, open_loop: bool = False, **settings: Any) -> None:
         import torch
 
         if threads is not None:
