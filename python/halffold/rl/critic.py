@@ -48,7 +48,7 @@ class PerPointCritic(BaseModel):
     """Q(s, a) from the first point of a per-point segmentation output; ``n_critics`` heads, as
     SB3's ``ContinuousCritic`` (``forward`` returns a tuple, ``q1_forward`` the first)."""
 
-    def __init__(self, observation_space: spaces.Dict, action_space: spaces.Box, *, hidden: int = 64,
+    def __init__(self, observation_space: spaces.Space, action_space: spaces.Space, *, hidden: int = 64,
                  n_critics: int = 1) -> None:
         super().__init__(observation_space, action_space)
         self.n_critics = n_critics
@@ -81,8 +81,8 @@ class PerPointCriticPolicy(MultiInputPolicy):
         self.critic_hidden = critic_hidden
         super().__init__(*args, **kwargs)
 
-    def make_critic(self, features_extractor: Any = None) -> PerPointCritic:
-        n = self.critic_kwargs.get("n_critics", 1)
+    def make_critic(self, features_extractor: Any = None) -> Any:
+        n = int(self.critic_kwargs.get("n_critics", 1))  # type: ignore[call-overload]
         return PerPointCritic(self.observation_space, self.action_space, hidden=self.critic_hidden,
                               n_critics=n).to(self.device)
 

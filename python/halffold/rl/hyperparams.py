@@ -43,7 +43,7 @@ def load(algo: str, env_id: str = ENV_ID) -> dict[str, Any]:
     """The shipped hyperparameters of ``algo`` for ``env_id`` (JSON form, a fresh copy)."""
     if algo not in ALGOS:
         raise ValueError(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}")
-    text = resources.files("halffold.rl").joinpath("hyperparams", f"{algo}.json").read_text()
+    text = resources.files("halffold.rl").joinpath("hyperparams").joinpath(f"{algo}.json").read_text()
     table = json.loads(text)
     if env_id not in table:
         raise KeyError(f"hyperparams/{algo}.json has no entry for {env_id!r}")
