@@ -26,7 +26,7 @@ def plot_curve(curve: Sequence[Mapping[str, float]], path: str | Path, title: st
     ax.plot(steps, mean, marker="o", label="policy (deterministic)")
     ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
     for i, (name, value) in enumerate((references or {}).items()):
-        ax.axhline(value, linestyle="--", color=f"C{i + 1}", label=name)
+        ax.axhline(value, linestyle=("--", ":", "-.")[i % 3], color=f"C{i + 1}", label=name)
     ax.set_xlabel("env steps")
     ax.set_ylabel("mean final IoU (fixed eval seeds)")
     ax.set_ylim(0, 1)

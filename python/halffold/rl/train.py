@@ -43,8 +43,9 @@ class TrainConfig:
     verbose: int = 0
 
 
-#: Final IoUs drawn on the curve for comparison (docs/BENCHMARKS.md, training cloth).
-REFERENCES = {"Random (~0.40)": 0.40, "Triangular (~0.40)": 0.40}
+#: Final IoUs drawn on the curve for comparison (docs/BENCHMARKS.md, Planning: the training cloth,
+#: no jitter, as the default env that rl train runs on).
+REFERENCES = {"Random (0.380, 20 seeds)": 0.380, "Triangular (0.379)": 0.379}
 
 
 def train(cfg: TrainConfig) -> dict[str, Any]:
