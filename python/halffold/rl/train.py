@@ -107,7 +107,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                      "torch": torch.__version__},
     }
     plot_curve(evaluation.curve, out / "curve.png",
-               f"{cfg.algo.upper()} on HalfFold-v0 ({cfg.obs}, {envs} envs, seed {cfg.seed})", REFERENCES)
+               f"{cfg.algo.upper()} on HalfFold-v0 ({cfg.obs}, {envs} envs, seed {cfg.seed})",
+               REFERENCES if not cfg.env else None)  # the references hold for the default env only
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     model.env.close()
     eval_env.close()
