@@ -89,8 +89,8 @@ class AdaFold:
     :class:`~halffold.agents.MppiAgent` does; the model sees only the observations).
     ``model``: an ``AdaFoldModel``, a checkpoint path, or None for the shipped ``small``.
     ``seed`` seeds the planner; ``device`` ``"cpu"`` or ``"cuda"``; ``threads`` sets torch's
-    intra-op threads (default 1: on the 2-core development machine, shared with other jobs, one
-    thread planned 6x faster than two; None leaves torch's setting); ``zero_z`` plans with
+    intra-op threads (None leaves torch's setting; on a 2-core machine shared with other jobs
+    one thread can be much faster than two, see docs/BENCHMARKS.md); ``zero_z`` plans with
     z = 0 (an ablation); other keywords are MPPI settings (``candidates``, ``horizon``, ...)."""
 
     #: Whether the model's points are the labelled upper half (False: the whole cloud).
@@ -98,7 +98,7 @@ class AdaFold:
     default_checkpoint = "small"
 
     def __init__(self, env: Any, model: Any = None, *, seed: int = 0, device: str = "cpu",
-                 threads: int | None = 1, zero_z: bool = False, open_loop: bool = False, **settings: Any) -> None:
+                 threads: int | None = None, zero_z: bool = False, open_loop: bool = False, **settings: Any) -> None:
         import torch
 
         if threads is not None:
