@@ -134,7 +134,8 @@ def _folds(args: argparse.Namespace) -> None:
         for set_name, i, (e, b) in folds:
             if (agent_name, set_name, i) in done:
                 continue
-            env = gym.make("HalfFold-v0", cloth={"elastic": e, "bending": b}, config={"jitter": JITTER})
+            env = gym.make("HalfFold-v0", cloth={"elastic": e, "bending": b}, config={"jitter": JITTER},
+                           obs_mode=args.obs_mode)
             agent = _agent(agent_name, env, args, seed=i)
             t0 = time.perf_counter()
             res = rollout(env, agent, seed=i)
@@ -181,6 +182,7 @@ def main() -> None:
     f.add_argument("--model", default=None)
     f.add_argument("--model-nl", default=None)
     f.add_argument("--threads", type=int, default=2)
+    f.add_argument("--obs-mode", default="particles", help="particles, or camera (AdaFold from the labelled clouds)")
     f.add_argument("--out", default="out/adafold_eval/folds.jsonl")
     f.set_defaults(run=_folds)
     t = sub.add_parser("table")
