@@ -89,8 +89,9 @@ class AdaFold:
     :class:`~halffold.agents.MppiAgent` does; the model sees only the observations).
     ``model``: an ``AdaFoldModel``, a checkpoint path, or None for the shipped ``small``.
     ``seed`` seeds the planner; ``device`` ``"cpu"`` or ``"cuda"``; ``threads`` sets torch's
-    intra-op threads (None leaves them); ``zero_z`` plans with z = 0 (an ablation); other
-    keywords are MPPI settings (``candidates``, ``horizon``, ...)."""
+    intra-op threads (None leaves torch's setting; on a 2-core machine shared with other jobs
+    one thread can be much faster than two, see docs/BENCHMARKS.md); ``zero_z`` plans with
+    z = 0 (an ablation); other keywords are MPPI settings (``candidates``, ``horizon``, ...)."""
 
     #: Whether the model's points are the labelled upper half (False: the whole cloud).
     labels: bool = True
