@@ -36,7 +36,6 @@ TUNED_SHAPE = {"kind": "arc3d", "height": 0.08, "alpha": 0.7, "offset": 0.07}
 
 def _accuracy(args: argparse.Namespace) -> None:
     import torch
-
     from halffold.learn.agents import load_model
     from halffold.learn.dataset import Trajectories, Windows, collect
     from halffold.learn.evaluate import accuracy
@@ -51,8 +50,13 @@ def _accuracy(args: argparse.Namespace) -> None:
         for k, (e, b) in enumerate(cloths):
             path = data_dir / f"eval_{e:g}_{b:g}.h5"
             if not path.exists():
-                collect(path, args.trajectories, seed=2_000_000 + 1000 * k, cloth={"elastic": e, "bending": b},
-                        progress=False)
+                collect(
+                    path,
+                    args.trajectories,
+                    seed=2_000_000 + 1000 * k,
+                    cloth={"elastic": e, "bending": b},
+                    progress=False,
+                )
             parts.append(Trajectories.load(path))
         merged = _merge(parts)
         w = Windows(merged, horizon=3, history=int(model.config["history"]), labels=bool(model.config["labels"]))
@@ -78,12 +82,18 @@ def _merge(parts: list) -> object:
     offsets = np.cumsum([0] + [len(p.points) for p in parts[:-1]])
     cat = np.concatenate
     return Trajectories(
-        points=cat([p.points for p in parts]), gripper=cat([p.gripper for p in parts]),
-        action=cat([p.action for p in parts]), iou=cat([p.iou for p in parts]),
-        start=cat([p.start + o for p, o in zip(parts, offsets)]), length=cat([p.length for p in parts]),
-        labels=cat([p.labels for p in parts]), elastic=cat([p.elastic for p in parts]),
-        bending=cat([p.bending for p in parts]), seed=cat([p.seed for p in parts]),
-        final_iou=cat([p.final_iou for p in parts]), attrs=parts[0].attrs,
+        points=cat([p.points for p in parts]),
+        gripper=cat([p.gripper for p in parts]),
+        action=cat([p.action for p in parts]),
+        iou=cat([p.iou for p in parts]),
+        start=cat([p.start + o for p, o in zip(parts, offsets)]),
+        length=cat([p.length for p in parts]),
+        labels=cat([p.labels for p in parts]),
+        elastic=cat([p.elastic for p in parts]),
+        bending=cat([p.bending for p in parts]),
+        seed=cat([p.seed for p in parts]),
+        final_iou=cat([p.final_iou for p in parts]),
+        attrs=parts[0].attrs,
     )
 
 
@@ -112,9 +122,8 @@ def _agent(name: str, env: object, args: argparse.Namespace, seed: int) -> objec
 
 def _folds(args: argparse.Namespace) -> None:
     import gymnasium as gym
-    import torch
-
     import halffold  # noqa: F401
+    import torch
     from halffold.agents import rollout
 
     torch.set_num_threads(args.threads)
@@ -134,13 +143,22 @@ def _folds(args: argparse.Namespace) -> None:
         for set_name, i, (e, b) in folds:
             if (agent_name, set_name, i) in done:
                 continue
-            env = gym.make("HalfFold-v0", cloth={"elastic": e, "bending": b}, config={"jitter": JITTER},
-                           obs_mode=args.obs_mode)
+            env = gym.make(
+                "HalfFold-v0", cloth={"elastic": e, "bending": b}, config={"jitter": JITTER}, obs_mode=args.obs_mode
+            )
             agent = _agent(agent_name, env, args, seed=i)
             t0 = time.perf_counter()
             res = rollout(env, agent, seed=i)
-            row = {"agent": agent_name, "set": set_name, "fold": i, "elastic": e, "bending": b,
-                   "final_iou": res.final_iou, "steps": len(res.actions), "seconds": time.perf_counter() - t0}
+            row = {
+                "agent": agent_name,
+                "set": set_name,
+                "fold": i,
+                "elastic": e,
+                "bending": b,
+                "final_iou": res.final_iou,
+                "steps": len(res.actions),
+                "seconds": time.perf_counter() - t0,
+            }
             with out.open("a") as f:
                 f.write(json.dumps(row) + "\n")
             print(json.dumps(row), flush=True)

@@ -20,6 +20,7 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("RAYON_NUM_THREADS", "2")
 
@@ -39,10 +40,9 @@ def main() -> None:
     args = p.parse_args()
 
     import gymnasium as gym
+    import halffold  # noqa: F401
     import numpy as np
     import torch
-
-    import halffold  # noqa: F401
     from halffold.agents import rollout
     from halffold.learn.agents import AdaFold, load_model
     from halffold.learn.model import AdaFoldModel, model_config
@@ -78,10 +78,16 @@ def main() -> None:
             times.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
             model_times.append(agent.model_seconds[-1])
-        line = {"threads": threads, "control_step_s": statistics.median(times), "model_s": statistics.median(model_times),
-                "cpu_s": statistics.median(cpu)}
-        print(f"control step (N={args.candidates}, H={args.horizon}, t=0), {threads} thread(s): "
-              f"{line['control_step_s']:.2f} s (model {line['model_s']:.2f} s, process CPU {line['cpu_s']:.2f} s)")
+        line = {
+            "threads": threads,
+            "control_step_s": statistics.median(times),
+            "model_s": statistics.median(model_times),
+            "cpu_s": statistics.median(cpu),
+        }
+        print(
+            f"control step (N={args.candidates}, H={args.horizon}, t=0), {threads} thread(s): "
+            f"{line['control_step_s']:.2f} s (model {line['model_s']:.2f} s, process CPU {line['cpu_s']:.2f} s)"
+        )
         if not args.no_fold:
             agent = AdaFold(env, model, seed=0, candidates=args.candidates, horizon=args.horizon, device=args.device)
             t0 = time.perf_counter()
@@ -89,8 +95,10 @@ def main() -> None:
             line["fold_s"] = time.perf_counter() - t0
             line["fold_steps"] = len(res.actions)
             line["fold_iou"] = res.final_iou
-            print(f"whole fold, {threads} thread(s): {line['fold_s']:.1f} s ({len(res.actions)} actions, "
-                  f"{len(agent.model_seconds)} planned; final IoU {res.final_iou:.3f})")
+            print(
+                f"whole fold, {threads} thread(s): {line['fold_s']:.1f} s ({len(res.actions)} actions, "
+                f"{len(agent.model_seconds)} planned; final IoU {res.final_iou:.3f})"
+            )
         results[f"threads_{threads}"] = line
 
     if not args.no_train:
@@ -111,7 +119,7 @@ def main() -> None:
             w.precompute_centres(model)
             opt = torch.optim.Adam(model.parameters(), lr=1e-3)
 
-            def one() -> None:
+            def one(w: Windows = w, model: Any = model, opt: Any = opt) -> None:
                 t = to_tensors(augment(w.sample(rng.integers(0, len(w), 32)), rng, Augment()), args.device)
                 loss, _ = _loss(model, t)
                 opt.zero_grad(set_to_none=True)

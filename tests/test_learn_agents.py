@@ -20,8 +20,18 @@ from halffold.learn.model import load  # noqa: E402
 from halffold.learn.train import Augment, TrainConfig, train  # noqa: E402
 
 CLOTH = {"resolution": 9}
-TINY = {"sa1": [8, 8], "sa2": [8, 8], "global": [16], "fp3": [8], "fp2": [8], "fp1": [8], "head": [8],
-        "rnn": 8, "z_mlp": 8, "z_dim": 4}
+TINY = {
+    "sa1": [8, 8],
+    "sa2": [8, 8],
+    "global": [16],
+    "fp3": [8],
+    "fp2": [8],
+    "fp1": [8],
+    "head": [8],
+    "rnn": 8,
+    "z_mlp": 8,
+    "z_dim": 4,
+}
 
 
 @pytest.fixture(scope="module")
@@ -32,9 +42,20 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     collect(d / "val.h5", 2, seed=1000, num_envs=2, cloth=CLOTH, progress=False)
     out = {}
     for name, labels in (("labels", True), ("nolabels", False)):
-        cfg = TrainConfig(data=str(d / "train.h5"), val_data=str(d / "val.h5"), out=str(d / name), epochs=4,
-                          samples_per_epoch=96, batch=16, lr=3e-3, labels=labels, threads=1, progress=False,
-                          augment=Augment(noise=0.0), model=TINY)
+        cfg = TrainConfig(
+            data=str(d / "train.h5"),
+            val_data=str(d / "val.h5"),
+            out=str(d / name),
+            epochs=4,
+            samples_per_epoch=96,
+            batch=16,
+            lr=3e-3,
+            labels=labels,
+            threads=1,
+            progress=False,
+            augment=Augment(noise=0.0),
+            model=TINY,
+        )
         train(cfg)
         out[name] = d / name / "model.safetensors"
     return out

@@ -97,8 +97,18 @@ class AdaFold:
     labels: bool = True
     default_checkpoint = "small"
 
-    def __init__(self, env: Any, model: Any = None, *, seed: int = 0, device: str = "cpu",
-                 threads: int | None = None, zero_z: bool = False, open_loop: bool = False, **settings: Any) -> None:
+    def __init__(
+        self,
+        env: Any,
+        model: Any = None,
+        *,
+        seed: int = 0,
+        device: str = "cpu",
+        threads: int | None = None,
+        zero_z: bool = False,
+        open_loop: bool = False,
+        **settings: Any,
+    ) -> None:
         import torch
 
         if threads is not None:
@@ -173,8 +183,11 @@ class AdaFold:
             if t + k >= 0:
                 act[j] = self._actions[t + k]
         dev = self.device
-        return self.model.encode(torch.as_tensor(pts, device=dev)[None], torch.as_tensor(grip, device=dev)[None],
-                                 torch.as_tensor(act, device=dev)[None])
+        return self.model.encode(
+            torch.as_tensor(pts, device=dev)[None],
+            torch.as_tensor(grip, device=dev)[None],
+            torch.as_tensor(act, device=dev)[None],
+        )
 
     def _predict(self, obs: Any, info: dict[str, Any], actions: np.ndarray, paths: np.ndarray) -> np.ndarray:
         import time
@@ -191,9 +204,12 @@ class AdaFold:
             lengths = np.count_nonzero(np.any(actions != 0.0, axis=2), axis=1)
             dev = self.device
             out = self.model.predict_candidates(
-                torch.as_tensor(pos, device=dev), torch.as_tensor(grip, device=dev),
-                torch.as_tensor(actions, device=dev), torch.as_tensor(paths, device=dev),
-                torch.as_tensor(lengths, device=dev), z,
+                torch.as_tensor(pos, device=dev),
+                torch.as_tensor(grip, device=dev),
+                torch.as_tensor(actions, device=dev),
+                torch.as_tensor(paths, device=dev),
+                torch.as_tensor(lengths, device=dev),
+                z,
             )
             upper = self._upper(out).cpu().numpy()
         self.model_seconds.append(time.perf_counter() - start)
@@ -230,8 +246,10 @@ class AdaFoldNL(AdaFold):
         place = np.asarray(obs["place"], np.float64)[:2]
         normal = pick - place
         normal /= max(1e-12, float(np.linalg.norm(normal)))
-        self._line = (torch.tensor((pick + place) / 2, dtype=torch.float32, device=self.device),
-                      torch.tensor(normal, dtype=torch.float32, device=self.device))
+        self._line = (
+            torch.tensor((pick + place) / 2, dtype=torch.float32, device=self.device),
+            torch.tensor(normal, dtype=torch.float32, device=self.device),
+        )
         self._far = torch.tensor([pick[0], pick[1], 0.0], dtype=torch.float32, device=self.device)
 
     def _upper(self, predicted: Any) -> Any:

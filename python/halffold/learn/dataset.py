@@ -33,7 +33,12 @@ VERSION = 1
 
 
 def random_action(
-    rng: np.random.Generator, gripper: np.ndarray, direction: np.ndarray, v: float, lo: np.ndarray, hi: np.ndarray,
+    rng: np.random.Generator,
+    gripper: np.ndarray,
+    direction: np.ndarray,
+    v: float,
+    lo: np.ndarray,
+    hi: np.ndarray,
     max_tries: int = 1000,
 ) -> np.ndarray:
     """One constrained random move in metres: uniform on the half-sphere facing ``direction``,
@@ -107,7 +112,9 @@ def collect(
     if trajectories < 1:
         raise ValueError(f"trajectories must be >= 1, got {trajectories}")
     n_envs = max(1, min(int(num_envs), int(trajectories)))
-    kwargs: dict[str, Any] = dict(cloth=dict(cloth or {}), randomize=randomize, config=dict(config or {}), preset=preset)
+    kwargs: dict[str, Any] = dict(
+        cloth=dict(cloth or {}), randomize=randomize, config=dict(config or {}), preset=preset
+    )
     envs = HalfFoldVectorEnv(n_envs, **kwargs)
     cams = HalfFoldVectorEnv(n_envs, obs_mode="camera", perception=perception, **kwargs) if camera else None
     task = envs._config["task"]
@@ -238,9 +245,18 @@ def collect(
         f.attrs["halffold_version"] = str(halffold.__version__)
         f.attrs["env_config"] = json.dumps(envs._config, sort_keys=True)
         f.attrs["collect"] = json.dumps(
-            {"trajectories": trajectories, "steps": steps, "seed": seed, "cloth": dict(cloth or {}),
-             "randomize": randomize, "config": dict(config or {}), "preset": preset, "camera": camera,
-             "perception": dict(perception or {})}, sort_keys=True,
+            {
+                "trajectories": trajectories,
+                "steps": steps,
+                "seed": seed,
+                "cloth": dict(cloth or {}),
+                "randomize": randomize,
+                "config": dict(config or {}),
+                "preset": preset,
+                "camera": camera,
+                "perception": dict(perception or {}),
+            },
+            sort_keys=True,
         )
         f.attrs["action_norm"] = v
         fr = _no_times_group(f, "frames")
@@ -259,8 +275,12 @@ def collect(
         for key in ("elastic", "bending", "mass", "damping", "friction", "table_friction"):
             if key in cloths[0]:
                 _write(tr, key, np.array([c[key] for c in cloths], np.float32))
-        tr.create_dataset("cloth_json", data=np.array([json.dumps(c, sort_keys=True) for c in cloths], dtype=object),
-                          dtype=h5py.string_dtype(), track_times=False)
+        tr.create_dataset(
+            "cloth_json",
+            data=np.array([json.dumps(c, sort_keys=True) for c in cloths], dtype=object),
+            dtype=h5py.string_dtype(),
+            track_times=False,
+        )
         if camera:
             cg = _no_times_group(f, "camera")
             cam = [c for b in order for c in b["cam"]]
@@ -271,8 +291,12 @@ def collect(
     if cams is not None:
         cams.close()
     return {
-        "path": str(path), "trajectories": trajectories, "frames": int(len(points)), "transitions": int(lengths.sum()),
-        "seconds": elapsed, "mean_final_iou": float(np.nanmean([b["final_iou"] for b in order])),
+        "path": str(path),
+        "trajectories": trajectories,
+        "frames": int(len(points)),
+        "transitions": int(lengths.sum()),
+        "seconds": elapsed,
+        "mean_final_iou": float(np.nanmean([b["final_iou"] for b in order])),
     }
 
 
@@ -307,10 +331,18 @@ class Trajectories:
                 raise ValueError(f"{path}: schema version {int(f.attrs['version'])} is newer than {VERSION}")
             fr, tr = f["frames"], f["traj"]
             return cls(
-                points=fr["points"][()], gripper=fr["gripper"][()], action=fr["action"][()], iou=fr["iou"][()],
-                start=tr["start"][()], length=tr["length"][()], labels=tr["labels"][()],
-                elastic=tr["elastic"][()], bending=tr["bending"][()], seed=tr["seed"][()],
-                final_iou=tr["final_iou"][()], attrs={k: f.attrs[k] for k in f.attrs},
+                points=fr["points"][()],
+                gripper=fr["gripper"][()],
+                action=fr["action"][()],
+                iou=fr["iou"][()],
+                start=tr["start"][()],
+                length=tr["length"][()],
+                labels=tr["labels"][()],
+                elastic=tr["elastic"][()],
+                bending=tr["bending"][()],
+                seed=tr["seed"][()],
+                final_iou=tr["final_iou"][()],
+                attrs={k: f.attrs[k] for k in f.attrs},
             )
 
     def __len__(self) -> int:
@@ -323,9 +355,18 @@ class Trajectories:
         lengths = self.length[index]
         starts = np.concatenate([[0], np.cumsum(lengths + 1)[:-1]]).astype(np.int64)
         return Trajectories(
-            points=self.points[frames], gripper=self.gripper[frames], action=self.action[frames], iou=self.iou[frames],
-            start=starts, length=lengths, labels=self.labels[index], elastic=self.elastic[index],
-            bending=self.bending[index], seed=self.seed[index], final_iou=self.final_iou[index], attrs=self.attrs,
+            points=self.points[frames],
+            gripper=self.gripper[frames],
+            action=self.action[frames],
+            iou=self.iou[frames],
+            start=starts,
+            length=lengths,
+            labels=self.labels[index],
+            elastic=self.elastic[index],
+            bending=self.bending[index],
+            seed=self.seed[index],
+            final_iou=self.final_iou[index],
+            attrs=self.attrs,
         )
 
 
@@ -411,4 +452,6 @@ class Windows:
 def _env_cloth(info: dict[str, Any], i: int) -> dict[str, Any]:
     """Env i's cloth parameters from a vector env's reset info (a dict of arrays)."""
     cloth = info["cloth"]
-    return {k: (v[i].item() if isinstance(v[i], np.generic) else v[i]) for k, v in cloth.items() if not k.startswith("_")}
+    return {
+        k: (v[i].item() if isinstance(v[i], np.generic) else v[i]) for k, v in cloth.items() if not k.startswith("_")
+    }

@@ -25,7 +25,9 @@ def chamfer(a: Any, b: Any) -> Any:
     return 0.5 * (d.min(2).values.mean(1) + d.min(1).values.mean(1))
 
 
-def accuracy(model: Any, windows: Any, *, batch: int = 64, seed: int = 0, device: str = "cpu") -> dict[str, dict[str, float]]:
+def accuracy(
+    model: Any, windows: Any, *, batch: int = 64, seed: int = 0, device: str = "cpu"
+) -> dict[str, dict[str, float]]:
     """{predictor: {"mse1", "mse3", "chamfer1", "chamfer3"}} over all ``windows`` for
     ``unchanged``, ``rigid``, ``model``, ``model, z = 0`` and ``model, z shuffled``."""
     import torch
@@ -64,10 +66,14 @@ def accuracy(model: Any, windows: Any, *, batch: int = 64, seed: int = 0, device
                 preds["model"] = model.unroll(pos, grip, t["action"], None, cur_c)
             for name, p in preds.items():
                 mse = ((p - target) ** 2).mean(dim=(2, 3))  # (B, M)
-                row = np.array([
-                    float(mse[:, 0].sum()), float(mse[:, -1].sum()),
-                    float(chamfer(p[:, 0], target[:, 0]).sum()), float(chamfer(p[:, -1], target[:, -1]).sum()),
-                ])
+                row = np.array(
+                    [
+                        float(mse[:, 0].sum()),
+                        float(mse[:, -1].sum()),
+                        float(chamfer(p[:, 0], target[:, 0]).sum()),
+                        float(chamfer(p[:, -1], target[:, -1]).sum()),
+                    ]
+                )
                 sums[name] = sums.get(name, 0) + row
     keys = ("mse1", f"mse{windows.M}", "chamfer1", f"chamfer{windows.M}")
     return {name: dict(zip(keys, (s / n).tolist())) for name, s in sums.items()}

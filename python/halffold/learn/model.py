@@ -31,27 +31,54 @@ import torch
 from torch import Tensor, nn
 
 from halffold.learn.pointnet import (
-    FeaturePropagation, GlobalAbstraction, SetAbstraction, ball_query, farthest_point_sample, gather, knn, mlp,
+    FeaturePropagation,
+    GlobalAbstraction,
+    SetAbstraction,
+    ball_query,
+    farthest_point_sample,
+    gather,
+    knn,
+    mlp,
 )
 
 __all__ = ["SIZES", "model_config", "ForwardModel", "AdaptationModule", "AdaFoldModel", "save", "load"]
 
 _PAPER: dict[str, Any] = {
-    "sa1": [64, 64, 128], "sa2": [128, 128, 256], "global": [256, 512, 1024],
-    "fp3": [256, 256], "fp2": [256, 128], "fp1": [128, 128, 128], "head": [128, 128],
-    "k": 64, "rnn": 256, "z_mlp": 128,
+    "sa1": [64, 64, 128],
+    "sa2": [128, 128, 256],
+    "global": [256, 512, 1024],
+    "fp3": [256, 256],
+    "fp2": [256, 128],
+    "fp1": [128, 128, 128],
+    "head": [128, 128],
+    "k": 64,
+    "rnn": 256,
+    "z_mlp": 128,
 }
 _SMALL: dict[str, Any] = {
-    "sa1": [16, 16, 32], "sa2": [32, 32, 64], "global": [64, 128, 256],
-    "fp3": [64, 64], "fp2": [64, 32], "fp1": [32, 32, 32], "head": [32, 32],
-    "k": 8, "rnn": 64, "z_mlp": 64,
+    "sa1": [16, 16, 32],
+    "sa2": [32, 32, 64],
+    "global": [64, 128, 256],
+    "fp3": [64, 64],
+    "fp2": [64, 32],
+    "fp1": [32, 32, 32],
+    "head": [32, 32],
+    "k": 8,
+    "rnn": 64,
+    "z_mlp": 64,
 }
 #: The model sizes.
 SIZES: dict[str, dict[str, Any]] = {"paper": _PAPER, "small": _SMALL}
 
 _COMMON: dict[str, Any] = {
-    "ratios": [0.5, 0.25], "radii": [0.025, 0.05], "fp_k": [1, 3, 3], "z_dim": 32, "history": 3,
-    "action_norm": 0.03, "labels": True, "adaptation": True,
+    "ratios": [0.5, 0.25],
+    "radii": [0.025, 0.05],
+    "fp_k": [1, 3, 3],
+    "z_dim": 32,
+    "history": 3,
+    "action_norm": 0.03,
+    "labels": True,
+    "adaptation": True,
 }
 
 
@@ -130,7 +157,12 @@ class ForwardModel(nn.Module):
         return Graph(c1, c2, nb1, nb2, up2, up1)
 
     def forward(
-        self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None, graph: Graph | None = None,
+        self,
+        pos: Tensor,
+        gripper: Tensor,
+        action: Tensor,
+        z: Tensor | None,
+        graph: Graph | None = None,
     ) -> Tensor:
         """``pos`` (B, P, 3) m, ``gripper`` (B, 3) m, ``action`` (B, 3) m, ``z`` (B, Z) or None;
         ``graph`` from :meth:`graph` (batch B or 1; computed from ``pos`` when None).
@@ -164,10 +196,13 @@ class AdaptationModule(nn.Module):
         self.sa2 = SetAbstraction(q2, r2, k, self.sa1.out_features, cfg["sa2"])
         self.glob = GlobalAbstraction(self.sa2.out_features, cfg["global"])
         self.rnn = nn.RNN(self.glob.out_features + 6, int(cfg["rnn"]), nonlinearity="tanh", batch_first=True)
-        self.out = nn.Sequential(mlp([int(cfg["rnn"]), int(cfg["z_mlp"])]), nn.Linear(int(cfg["z_mlp"]), int(cfg["z_dim"])))
+        self.out = nn.Sequential(
+            mlp([int(cfg["rnn"]), int(cfg["z_mlp"])]), nn.Linear(int(cfg["z_mlp"]), int(cfg["z_dim"]))
+        )
 
-    def forward(self, points: Tensor, gripper: Tensor, action: Tensor,
-                centres: tuple[Tensor, Tensor] | None = None) -> Tensor:
+    def forward(
+        self, points: Tensor, gripper: Tensor, action: Tensor, centres: tuple[Tensor, Tensor] | None = None
+    ) -> Tensor:
         """``points`` (B, F, P, 3), ``gripper`` (B, F, 3), ``action`` (B, F, 3) (the last
         frame's action zero), optional farthest-point ``centres`` of each frame ((B, F, M1),
         (B, F, M2)) -> z (B, Z)."""
@@ -199,8 +234,9 @@ class AdaFoldModel(nn.Module):
     def z_dim(self) -> int:
         return int(self.config["z_dim"])
 
-    def encode(self, points: Tensor, gripper: Tensor, action: Tensor,
-               centres: tuple[Tensor, Tensor] | None = None) -> Tensor | None:
+    def encode(
+        self, points: Tensor, gripper: Tensor, action: Tensor, centres: tuple[Tensor, Tensor] | None = None
+    ) -> Tensor | None:
         """z (B, Z) from a history (B, K+1, P, 3) (None without adaptation)."""
         if self.adaptation is None:
             return None
@@ -218,13 +254,20 @@ class AdaFoldModel(nn.Module):
             out2.append(c2)
         return torch.cat(out1), torch.cat(out2)
 
-    def step(self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None,
-             graph: Graph | None = None) -> Tensor:
+    def step(
+        self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None, graph: Graph | None = None
+    ) -> Tensor:
         """One forward step (:meth:`ForwardModel.forward`)."""
         return self.forward_model(pos, gripper, action, z, graph)
 
-    def unroll(self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None,
-               centres: tuple[Tensor, Tensor] | None = None) -> Tensor:
+    def unroll(
+        self,
+        pos: Tensor,
+        gripper: Tensor,
+        action: Tensor,
+        z: Tensor | None,
+        centres: tuple[Tensor, Tensor] | None = None,
+    ) -> Tensor:
         """M autoregressive steps: ``pos`` (B, P, 3), ``gripper`` (B, M+1, 3) (before each
         action, then after the last), ``action`` (B, M, 3) -> (B, M, P, 3). The graph of the
         first frame is reused by every step (the points are tracked)."""
@@ -236,17 +279,26 @@ class AdaFoldModel(nn.Module):
             out.append(x)
         return torch.stack(out, dim=1)
 
-    def forward(self, hist_points: Tensor, hist_gripper: Tensor, hist_action: Tensor, pos: Tensor,
-                gripper: Tensor, action: Tensor, hist_centres: tuple[Tensor, Tensor] | None = None,
-                centres: tuple[Tensor, Tensor] | None = None) -> Tensor:
+    def forward(
+        self,
+        hist_points: Tensor,
+        hist_gripper: Tensor,
+        hist_action: Tensor,
+        pos: Tensor,
+        gripper: Tensor,
+        action: Tensor,
+        hist_centres: tuple[Tensor, Tensor] | None = None,
+        centres: tuple[Tensor, Tensor] | None = None,
+    ) -> Tensor:
         """Training: z from the history, then :meth:`unroll` (optional farthest-point indices
         of the history frames and of the current frame)."""
         z = self.encode(hist_points, hist_gripper, hist_action, hist_centres)
         return self.unroll(pos, gripper, action, z, centres)
 
     @torch.no_grad()
-    def predict_candidates(self, pos: Tensor, gripper: Tensor, actions: Tensor, paths: Tensor,
-                           lengths: Tensor, z: Tensor | None) -> Tensor:
+    def predict_candidates(
+        self, pos: Tensor, gripper: Tensor, actions: Tensor, paths: Tensor, lengths: Tensor, z: Tensor | None
+    ) -> Tensor:
         """All N candidates of a plan from one observation: ``pos`` (P, 3), ``gripper`` (3,),
         ``actions``/``paths`` (N, L, 3), ``lengths`` (N,), ``z`` (1, Z) or None ->
         (N, L, P, 3). Horizon step l runs one batch of the candidates still moving; padded
@@ -257,14 +309,14 @@ class AdaFoldModel(nn.Module):
         x = pos.unsqueeze(0).expand(n, -1, -1).contiguous()
         g = gripper.unsqueeze(0).expand(n, -1)
         zz = z.expand(n, -1) if z is not None else None
-        for l in range(steps):
-            active = torch.nonzero(lengths > l).flatten()
+        for k in range(steps):
+            active = torch.nonzero(lengths > k).flatten()
             if active.numel() > 0:
-                xa = self.step(x[active], g[active], actions[active, l], zz[active] if zz is not None else None, graph)
+                xa = self.step(x[active], g[active], actions[active, k], zz[active] if zz is not None else None, graph)
                 x = x.clone()
                 x[active] = xa
-            out[:, l] = x
-            g = paths[:, l]
+            out[:, k] = x
+            g = paths[:, k]
         return out
 
 

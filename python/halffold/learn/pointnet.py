@@ -140,7 +140,11 @@ class SetAbstraction(nn.Module):
         return max(1, int(round(self.ratio * n)))
 
     def forward(
-        self, pos: Tensor, feat: Tensor, centres: Tensor | None = None, feat_bias: Tensor | None = None,
+        self,
+        pos: Tensor,
+        feat: Tensor,
+        centres: Tensor | None = None,
+        feat_bias: Tensor | None = None,
         neighbours: Tensor | None = None,
     ) -> tuple[Tensor, Tensor, Tensor]:
         """``pos`` (B, N, 3), ``feat`` (B, N, C), optional precomputed ``centres`` indices (B or
@@ -188,8 +192,15 @@ class FeaturePropagation(nn.Module):
         self.net = mlp([in_features + skip_features, *dims])
         self.out_features = int(dims[-1])
 
-    def forward(self, feat: Tensor, pos: Tensor, skip: Tensor, skip_pos: Tensor, idx: Tensor | None = None,
-                shared: Tensor | None = None) -> Tensor:
+    def forward(
+        self,
+        feat: Tensor,
+        pos: Tensor,
+        skip: Tensor,
+        skip_pos: Tensor,
+        idx: Tensor | None = None,
+        shared: Tensor | None = None,
+    ) -> Tensor:
         """Coarse ``feat`` (B, N, C) at ``pos`` (B, N, 3) onto ``skip_pos`` (B, M, 3) with its
         ``skip`` features; ``idx`` (B or 1, M, k): the coarse neighbours found earlier.
         ``shared`` (B, S): the last S skip features, the same for every point of a sample

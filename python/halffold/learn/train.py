@@ -122,13 +122,16 @@ def to_tensors(batch: dict[str, np.ndarray], device: Any) -> dict[str, Any]:
 def _loss(model: Any, t: dict[str, Any]) -> tuple[Any, Any]:
     hist_c = (t["hist_c1"], t["hist_c2"]) if "hist_c1" in t else None
     cur_c = (t["c1"], t["c2"]) if "c1" in t else None
-    pred = model(t["hist_points"], t["hist_gripper"], t["hist_action"], t["points"], t["gripper"], t["action"],
-                 hist_c, cur_c)
+    pred = model(
+        t["hist_points"], t["hist_gripper"], t["hist_action"], t["points"], t["gripper"], t["action"], hist_c, cur_c
+    )
     per_step = ((pred - t["target"]) ** 2).mean(dim=(0, 2, 3))  # (M,)
     return per_step.sum(), per_step
 
 
-def evaluate_loss(model: Any, windows: Any, batch: int, device: Any, limit: int | None = None) -> tuple[float, list[float]]:
+def evaluate_loss(
+    model: Any, windows: Any, batch: int, device: Any, limit: int | None = None
+) -> tuple[float, list[float]]:
     """Mean summed M-step MSE (and per step) over ``windows`` (no augmentation)."""
     import torch
 
@@ -170,8 +173,14 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         train_data, val_data = data.subset(tr), data.subset(va)
     wtrain = Windows(train_data, cfg.horizon, cfg.history, labels=cfg.labels)
     wval = Windows(val_data, cfg.horizon, cfg.history, labels=cfg.labels)
-    mcfg = model_config(cfg.size, history=cfg.history, labels=cfg.labels, adaptation=cfg.adaptation,
-                        action_norm=float(data.attrs.get("action_norm", 0.03)), **cfg.model)
+    mcfg = model_config(
+        cfg.size,
+        history=cfg.history,
+        labels=cfg.labels,
+        adaptation=cfg.adaptation,
+        action_norm=float(data.attrs.get("action_norm", 0.03)),
+        **cfg.model,
+    )
     mcfg["num_points"] = wtrain.num_points
     model = AdaFoldModel(mcfg).to(device)
     wtrain.precompute_centres(model)  # farthest point sampling once per frame, not per batch
@@ -188,14 +197,20 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         pass
 
     record: dict[str, Any] = {
-        "train": {**asdict(cfg), "threads": threads, "train_trajectories": len(train_data),
-                  "val_trajectories": len(val_data), "train_samples": len(wtrain), "val_samples": len(wval),
-                  "train_seeds": [int(train_data.seed.min()), int(train_data.seed.max())],
-                  "val_seeds": [int(val_data.seed.min()), int(val_data.seed.max())],
-                  "parameters": int(sum(p.numel() for p in model.parameters()))},
+        "train": {
+            **asdict(cfg),
+            "threads": threads,
+            "train_trajectories": len(train_data),
+            "val_trajectories": len(val_data),
+            "train_samples": len(wtrain),
+            "val_samples": len(wval),
+            "train_seeds": [int(train_data.seed.min()), int(train_data.seed.max())],
+            "val_seeds": [int(val_data.seed.min()), int(val_data.seed.max())],
+            "parameters": int(sum(p.numel() for p in model.parameters())),
+        },
         "history": [],
     }
-    best, best_epoch, bad = math.inf, -1, 0
+    best, bad = math.inf, 0
     start = time.perf_counter()
     step = 0
     per_epoch = len(wtrain) if cfg.samples_per_epoch is None else min(cfg.samples_per_epoch, len(wtrain))
@@ -229,17 +244,26 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             bar.close()
         train_time = time.perf_counter() - t0
         val, val_steps = evaluate_loss(model, wval, 64, device)
-        entry = {"epoch": epoch, "train_loss": run / max(1, seen), "val_loss": val, "val_steps": val_steps,
-                 "samples_per_s": seen / train_time, "minutes": (time.perf_counter() - start) / 60}
+        entry = {
+            "epoch": epoch,
+            "train_loss": run / max(1, seen),
+            "val_loss": val,
+            "val_steps": val_steps,
+            "samples_per_s": seen / train_time,
+            "minutes": (time.perf_counter() - start) / 60,
+        }
         record["history"].append(entry)
         if writer is not None:
             writer.add_scalar("loss/train", entry["train_loss"], epoch)
             writer.add_scalar("loss/val", val, epoch)
             writer.add_scalar("speed/samples_per_s", entry["samples_per_s"], epoch)
-        print(f"epoch {epoch:3d}  train {entry['train_loss']:.3e}  val {val:.3e}  "
-              f"({entry['samples_per_s']:.0f} samples/s, {entry['minutes']:.1f} min)", flush=True)
+        print(
+            f"epoch {epoch:3d}  train {entry['train_loss']:.3e}  val {val:.3e}  "
+            f"({entry['samples_per_s']:.0f} samples/s, {entry['minutes']:.1f} min)",
+            flush=True,
+        )
         if val < best:
-            best, best_epoch, bad = val, epoch, 0
+            best, bad = val, 0
             record["best"] = {"epoch": epoch, "val_loss": val, "val_steps": val_steps}
             save(model, out / "model.safetensors", extra=record)
         else:
