@@ -149,6 +149,9 @@ def _learned(name: str) -> Factory:
             raise AgentUnavailable(reason)
         from halffold.learn import agents
 
+        # One torch thread unless told otherwise: the folds are the parallelism, and two intra-op
+        # threads made a fold ~4x costlier in CPU on the shared 2-core machine (same results).
+        config.setdefault("threads", 1)
         return getattr(agents, _LEARNED[name][0])(env, seed=seed, **config)
     return factory
 

@@ -25,10 +25,11 @@ __all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "
 
 #: ``halffold bench --preset``: tracks, fold ids (None: all) and agent specs.
 PRESETS: dict[str, dict[str, Any]] = {
-    # About 10 minutes on 2 cores: 4 training-cloth folds and 4 random cloths, the oracle with 10 candidates.
+    # A few minutes on 2 cores (docs/BENCHMARKS.md): 6 folds of the training cloth and one fold of each
+    # of 6 random cloths; the oracle with 10 candidates, the learned agents with 30 (the paper: 100).
     "quick": {
         "tracks": ["sim"],
-        "folds": ["train-00", "train-01", "train-02", "train-03", "cloth-00-0", "cloth-03-0", "cloth-06-0", "cloth-09-0"],
+        "folds": [f"train-{i:02d}" for i in range(6)] + [f"cloth-{k:02d}-0" for k in range(6)],
         "agents": ["random", "triangular", "tuned-shape", "oracle,candidates=10",
                    "adafold,candidates=30", "adafold-ol,candidates=30", "adafold-nl,candidates=30"],
     },
