@@ -109,7 +109,7 @@ def test_smoke_two_agents_two_folds(tmp_path: Path, capsys: pytest.CaptureFixtur
         assert (out / "table1.png").stat().st_size > 1000
     ok, lines = check.check(out)
     assert ok, lines
-    assert main(["bench", "--out", str(out), "--check"]) == 0
+    assert main(["bench", "--check", str(out)]) == 0
     # A tampered record no longer matches the frozen suite.
     path = records.record_path(out, "sim", "triangular", "train-00")
     record = json.loads(path.read_text())

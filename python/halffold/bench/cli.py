@@ -46,8 +46,8 @@ def _bench(args: argparse.Namespace) -> int:
               "use --jobs N on one machine", file=sys.stderr)
         return 2
     out = Path(args.out)
-    if args.check:
-        ok, lines = check.check(out)
+    if args.check is not None:
+        ok, lines = check.check(args.check)
         print("\n".join(lines))
         return 0 if ok else 1
     preset = runner.PRESETS[args.preset]
@@ -115,7 +115,7 @@ def add_commands(sub: Any) -> None:
     b.add_argument("--folds", nargs="+", default=None, metavar="ID", help="fold ids instead of the preset's")
     b.add_argument("--jobs", type=int, default=1, help="folds run in parallel, one process and one thread each")
     b.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS", help="not implemented yet")
-    b.add_argument("--check", action="store_true", help="only check that OUT's records match the frozen suite")
+    b.add_argument("--check", default=None, metavar="DIR", help="only check that DIR's records match the frozen suite")
     b.add_argument("--no-plot", action="store_true", help="skip the PNG (no matplotlib needed)")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(run=_bench)

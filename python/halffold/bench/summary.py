@@ -30,7 +30,7 @@ PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
     "AdaFold-NL": {"training": (0.57, 0.08), "random": (0.57, 0.09)},
     "AdaFold": {"training": (0.83, 0.09), "random": (0.78, 0.11)},
 }
-GROUP_TITLES = {"training": "training cloth (40, 60)", "random": "10 random cloths"}
+GROUP_TITLES = {"training": "training cloth (40, 60)", "random": "random cloths"}
 BOOTSTRAP_RESAMPLES = 10_000
 
 
@@ -73,6 +73,7 @@ def rows(out: str | Path, agents: list[str] | None = None) -> list[dict[str, Any
         plan = [r["planning_s_per_step"] for r in recs]
         result.append({
             "track": track, "agent": agent, "group": group, **stats([r["final_iou"] for r in recs]),
+            "cloths": len({r["cloth_id"] for r in recs}),
             "success_rate": float(np.mean([r["success"] for r in recs])), "steps": float(np.mean(steps)),
             "planning_s_per_step": float(np.mean(plan)), "wall_s": float(sum(r["wall_s"] for r in recs)),
             "paper_mean": paper[0] if paper else None, "paper_std": paper[1] if paper else None,
@@ -101,8 +102,9 @@ def _markdown(table: list[dict[str, Any]], manifest: dict[str, Any]) -> str:
     lines += ["Final IoU per agent and cloth group: mean ± sample std [95% bootstrap interval of the mean] "
               "(folds), next to the paper's Table I (20 folds per cloth and method).", ""]
     for track in dict.fromkeys(r["track"] for r in table):
+        cloths = max((r["cloths"] for r in table if r["track"] == track and r["group"] == "random"), default=0)
         lines += [f"## Track `{track}`", "",
-                  f"| agent | {GROUP_TITLES['training']} | paper, 1 cloth | {GROUP_TITLES['random']} | "
+                  f"| agent | {GROUP_TITLES['training']} | paper, 1 cloth | random cloths ({cloths} of 10) | "
                   "paper, N = 10 cloths | success | steps | planning s/step |",
                   "|---|---|---|---|---|---|---|---|"]
         agents = dict.fromkeys(r["agent"] for r in table if r["track"] == track)
@@ -159,7 +161,7 @@ def _plot(table: list[dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
-CSV_FIELDS = ["track", "agent", "group", "n", "mean", "std", "ci_low", "ci_high", "min", "max", "success_rate",
+CSV_FIELDS = ["track", "agent", "group", "n", "cloths", "mean", "std", "ci_low", "ci_high", "min", "max", "success_rate",
               "steps", "planning_s_per_step", "wall_s", "paper_mean", "paper_std"]
 
 
