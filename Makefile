@@ -1,6 +1,7 @@
 # HalfFold: one command each for the main job and for the whole test suite, on a fresh machine
 # with Rust and Python >= 3.10:
 #
+#   make bench  # the main job: every agent of the paper's Table I on the quick preset of the frozen suite
 #   make demo   # creates .venv, installs what it needs, builds the package, folds two cloths
 #   make test   # the same set-up, then lint, cargo test --workspace, pytest tests/ and the stub check
 #
@@ -20,13 +21,14 @@ DEPS := numpy gymnasium stable-baselines3 pytest maturin tqdm imageio pillow myp
 export PYO3_PYTHON := $(abspath $(PY))
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: help demo test develop cargo-test pytest stubtest typecheck lint fmt bench clean
+.PHONY: help demo test develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
 
 help:
 	@echo "make demo      set up .venv, build, run 'halffold demo' (GIFs in out/)"
 	@echo "make test      set up .venv, build, lint, cargo test --workspace, pytest tests/, stubtest"
 	@echo "make fmt       format the Rust (cargo fmt) and Python (ruff format, ruff check --fix) sources"
-	@echo "make bench     the Python env speed benchmark (bench/bench_env.py)"
+	@echo "make bench     the benchmark's quick preset: every agent on 12 folds (out/bench/summary.md)"
+	@echo "make bench-env the Python env speed benchmark (bench/bench_env.py)"
 	@echo "make develop   (re)build the package into .venv (maturin develop --release)"
 
 $(PY):
@@ -70,6 +72,9 @@ fmt: $(DEPS_STAMP)
 test: lint develop cargo-test pytest stubtest
 
 bench: develop
+	$(VENV)/bin/halffold bench --preset quick --out out/bench
+
+bench-env: develop
 	$(PY) bench/bench_env.py
 
 clean:

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from halffold import _core
 from halffold.bench import check, records, runner, suite, summary
 from halffold.bench.registry import AgentUnavailable, resolve
@@ -101,7 +100,11 @@ def test_smoke_two_agents_two_folds(tmp_path: Path, capsys: pytest.CaptureFixtur
     with (out / "summary.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [(r["agent"], r["group"]) for r in rows] == [
-        ("random", "training"), ("random", "random"), ("triangular", "training"), ("triangular", "random")]
+        ("random", "training"),
+        ("random", "random"),
+        ("triangular", "training"),
+        ("triangular", "random"),
+    ]
     recs = {(r["agent"], r["group"]): r["final_iou"] for r in records.iter_records(out)}
     for r in rows:
         assert float(r["mean"]) == pytest.approx(recs[(r["agent"], r["group"])]) and r["n"] == "1"

@@ -42,8 +42,11 @@ def _bench(args: argparse.Namespace) -> int:
     from halffold.bench import check, runner, suite, summary
 
     if args.ray is not None:
-        print("halffold bench: --ray is not implemented yet (issue 11: spreading folds over a Ray cluster); "
-              "use --jobs N on one machine", file=sys.stderr)
+        print(
+            "halffold bench: --ray is not implemented yet (issue 11: spreading folds over a Ray cluster); "
+            "use --jobs N on one machine",
+            file=sys.stderr,
+        )
         return 2
     out = Path(args.out)
     if args.check is not None:
@@ -70,17 +73,27 @@ def _bench(args: argparse.Namespace) -> int:
     fold_ids = args.folds or preset["folds"]
     todo = runner.tasks(agents, tracks, fold_ids)
     left = runner.pending(out, todo)
-    print(f"{len(todo)} folds ({len(agents)} agents x {len(todo) // len(agents)}), {len(todo) - len(left)} already "
-          f"done, {len(left)} to run -> {out}", file=sys.stderr)
+    print(
+        f"{len(todo)} folds ({len(agents)} agents x {len(todo) // len(agents)}), {len(todo) - len(left)} already "
+        f"done, {len(left)} to run -> {out}",
+        file=sys.stderr,
+    )
     out.mkdir(parents=True, exist_ok=True)
     manifest_path = out / "bench.json"
     manifest: dict[str, Any] = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
-    manifest.update({
-        "command": _command(args),
-        "preset": args.preset, "tracks": tracks, "folds": fold_ids, "agents": [a.as_dict() for a in agents],
-        "skipped": unavailable, "jobs": args.jobs, "env_version": _core.ENV_VERSION,
-        "suite_version": suite.SUITE_VERSION,
-    })
+    manifest.update(
+        {
+            "command": _command(args),
+            "preset": args.preset,
+            "tracks": tracks,
+            "folds": fold_ids,
+            "agents": [a.as_dict() for a in agents],
+            "skipped": unavailable,
+            "jobs": args.jobs,
+            "env_version": _core.ENV_VERSION,
+            "suite_version": suite.SUITE_VERSION,
+        }
+    )
     manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
     start = time.perf_counter()
     runner.run(out, todo, jobs=args.jobs, quiet=args.quiet)
@@ -100,17 +113,27 @@ def add_commands(sub: Any) -> None:
 
     names = ", ".join(sorted(AGENTS))
     b = sub.add_parser(
-        "bench", help="run agents on the frozen evaluation suite; one JSON record per fold, then a summary",
+        "bench",
+        help="run agents on the frozen evaluation suite; one JSON record per fold, then a summary",
         description="Runs agents x folds of the frozen suite (halffold.bench.suite), writes one JSON record per "
         "fold under OUT/records (resumable: finished folds are skipped), then OUT/summary.md, summary.csv and "
         f"table1.png. Agents: {names}; an agent spec is NAME[,key=value,...] (e.g. oracle,candidates=10).",
     )
-    b.add_argument("--preset", default="quick", choices=sorted(PRESETS),
-                   help="quick (~10 min on 2 cores) or table1 (the paper's protocol) (default: %(default)s)")
+    b.add_argument(
+        "--preset",
+        default="quick",
+        choices=sorted(PRESETS),
+        help="quick (~10 min on 2 cores) or table1 (the paper's protocol) (default: %(default)s)",
+    )
     b.add_argument("--out", default="out/bench", help="results directory (default: %(default)s)")
     b.add_argument("--agents", nargs="+", default=None, metavar="SPEC", help="agents instead of the preset's")
-    b.add_argument("--agent-entry", action="append", default=[], metavar="[NAME=]MODULE:FUNCTION",
-                   help="add an agent: FUNCTION(env, seed, **config) returns it (repeatable)")
+    b.add_argument(
+        "--agent-entry",
+        action="append",
+        default=[],
+        metavar="[NAME=]MODULE:FUNCTION",
+        help="add an agent: FUNCTION(env, seed, **config) returns it (repeatable)",
+    )
     b.add_argument("--track", nargs="+", default=None, choices=["sim", "camera"], help="tracks instead of the preset's")
     b.add_argument("--folds", nargs="+", default=None, metavar="ID", help="fold ids instead of the preset's")
     b.add_argument("--jobs", type=int, default=1, help="folds run in parallel, one process and one thread each")

@@ -67,5 +67,10 @@ def _cpu_model() -> str:
 @lru_cache(maxsize=1)
 def machine() -> dict[str, Any]:
     """What the results were measured on (no host name)."""
-    return {"cpu": _cpu_model(), "cores": os.cpu_count(), "arch": platform.machine(),
-            "os": f"{platform.system()} {platform.release()}", "python": platform.python_version()}
+    return {
+        "cpu": _cpu_model(),
+        "cores": os.cpu_count(),
+        "arch": platform.machine(),
+        "os": f"{platform.system()} {platform.release()}",
+        "python": platform.python_version(),
+    }

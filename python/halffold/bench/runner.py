@@ -30,14 +30,29 @@ PRESETS: dict[str, dict[str, Any]] = {
     "quick": {
         "tracks": ["sim"],
         "folds": [f"train-{i:02d}" for i in range(6)] + [f"cloth-{k:02d}-0" for k in range(6)],
-        "agents": ["random", "triangular", "tuned-shape", "oracle,candidates=10",
-                   "adafold,candidates=30", "adafold-ol,candidates=30", "adafold-nl,candidates=30"],
+        "agents": [
+            "random",
+            "triangular",
+            "tuned-shape",
+            "oracle,candidates=10",
+            "adafold,candidates=30",
+            "adafold-ol,candidates=30",
+            "adafold-nl,candidates=30",
+        ],
     },
     # The paper's protocol: every fold of the sim track; the learned agents at the paper's N = 100.
     "table1": {
         "tracks": ["sim"],
         "folds": None,
-        "agents": ["random", "triangular", "tuned-shape", "oracle,candidates=30", "adafold", "adafold-ol", "adafold-nl"],
+        "agents": [
+            "random",
+            "triangular",
+            "tuned-shape",
+            "oracle,candidates=30",
+            "adafold",
+            "adafold-ol",
+            "adafold-nl",
+        ],
     },
 }
 
@@ -98,8 +113,10 @@ def pending(out: str | Path, todo: list[Task]) -> list[Task]:
             continue
         done = records.read(path)
         if done["entry"] != task.agent.entry or done["agent_config"] != task.agent.config:
-            raise ValueError(f"{path} was run with {done['entry']} {done['agent_config']}, not "
-                             f"{task.agent.entry} {task.agent.config}: use another --out or another label")
+            raise ValueError(
+                f"{path} was run with {done['entry']} {done['agent_config']}, not "
+                f"{task.agent.entry} {task.agent.config}: use another --out or another label"
+            )
     return left
 
 
@@ -138,17 +155,32 @@ def run_fold(task: Task) -> dict[str, Any]:
     steps = len(result.actions)
     return {
         "schema": records.SCHEMA,
-        "agent": task.agent.label, "entry": task.agent.entry, "agent_config": dict(task.agent.config),
-        "track": task.track, "env": suite.env_kwargs(task.track, fold), "fold": fold["id"], "group": fold["group"],
-        "cloth_id": fold["cloth_id"], "cloth": fold["cloth"], "pose": fold["pose"], "jitter": fold["jitter"],
-        "reset_seed": fold["reset_seed"], "agent_seed": fold["agent_seed"],
-        "final_iou": result.final_iou, "success": result.final_iou >= 0.8, "steps": steps,
+        "agent": task.agent.label,
+        "entry": task.agent.entry,
+        "agent_config": dict(task.agent.config),
+        "track": task.track,
+        "env": suite.env_kwargs(task.track, fold),
+        "fold": fold["id"],
+        "group": fold["group"],
+        "cloth_id": fold["cloth_id"],
+        "cloth": fold["cloth"],
+        "pose": fold["pose"],
+        "jitter": fold["jitter"],
+        "reset_seed": fold["reset_seed"],
+        "agent_seed": fold["agent_seed"],
+        "final_iou": result.final_iou,
+        "success": result.final_iou >= 0.8,
+        "steps": steps,
         "hull_exits": result.hull_exits,
-        "planning_s_per_step": agent.seconds / max(steps, 1), "planning_s": agent.seconds,
+        "planning_s_per_step": agent.seconds / max(steps, 1),
+        "planning_s": agent.seconds,
         "wall_s": time.perf_counter() - start,
-        "env_version": _core.ENV_VERSION, "halffold": halffold.__version__,
-        "simulator": halffold.SIMULATOR_VERSION, "suite_version": suite.SUITE_VERSION,
-        "machine": records.machine(), "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "env_version": _core.ENV_VERSION,
+        "halffold": halffold.__version__,
+        "simulator": halffold.SIMULATOR_VERSION,
+        "suite_version": suite.SUITE_VERSION,
+        "machine": records.machine(),
+        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
 
 

@@ -21,7 +21,7 @@ check that the file and the generator agree.
 from __future__ import annotations
 
 import json
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -30,8 +30,18 @@ import numpy as np
 from halffold import _core
 
 __all__ = [
-    "SUITE_VERSION", "TRAINING_CLOTH", "CLOTH_SEED", "JITTER", "TRACKS", "GROUPS",
-    "build_suite", "load_suite", "suite_path", "track", "folds", "env_kwargs",
+    "SUITE_VERSION",
+    "TRAINING_CLOTH",
+    "CLOTH_SEED",
+    "JITTER",
+    "TRACKS",
+    "GROUPS",
+    "build_suite",
+    "load_suite",
+    "suite_path",
+    "track",
+    "folds",
+    "env_kwargs",
 ]
 
 #: Bumped when the folds change for the same env version.
@@ -59,8 +69,14 @@ _RANDOM_SEED0 = 1000  # reset seeds of the random-cloth folds: disjoint from the
 
 def _fold(fold_id: str, group: str, cloth_id: str, cloth: dict[str, float], seed: int) -> dict[str, Any]:
     return {
-        "id": fold_id, "group": group, "cloth_id": cloth_id, "cloth": dict(cloth), "pose": json.loads(json.dumps(POSE)),
-        "jitter": dict(JITTER), "reset_seed": seed, "agent_seed": seed,
+        "id": fold_id,
+        "group": group,
+        "cloth_id": cloth_id,
+        "cloth": dict(cloth),
+        "pose": json.loads(json.dumps(POSE)),
+        "jitter": dict(JITTER),
+        "reset_seed": seed,
+        "agent_seed": seed,
     }
 
 
@@ -86,7 +102,7 @@ def suite_path(env_version: str | None = None) -> Path:
     return Path(__file__).resolve().parent / f"suite-{env_version or _core.ENV_VERSION}.json"
 
 
-@lru_cache(maxsize=None)
+@cache
 def _load(path: str) -> str:
     return Path(path).read_text()
 
@@ -133,8 +149,10 @@ def env_kwargs(track_name: str, fold: dict[str, Any]) -> dict[str, Any]:
 
 def reset_options(fold: dict[str, Any]) -> dict[str, Any]:
     """The reset options of a fold: its cloth and its nominal pose."""
-    return {"cloth": dict(fold["cloth"]), "pose": {"rotation": fold["pose"]["rotation"],
-                                                   "translation": list(fold["pose"]["translation"])}}
+    return {
+        "cloth": dict(fold["cloth"]),
+        "pose": {"rotation": fold["pose"]["rotation"], "translation": list(fold["pose"]["translation"])},
+    }
 
 
 if __name__ == "__main__":

@@ -34,8 +34,9 @@ GROUP_TITLES = {"training": "training cloth (40, 60)", "random": "random cloths"
 BOOTSTRAP_RESAMPLES = 10_000
 
 
-def bootstrap_interval(values: Any, *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES,
-                       seed: int = 0) -> tuple[float, float]:
+def bootstrap_interval(
+    values: Any, *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
+) -> tuple[float, float]:
     """Percentile bootstrap interval of the mean of ``values``."""
     x = np.asarray(values, dtype=np.float64)
     idx = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
@@ -49,8 +50,15 @@ def stats(values: Any) -> dict[str, float]:
     """``n``, ``mean``, ``std`` (ddof = 1; 0 for one value), ``ci_low``, ``ci_high``, ``min``, ``max``."""
     x = np.asarray(values, dtype=np.float64)
     low, high = bootstrap_interval(x)
-    return {"n": int(len(x)), "mean": float(x.mean()), "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
-            "ci_low": low, "ci_high": high, "min": float(x.min()), "max": float(x.max())}
+    return {
+        "n": int(len(x)),
+        "mean": float(x.mean()),
+        "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
+        "ci_low": low,
+        "ci_high": high,
+        "min": float(x.min()),
+        "max": float(x.max()),
+    }
 
 
 def _paper_row(entry: str) -> str | None:
@@ -71,13 +79,21 @@ def rows(out: str | Path, agents: list[str] | None = None) -> list[dict[str, Any
         paper = PAPER_TABLE1.get(_paper_row(recs[0]["entry"]) or "", {}).get(group)
         steps = [r["steps"] for r in recs]
         plan = [r["planning_s_per_step"] for r in recs]
-        result.append({
-            "track": track, "agent": agent, "group": group, **stats([r["final_iou"] for r in recs]),
-            "cloths": len({r["cloth_id"] for r in recs}),
-            "success_rate": float(np.mean([r["success"] for r in recs])), "steps": float(np.mean(steps)),
-            "planning_s_per_step": float(np.mean(plan)), "wall_s": float(sum(r["wall_s"] for r in recs)),
-            "paper_mean": paper[0] if paper else None, "paper_std": paper[1] if paper else None,
-        })
+        result.append(
+            {
+                "track": track,
+                "agent": agent,
+                "group": group,
+                **stats([r["final_iou"] for r in recs]),
+                "cloths": len({r["cloth_id"] for r in recs}),
+                "success_rate": float(np.mean([r["success"] for r in recs])),
+                "steps": float(np.mean(steps)),
+                "planning_s_per_step": float(np.mean(plan)),
+                "wall_s": float(sum(r["wall_s"] for r in recs)),
+                "paper_mean": paper[0] if paper else None,
+                "paper_std": paper[1] if paper else None,
+            }
+        )
     known = list(agents or [])
     order = {name: i for i, name in enumerate(known + sorted({r["agent"] for r in result} - set(known)))}
     result.sort(key=lambda r: (r["track"], order[r["agent"]], GROUPS.index(r["group"])))
@@ -97,16 +113,26 @@ def _paper(row: dict[str, Any] | None) -> str:
 def _markdown(table: list[dict[str, Any]], manifest: dict[str, Any]) -> str:
     lines = ["# HalfFold bench summary", ""]
     if manifest:
-        lines += [f"Command: `{manifest.get('command', '')}`  ", f"Machine: {json.dumps(records.machine())}  ",
-                  f"Env: {manifest.get('env_version')}, suite version {manifest.get('suite_version')}", ""]
-    lines += ["Final IoU per agent and cloth group: mean ± sample std [95% bootstrap interval of the mean] "
-              "(folds), next to the paper's Table I (20 folds per cloth and method).", ""]
+        lines += [
+            f"Command: `{manifest.get('command', '')}`  ",
+            f"Machine: {json.dumps(records.machine())}  ",
+            f"Env: {manifest.get('env_version')}, suite version {manifest.get('suite_version')}",
+            "",
+        ]
+    lines += [
+        "Final IoU per agent and cloth group: mean ± sample std [95% bootstrap interval of the mean] "
+        "(folds), next to the paper's Table I (20 folds per cloth and method).",
+        "",
+    ]
     for track in dict.fromkeys(r["track"] for r in table):
         cloths = max((r["cloths"] for r in table if r["track"] == track and r["group"] == "random"), default=0)
-        lines += [f"## Track `{track}`", "",
-                  f"| agent | {GROUP_TITLES['training']} | paper, 1 cloth | random cloths ({cloths} of 10) | "
-                  "paper, N = 10 cloths | success | steps | planning s/step |",
-                  "|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"## Track `{track}`",
+            "",
+            f"| agent | {GROUP_TITLES['training']} | paper, 1 cloth | random cloths ({cloths} of 10) | "
+            "paper, N = 10 cloths | success | steps | planning s/step |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
         agents = dict.fromkeys(r["agent"] for r in table if r["track"] == track)
         for agent in agents:
             by_group = {r["group"]: r for r in table if r["track"] == track and r["agent"] == agent}
@@ -115,9 +141,11 @@ def _markdown(table: list[dict[str, Any]], manifest: dict[str, Any]) -> str:
             success = sum(r["success_rate"] * r["n"] for r in every) / n
             steps = sum(r["steps"] * r["n"] for r in every) / n
             plan = sum(r["planning_s_per_step"] * r["n"] for r in every) / n
-            lines.append(f"| {agent} | {_cell(by_group.get('training'))} | {_paper(by_group.get('training'))} | "
-                         f"{_cell(by_group.get('random'))} | {_paper(by_group.get('random'))} | "
-                         f"{success:.0%} | {steps:.1f} | {plan:.3g} |")
+            lines.append(
+                f"| {agent} | {_cell(by_group.get('training'))} | {_paper(by_group.get('training'))} | "
+                f"{_cell(by_group.get('random'))} | {_paper(by_group.get('random'))} | "
+                f"{success:.0%} | {steps:.1f} | {plan:.3g} |"
+            )
         lines.append("")
     skipped = manifest.get("skipped") or {}
     if skipped:
@@ -149,8 +177,7 @@ def _plot(table: list[dict[str, Any]], path: Path) -> None:
             ax.bar(pos, means, width, yerr=err, capsize=3, label=GROUP_TITLES[group])
             paper = [(p, r["paper_mean"]) for p, r in zip(pos, got) if r["paper_mean"] is not None]
             if paper:
-                ax.scatter(*zip(*paper), marker="D", s=22, color="black", zorder=3,
-                           label="paper" if k == 0 else None)
+                ax.scatter(*zip(*paper), marker="D", s=22, color="black", zorder=3, label="paper" if k == 0 else None)
         ax.set_xticks(x, agents, rotation=20, ha="right")
         ax.set_ylim(0, 1)
         ax.set_ylabel("final IoU (95% bootstrap interval)")
@@ -161,8 +188,25 @@ def _plot(table: list[dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
-CSV_FIELDS = ["track", "agent", "group", "n", "cloths", "mean", "std", "ci_low", "ci_high", "min", "max", "success_rate",
-              "steps", "planning_s_per_step", "wall_s", "paper_mean", "paper_std"]
+CSV_FIELDS = [
+    "track",
+    "agent",
+    "group",
+    "n",
+    "cloths",
+    "mean",
+    "std",
+    "ci_low",
+    "ci_high",
+    "min",
+    "max",
+    "success_rate",
+    "steps",
+    "planning_s_per_step",
+    "wall_s",
+    "paper_mean",
+    "paper_std",
+]
 
 
 def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
