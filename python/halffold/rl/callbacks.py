@@ -63,9 +63,11 @@ class FinalIouEval(EvalCallback):
         return keep_going
 
     def evaluate(self) -> dict[str, float]:
-        """Evaluates now (unless the last evaluation was at this step) and returns the row."""
+        """Evaluates now and returns the row. After training this scores the saved policy: SB3
+        updates after the last rollout step, so an evaluation at that step (during the rollout)
+        saw the policy before its last update; its row is replaced."""
         if self.curve and self.curve[-1]["timesteps"] == self.num_timesteps:
-            return self.curve[-1]
+            self.curve.pop()
         start = time.perf_counter()
         self.eval_env.seed(self.eval_seed)
         self._final_ious = []

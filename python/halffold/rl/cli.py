@@ -21,7 +21,7 @@ def _train(args: argparse.Namespace) -> int:
     print(f"{s['algo'].upper()} ({s['obs']}, {s['envs']} envs): {s['env_steps']} env steps in {s['wall_s']:.1f} s "
           f"({s['env_steps_per_s']:.0f} env steps/s with updates and evaluations, "
           f"{s['train_env_steps_per_s']:.0f} without evaluations)")
-    print(f"final IoU {s['final_iou']:.3f} +- {s['final_iou_std']:.3f} on {cfg.eval_episodes} fixed eval seeds "
+    print(f"final IoU {s['final_iou']:.3f} +- {s['final_iou_std']:.3f} on {cfg.eval_episodes} eval episodes (fixed seeds) "
           f"(best {s['best_final_iou']:.3f}) -> {args.out}/{{policy.safetensors,summary.json,curve.png}}, "
           f"TensorBoard: {args.out}/tb")
     return 0
