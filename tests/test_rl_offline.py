@@ -97,3 +97,30 @@ def test_offline_training_lowers_the_critic_loss(dataset: Path) -> None:
     losses = offline.train_offline(model, 200, 16, chunk=20)
     assert len(losses) == 10 and all(np.isfinite(losses))
     assert np.mean(losses[-3:]) < losses[0]
+
+
+def test_offline_command_writes_a_critic_the_bench_agent_runs(dataset: Path, tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    import gymnasium as gym
+
+    from halffold.agents import rollout
+    from halffold.bench.registry import resolve
+    from halffold.cli import main
+
+    out = tmp_path / "critic"
+    assert main(["rl", "offline", "--data", str(dataset), "--out", str(out), "--env", json.dumps(SMALL),
+                 "--buffer", "100", "--gradient-steps", "20", "--batch", "8", "--critic-hidden", "8",
+                 "--log-every", "10"]) == 0
+    assert "critic loss" in capsys.readouterr().out
+    record = json.loads((out / "train.json").read_text())
+    assert len(record["critic_loss"]) == 2
+    entry = resolve("ddpg-critic")
+    assert entry.unavailable({}) is not None and entry.unavailable({"checkpoint": str(out)}) is None
+    env = gym.make("HalfFold-v0", **SMALL)
+    agent = entry.factory(env, 0, checkpoint=str(out), candidates=8)
+    result = rollout(env, agent, seed=0)
+    assert 0.0 <= result.final_iou <= 1.0 and len(result.actions) >= 1
+    assert np.all(np.abs(result.actions) <= 1.0)
+    env.close()

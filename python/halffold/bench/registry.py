@@ -182,3 +182,15 @@ def _rl_check(config: dict[str, Any]) -> str | None:
 
 register("rl", _rl, check=_rl_check,
          description="a policy of `halffold rl train` (SAC, TD3, PPO, DDPG; particle tracks; settings: checkpoint=DIR)")
+
+
+def _ddpg_critic(env: Any, seed: int, **config: Any) -> Any:
+    from halffold.rl.critic_agent import make_agent
+
+    return make_agent(env, seed, **config)
+
+
+register("ddpg-critic", _ddpg_critic, paper="DDPG-Critic",
+         check=lambda config: None if config.get("checkpoint") else "ddpg-critic needs checkpoint=DIR (`halffold rl offline`)",
+         description="DDPG-Critic: a per-point critic trained offline (`halffold rl offline`) picks the best of the "
+                     "sampler's candidates (settings: checkpoint=DIR, candidates, ...)")

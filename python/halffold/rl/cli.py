@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 from typing import Any
 
 __all__ = ["add_commands"]
@@ -38,6 +39,31 @@ def _eval(args: argparse.Namespace) -> int:
         print(f"{r['agent']}: mean final IoU {r['mean_final_iou']:.3f} +- {r['std_final_iou']:.3f}, success rate "
               f"{r['success_rate']:.2f} over {r['episodes']} episodes (seeds {r['seeds'][0]}..{r['seeds'][1]}, "
               f"{r['seconds']:.1f} s)")
+    return 0
+
+
+def _offline(args: argparse.Namespace) -> int:
+    import time
+
+    import torch
+
+    from halffold.rl import critic_agent, offline
+
+    torch.set_num_threads(args.threads)
+    config = {"env_kwargs": json.loads(args.env), "seed": args.seed, "critic_hidden": args.critic_hidden,
+              "learning_rate": args.lr, "batch_size": args.batch, "gamma": args.gamma,
+              "policy_kwargs": {"net_arch": [64, 64]}}
+    start = time.perf_counter()
+    model = offline.make_model(buffer_size=args.buffer, **config)
+    n = offline.fill_replay_buffer(model, args.data, args.max_trajectories)
+    losses = offline.train_offline(model, args.gradient_steps, args.batch, chunk=args.log_every)
+    seconds = time.perf_counter() - start
+    critic_agent.save(model, args.out, config)
+    record = {"data": args.data, "transitions": n, "gradient_steps": args.gradient_steps, "critic_loss": losses,
+              "seconds": seconds}
+    (Path(args.out) / "train.json").write_text(json.dumps(record, indent=2) + "\n")
+    print(f"{n} transitions, {args.gradient_steps} gradient steps in {seconds:.1f} s: critic loss "
+          f"{losses[0]:.3e} -> {losses[-1]:.3e} -> {args.out}/critic.safetensors")
     return 0
 
 
@@ -87,3 +113,23 @@ def add_commands(sub: Any) -> None:
     e.add_argument("--stochastic", action="store_true", help="sample actions instead of the deterministic ones")
     e.add_argument("--json", action="store_true", help="print the result as JSON")
     e.set_defaults(run=_eval)
+
+    o = rl_sub.add_parser("offline", help="DDPG-Critic: SB3 DDPG with a per-point critic, offline on a collect dataset",
+                          description="Fills SB3 DDPG's replay buffer from an HDF5 file of `halffold collect` "
+                          "(env reward: the change of fold IoU) and trains it with model.train, no env interaction. "
+                          "Writes OUT/critic.{safetensors,json} and OUT/train.json; run it with the bench agent "
+                          "ddpg-critic,checkpoint=OUT.")
+    o.add_argument("--data", default="data/adafold.h5", help="the dataset (default: %(default)s)")
+    o.add_argument("--out", default="runs/ddpg-critic", help="output folder (default: %(default)s)")
+    o.add_argument("--env", default="{}", metavar="JSON", help="env kwargs of the dataset's cloth (its geometry)")
+    o.add_argument("--buffer", type=int, default=20_000, help="replay buffer size (default: %(default)s)")
+    o.add_argument("--max-trajectories", type=int, default=None, help="use only the first N trajectories")
+    o.add_argument("--gradient-steps", type=int, default=1000, help="gradient steps (default: %(default)s)")
+    o.add_argument("--batch", type=int, default=64, help="batch size (default: %(default)s)")
+    o.add_argument("--lr", type=float, default=1e-3, help="learning rate (default: %(default)s)")
+    o.add_argument("--gamma", type=float, default=0.99, help="discount (default: %(default)s)")
+    o.add_argument("--critic-hidden", type=int, default=64, help="width of the per-point critic (default: 64)")
+    o.add_argument("--log-every", type=int, default=50, help="gradient steps per logged critic loss (default: 50)")
+    o.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
+    o.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s)")
+    o.set_defaults(run=_offline)

@@ -1,0 +1,91 @@
+"""DDPG-Critic at test time: AdaFold's sampler (the MPPI planner's ``ask``) draws N candidate action
+sequences each step, the per-point critic scores their first actions, and the best one is executed.
+The planner is told the costs ``-Q`` so that its mean follows the critic; once the planned steps are
+over (``H_t = 0``) it goes straight to the place, as every agent of the project does.
+
+Checkpoints: :func:`save` / :func:`load` (the DDPG policy's weights in safetensors and a JSON record;
+nothing is unpickled)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["CriticAgent", "save", "load", "make_agent"]
+
+FORMAT = "halffold-ddpg-critic/1"
+
+
+def save(model: Any, directory: str | Path, config: dict[str, Any]) -> Path:
+    """Writes ``model.policy``'s weights and ``config`` (the kwargs of :func:`offline.make_model`)."""
+    from safetensors.torch import save_model
+
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    save_model(model.policy, str(d / "critic.safetensors"))
+    (d / "critic.json").write_text(json.dumps(dict(config, format=FORMAT), indent=2) + "\n")
+    return d
+
+
+def load(directory: str | Path, device: str = "cpu") -> tuple[Any, dict[str, Any]]:
+    """The DDPG model of a DDPG-Critic checkpoint (rebuilt, weights copied in) and its config."""
+    from safetensors.torch import load_model
+
+    from halffold.rl.offline import make_model
+
+    d = Path(directory)
+    config = json.loads((d / "critic.json").read_text())
+    if config.pop("format", None) != FORMAT:
+        raise ValueError(f"{d}: not a DDPG-Critic checkpoint")
+    model = make_model(buffer_size=1, device=device, **config)
+    load_model(model.policy, str(d / "critic.safetensors"), strict=True, device=device)
+    model.policy.set_training_mode(False)
+    return model, config
+
+
+class CriticAgent:
+    """Executes the candidate first action with the highest Q (see the module)."""
+
+    def __init__(self, env: Any, critic: Any, *, seed: int = 0, device: str = "cpu", **settings: Any) -> None:
+        from halffold import _core
+        from halffold.agents import core_env, mppi_config
+
+        self._env = core_env(env)
+        self._v = float(self._env.action_norm)
+        self.critic = critic
+        self.device = device
+        self.config = mppi_config(**settings)
+        self._seed = int(seed)
+        self._episodes = 0
+        self.planner = _core.Mppi.from_env(self._env, config_json=json.dumps(self.config), seed=self._seed)
+
+    def reset(self, obs: Any, info: dict[str, Any]) -> None:
+        self.planner.reset(self._seed + 7919 * self._episodes, env=self._env)
+        self._episodes += 1
+
+    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        import torch as th
+
+        gripper = np.asarray(info["gripper"], np.float32)
+        p = self.planner
+        if p.horizon == 0:
+            return (np.asarray(p.straight_step(gripper), np.float32) / self._v).astype(np.float32)
+        actions, _paths, _lengths, _h = p.ask(gripper)
+        first = np.clip(np.asarray(actions[:, 0], np.float32) / self._v, -1.0, 1.0)
+        n = len(first)
+        batch = {k: th.as_tensor(np.repeat(np.asarray(v)[None], n, axis=0), device=self.device)
+                 for k, v in obs.items() if k in ("points", "labels", "gripper", "place")}
+        with th.no_grad():
+            q = self.critic.q1_forward(batch, th.as_tensor(first, device=self.device)).cpu().numpy().reshape(n)
+        p.tell(np.ascontiguousarray(-q, np.float32))
+        return first[int(np.argmax(q))].astype(np.float32)
+
+
+def make_agent(env: Any, seed: int, *, checkpoint: str, device: str = "cpu", **settings: Any) -> CriticAgent:
+    """The benchmark's factory: ``checkpoint`` is a folder of ``halffold rl offline``; ``settings`` are
+    the sampler's (``candidates``, ...)."""
+    model, _ = load(checkpoint, device)
+    return CriticAgent(env, model.critic, seed=seed, device=device, **settings)
