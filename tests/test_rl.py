@@ -64,16 +64,40 @@ def test_invalid_keys_are_reported() -> None:
 
 
 def test_overrides_parse_json_values() -> None:
-    hp = hyperparams.apply_overrides({"policy_kwargs": {"net_arch": [8]}},
-                                     ["batch_size=32", "ent_coef=auto", "policy_kwargs.net_arch=[4, 4]"])
+    hp = hyperparams.apply_overrides(
+        {"policy_kwargs": {"net_arch": [8]}}, ["batch_size=32", "ent_coef=auto", "policy_kwargs.net_arch=[4, 4]"]
+    )
     assert hp == {"batch_size": 32, "ent_coef": "auto", "policy_kwargs": {"net_arch": [4, 4]}}
 
 
 def test_train_writes_a_checkpoint_that_eval_loads(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "sac"
-    argv = ["rl", "train", "--algo", "sac", "--steps", "240", "--envs", "4", "--out", str(out),
-            "--env", json.dumps(SMALL), "--eval-every", "120", "--eval-episodes", "2", "--threads", "1",
-            "--hp", "learning_starts=40", "--hp", "batch_size=16", "--hp", "policy_kwargs.net_arch=[16,16]"]
+    argv = [
+        "rl",
+        "train",
+        "--algo",
+        "sac",
+        "--steps",
+        "240",
+        "--envs",
+        "4",
+        "--out",
+        str(out),
+        "--env",
+        json.dumps(SMALL),
+        "--eval-every",
+        "120",
+        "--eval-episodes",
+        "2",
+        "--threads",
+        "1",
+        "--hp",
+        "learning_starts=40",
+        "--hp",
+        "batch_size=16",
+        "--hp",
+        "policy_kwargs.net_arch=[16,16]",
+    ]
     assert main(argv) == 0
     assert "final IoU" in capsys.readouterr().out
     for name in ("policy.safetensors", "policy.json", "summary.json", "curve.png"):
@@ -108,8 +132,10 @@ def _observations(obs_mode: str, n: int = 6) -> list[Any]:
     return out
 
 
-@pytest.mark.parametrize(("algo", "obs_mode"), [("sac", "particles"), ("td3", "particles_flat"),
-                                                ("ppo", "particles"), ("ddpg", "particles_flat")])
+@pytest.mark.parametrize(
+    ("algo", "obs_mode"),
+    [("sac", "particles"), ("td3", "particles_flat"), ("ppo", "particles"), ("ddpg", "particles_flat")],
+)
 def test_loaded_policy_acts_like_the_trained_one(tmp_path: Path, algo: str, obs_mode: str) -> None:
     env_kwargs = dict(SMALL, obs_mode=obs_mode)
     hp = _tiny(algo)

@@ -34,8 +34,15 @@ def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _model(n: int) -> object:
-    return offline.make_model(buffer_size=n, env_kwargs=SMALL, seed=0, critic_hidden=16, learning_rate=3e-3,
-                              batch_size=16, policy_kwargs={"net_arch": [16, 16]})
+    return offline.make_model(
+        buffer_size=n,
+        env_kwargs=SMALL,
+        seed=0,
+        critic_hidden=16,
+        learning_rate=3e-3,
+        batch_size=16,
+        policy_kwargs={"net_arch": [16, 16]},
+    )
 
 
 def test_buffer_holds_the_datasets_transitions(dataset: Path) -> None:
@@ -66,7 +73,8 @@ def test_buffer_holds_the_datasets_transitions(dataset: Path) -> None:
     assert np.all(np.abs(buf.actions[:total]) <= 1.0)
     # the returns telescope: each trajectory's rewards sum to final IoU - initial IoU
     assert buf.rewards[:total, 0].sum() == pytest.approx(
-        sum(frames["iou"][st + ln] - frames["iou"][st] for st, ln in _trajs(dataset)), abs=1e-4)
+        sum(frames["iou"][st + ln] - frames["iou"][st] for st, ln in _trajs(dataset)), abs=1e-4
+    )
 
 
 def _trajs(path: Path) -> list[tuple[int, int]]:
@@ -99,20 +107,42 @@ def test_offline_training_lowers_the_critic_loss(dataset: Path) -> None:
     assert np.mean(losses[-3:]) < losses[0]
 
 
-def test_offline_command_writes_a_critic_the_bench_agent_runs(dataset: Path, tmp_path: Path,
-                                                               capsys: pytest.CaptureFixture[str]) -> None:
+def test_offline_command_writes_a_critic_the_bench_agent_runs(
+    dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     import json
 
     import gymnasium as gym
-
     from halffold.agents import rollout
     from halffold.bench.registry import resolve
     from halffold.cli import main
 
     out = tmp_path / "critic"
-    assert main(["rl", "offline", "--data", str(dataset), "--out", str(out), "--env", json.dumps(SMALL),
-                 "--buffer", "100", "--gradient-steps", "20", "--batch", "8", "--critic-hidden", "8",
-                 "--log-every", "10"]) == 0
+    assert (
+        main(
+            [
+                "rl",
+                "offline",
+                "--data",
+                str(dataset),
+                "--out",
+                str(out),
+                "--env",
+                json.dumps(SMALL),
+                "--buffer",
+                "100",
+                "--gradient-steps",
+                "20",
+                "--batch",
+                "8",
+                "--critic-hidden",
+                "8",
+                "--log-every",
+                "10",
+            ]
+        )
+        == 0
+    )
     assert "critic loss" in capsys.readouterr().out
     record = json.loads((out / "train.json").read_text())
     assert len(record["critic_loss"]) == 2

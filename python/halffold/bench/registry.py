@@ -53,8 +53,14 @@ class Entry:
 AGENTS: dict[str, Entry] = {}
 
 
-def register(name: str, factory: Factory, *, description: str = "", paper: str | None = None,
-             check: Callable[[dict[str, Any]], str | None] | None = None) -> Entry:
+def register(
+    name: str,
+    factory: Factory,
+    *,
+    description: str = "",
+    paper: str | None = None,
+    check: Callable[[dict[str, Any]], str | None] | None = None,
+) -> Entry:
     """Registers ``factory(env, seed, **config)`` under ``name`` (replacing any entry of that name)."""
     entry = Entry(name, factory, description, paper, check or (lambda config: None))
     AGENTS[name] = entry
@@ -91,6 +97,7 @@ def get(name: str) -> Entry:
 
 # -- the built-in agents ---------------------------------------------------------------------------
 
+
 def _random(env: Any, seed: int, **config: Any) -> Any:
     from halffold.baselines import Random
 
@@ -117,8 +124,11 @@ def _oracle(env: Any, seed: int, **config: Any) -> Any:
     return OracleAgent(env, seed=seed, **config)
 
 
-_LEARNED = {"adafold": ("AdaFold", "small"), "adafold-ol": ("AdaFoldOL", "small"),
-            "adafold-nl": ("AdaFoldNL", "small-nl")}
+_LEARNED = {
+    "adafold": ("AdaFold", "small"),
+    "adafold-ol": ("AdaFoldOL", "small"),
+    "adafold-nl": ("AdaFoldNL", "small-nl"),
+}
 
 
 def _checkpoint(name: str, config: dict[str, Any]) -> Path | None:
@@ -136,9 +146,12 @@ def _learned_check(name: str) -> Callable[[dict[str, Any]], str | None]:
         except ImportError as err:  # torch or the learn extra is missing
             return f"{name} needs the learn extra ({err})"
         if path is not None and not path.exists():
-            return (f"{name} needs a trained checkpoint and {path} is missing: train one with "
-                    f"`halffold train` and pass it with --agents '{name},model=PATH'")
+            return (
+                f"{name} needs a trained checkpoint and {path} is missing: train one with "
+                f"`halffold train` and pass it with --agents '{name},model=PATH'"
+            )
         return None
+
     return check
 
 
@@ -153,19 +166,32 @@ def _learned(name: str) -> Factory:
         # threads made a fold ~4x costlier in CPU on the shared 2-core machine (same results).
         config.setdefault("threads", 1)
         return getattr(agents, _LEARNED[name][0])(env, seed=seed, **config)
+
     return factory
 
 
-register("random", _random, paper="Random",
-         description="the paper's Random: 12 random moves (cosine >= 0 to the place), then straight to it")
+register(
+    "random",
+    _random,
+    paper="Random",
+    description="the paper's Random: 12 random moves (cosine >= 0 to the place), then straight to it",
+)
 register("triangular", _triangular, paper="Triangular", description="the paper's Triangular path, apex 0.08 m")
-register("tuned-shape", _fixed_shape,
-         description="the best fixed shape of the reference grid on the training cloth, arc3d(0.08, 0.7, 0.07), "
-                     "run unchanged on every cloth")
+register(
+    "tuned-shape",
+    _fixed_shape,
+    description="the best fixed shape of the reference grid on the training cloth, arc3d(0.08, 0.7, 0.07), "
+    "run unchanged on every cloth",
+)
 register("oracle", _oracle, description="AdaFold-Oracle: MPPI on the true simulator (settings: candidates, ...)")
 for _name, _row in (("adafold", "AdaFold"), ("adafold-ol", "AdaFold-OL"), ("adafold-nl", "AdaFold-NL")):
-    register(_name, _learned(_name), paper=_row, check=_learned_check(_name),
-             description=f"{_row}: MPPI on the learned model (settings: model=PATH, candidates, threads, ...)")
+    register(
+        _name,
+        _learned(_name),
+        paper=_row,
+        check=_learned_check(_name),
+        description=f"{_row}: MPPI on the learned model (settings: model=PATH, candidates, threads, ...)",
+    )
 
 
 def _rl(env: Any, seed: int, **config: Any) -> Any:
@@ -180,8 +206,12 @@ def _rl_check(config: dict[str, Any]) -> str | None:
     return check(config)
 
 
-register("rl", _rl, check=_rl_check,
-         description="a policy of `halffold rl train` (SAC, TD3, PPO, DDPG; particle tracks; settings: checkpoint=DIR)")
+register(
+    "rl",
+    _rl,
+    check=_rl_check,
+    description="a policy of `halffold rl train` (SAC, TD3, PPO, DDPG; particle tracks; settings: checkpoint=DIR)",
+)
 
 
 def _ddpg_critic(env: Any, seed: int, **config: Any) -> Any:
@@ -190,7 +220,13 @@ def _ddpg_critic(env: Any, seed: int, **config: Any) -> Any:
     return make_agent(env, seed, **config)
 
 
-register("ddpg-critic", _ddpg_critic, paper="DDPG-Critic",
-         check=lambda config: None if config.get("checkpoint") else "ddpg-critic needs checkpoint=DIR (`halffold rl offline`)",
-         description="DDPG-Critic: a per-point critic trained offline (`halffold rl offline`) picks the best of the "
-                     "sampler's candidates (settings: checkpoint=DIR, candidates, ...)")
+register(
+    "ddpg-critic",
+    _ddpg_critic,
+    paper="DDPG-Critic",
+    check=lambda config: (
+        None if config.get("checkpoint") else "ddpg-critic needs checkpoint=DIR (`halffold rl offline`)"
+    ),
+    description="DDPG-Critic: a per-point critic trained offline (`halffold rl offline`) picks the best of the "
+    "sampler's candidates (settings: checkpoint=DIR, candidates, ...)",
+)

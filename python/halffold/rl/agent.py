@@ -70,8 +70,8 @@ def check(config: dict[str, Any]) -> str | None:
     if not (Path(path) / "policy.json").exists():
         return f"{path} is not a `halffold rl train` checkpoint (no policy.json)"
     try:
-        import stable_baselines3  # noqa: F401
         import safetensors  # noqa: F401
+        import stable_baselines3  # noqa: F401
     except ImportError as err:
         return f"an rl agent needs stable-baselines3 and safetensors ({err})"
     return None

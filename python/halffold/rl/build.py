@@ -16,8 +16,17 @@ def make_env(num_envs: int, seed: int, env_kwargs: dict[str, Any]) -> Any:
     return halffold.sb3.make_vec_env(num_envs, seed=seed, **env_kwargs)
 
 
-def build_model(algo: str, hp: dict[str, Any], *, num_envs: int, seed: int, env_kwargs: dict[str, Any],
-                device: str = "cpu", tensorboard_log: str | None = None, verbose: int = 0) -> Any:
+def build_model(
+    algo: str,
+    hp: dict[str, Any],
+    *,
+    num_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    device: str = "cpu",
+    tensorboard_log: str | None = None,
+    verbose: int = 0,
+) -> Any:
     """``ALGO(policy, env, **hp)`` on a fresh batch of ``num_envs`` envs; the policy follows the
     observation mode (``MultiInputPolicy`` for ``particles``, ``MlpPolicy`` for ``particles_flat``)."""
     obs_mode = env_kwargs.get("obs_mode", "particles")
@@ -25,5 +34,12 @@ def build_model(algo: str, hp: dict[str, Any], *, num_envs: int, seed: int, env_
         raise ValueError(f"halffold rl trains on {', '.join(POLICIES)} observations, got {obs_mode!r}")
     env = make_env(num_envs, seed, env_kwargs)
     cls = algo_class(algo)
-    return cls(POLICIES[obs_mode], env, seed=seed, device=device, tensorboard_log=tensorboard_log,
-               verbose=verbose, **sb3_kwargs(hp))
+    return cls(
+        POLICIES[obs_mode],
+        env,
+        seed=seed,
+        device=device,
+        tensorboard_log=tensorboard_log,
+        verbose=verbose,
+        **sb3_kwargs(hp),
+    )

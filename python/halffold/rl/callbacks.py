@@ -23,8 +23,16 @@ class FinalIouEval(EvalCallback):
     before the first step, so the curve starts at 0 env steps."""
 
     def __init__(self, eval_env: Any, *, seed: int, n_eval_episodes: int, eval_freq: int) -> None:
-        super().__init__(eval_env, n_eval_episodes=n_eval_episodes, eval_freq=eval_freq, deterministic=True,
-                         log_path=None, best_model_save_path=None, verbose=0, warn=False)
+        super().__init__(
+            eval_env,
+            n_eval_episodes=n_eval_episodes,
+            eval_freq=eval_freq,
+            deterministic=True,
+            log_path=None,
+            best_model_save_path=None,
+            verbose=0,
+            warn=False,
+        )
         self.eval_seed = int(seed)
         #: One row per evaluation: env steps, mean and std of the final IoU, mean return.
         self.curve: list[dict[str, float]] = []
@@ -41,8 +49,12 @@ class FinalIouEval(EvalCallback):
 
     def _record(self) -> None:
         ious = np.asarray(self._final_ious)
-        row = {"timesteps": int(self.num_timesteps), "mean_final_iou": float(ious.mean()),
-               "std_final_iou": float(ious.std()), "success_rate": float(np.mean(ious >= 0.8))}
+        row = {
+            "timesteps": int(self.num_timesteps),
+            "mean_final_iou": float(ious.mean()),
+            "std_final_iou": float(ious.std()),
+            "success_rate": float(np.mean(ious >= 0.8)),
+        }
         self.curve.append(row)
         self.logger.record("eval/mean_final_iou", row["mean_final_iou"])
 
@@ -71,9 +83,15 @@ class FinalIouEval(EvalCallback):
         start = time.perf_counter()
         self.eval_env.seed(self.eval_seed)
         self._final_ious = []
-        rewards, _ = evaluate_policy(self.model, self.eval_env, n_eval_episodes=self.n_eval_episodes,
-                                     deterministic=True, return_episode_rewards=True, warn=False,
-                                     callback=self._log_success_callback)
+        rewards, _ = evaluate_policy(
+            self.model,
+            self.eval_env,
+            n_eval_episodes=self.n_eval_episodes,
+            deterministic=True,
+            return_episode_rewards=True,
+            warn=False,
+            callback=self._log_success_callback,
+        )
         self.logger.record("eval/mean_reward", float(np.mean(rewards)))
         self.logger.dump(self.num_timesteps)
         self.seconds += time.perf_counter() - start

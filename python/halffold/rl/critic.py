@@ -48,8 +48,9 @@ class PerPointCritic(BaseModel):
     """Q(s, a) from the first point of a per-point segmentation output; ``n_critics`` heads, as
     SB3's ``ContinuousCritic`` (``forward`` returns a tuple, ``q1_forward`` the first)."""
 
-    def __init__(self, observation_space: spaces.Space, action_space: spaces.Space, *, hidden: int = 64,
-                 n_critics: int = 1) -> None:
+    def __init__(
+        self, observation_space: spaces.Space, action_space: spaces.Space, *, hidden: int = 64, n_critics: int = 1
+    ) -> None:
         super().__init__(observation_space, action_space)
         self.n_critics = n_critics
         self.q_networks = th.nn.ModuleList([_PointNetQ(hidden) for _ in range(n_critics)])
@@ -83,8 +84,9 @@ class PerPointCriticPolicy(MultiInputPolicy):
 
     def make_critic(self, features_extractor: Any = None) -> Any:
         n = int(self.critic_kwargs.get("n_critics", 1))  # type: ignore[call-overload]
-        return PerPointCritic(self.observation_space, self.action_space, hidden=self.critic_hidden,
-                              n_critics=n).to(self.device)
+        return PerPointCritic(self.observation_space, self.action_space, hidden=self.critic_hidden, n_critics=n).to(
+            self.device
+        )
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()

@@ -76,8 +76,11 @@ class CriticAgent:
         actions, _paths, _lengths, _h = p.ask(gripper)
         first = np.clip(np.asarray(actions[:, 0], np.float32) / self._v, -1.0, 1.0)
         n = len(first)
-        batch = {k: th.as_tensor(np.repeat(np.asarray(v)[None], n, axis=0), device=self.device)
-                 for k, v in obs.items() if k in ("points", "labels", "gripper", "place")}
+        batch = {
+            k: th.as_tensor(np.repeat(np.asarray(v)[None], n, axis=0), device=self.device)
+            for k, v in obs.items()
+            if k in ("points", "labels", "gripper", "place")
+        }
         with th.no_grad():
             q = self.critic.q1_forward(batch, th.as_tensor(first, device=self.device)).cpu().numpy().reshape(n)
         p.tell(np.ascontiguousarray(-q, np.float32))

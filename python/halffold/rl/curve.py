@@ -9,8 +9,9 @@ from pathlib import Path
 __all__ = ["plot_curve"]
 
 
-def plot_curve(curve: Sequence[Mapping[str, float]], path: str | Path, title: str,
-               references: Mapping[str, float] | None = None) -> Path:
+def plot_curve(
+    curve: Sequence[Mapping[str, float]], path: str | Path, title: str, references: Mapping[str, float] | None = None
+) -> Path:
     """Plots ``curve`` (rows with ``timesteps``, ``mean_final_iou``, ``std_final_iou``) to ``path``;
     ``references`` draws a dashed line per named final IoU (e.g. other agents)."""
     import matplotlib

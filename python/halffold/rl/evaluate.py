@@ -12,8 +12,9 @@ import numpy as np
 __all__ = ["evaluate"]
 
 
-def evaluate(checkpoint: str | Path, *, episodes: int = 10, seed: int = 0, device: str = "cpu",
-             deterministic: bool = True) -> dict[str, Any]:
+def evaluate(
+    checkpoint: str | Path, *, episodes: int = 10, seed: int = 0, device: str = "cpu", deterministic: bool = True
+) -> dict[str, Any]:
     """Final IoUs of the checkpoint's policy on ``episodes`` episodes."""
     import gymnasium as gym
 
@@ -27,6 +28,14 @@ def evaluate(checkpoint: str | Path, *, episodes: int = 10, seed: int = 0, devic
     ious = [rollout(env, agent, seed=seed + i).final_iou for i in range(episodes)]
     env.close()
     ious_a = np.asarray(ious)
-    return {"agent": agent.name, "checkpoint": str(checkpoint), "episodes": episodes, "seeds": [seed, seed + episodes - 1],
-            "final_ious": ious, "mean_final_iou": float(ious_a.mean()), "std_final_iou": float(ious_a.std()),
-            "success_rate": float(np.mean(ious_a >= 0.8)), "seconds": time.perf_counter() - start}
+    return {
+        "agent": agent.name,
+        "checkpoint": str(checkpoint),
+        "episodes": episodes,
+        "seeds": [seed, seed + episodes - 1],
+        "final_ious": ious,
+        "mean_final_iou": float(ious_a.mean()),
+        "std_final_iou": float(ious_a.std()),
+        "success_rate": float(np.mean(ious_a >= 0.8)),
+        "seconds": time.perf_counter() - start,
+    }

@@ -76,8 +76,14 @@ def apply_overrides(hp: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
 def _activation(name: str) -> Any:
     import torch.nn as nn
 
-    classes = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU, "gelu": nn.GELU,
-               "silu": nn.SiLU}
+    classes = {
+        "relu": nn.ReLU,
+        "tanh": nn.Tanh,
+        "elu": nn.ELU,
+        "leaky_relu": nn.LeakyReLU,
+        "gelu": nn.GELU,
+        "silu": nn.SiLU,
+    }
     if name not in classes:
         raise ValueError(f"activation_fn must be one of {', '.join(_ACTIVATIONS)}, got {name!r}")
     return classes[name]
@@ -108,7 +114,11 @@ def invalid_keys(algo: str, hp: dict[str, Any], obs_mode: str = "particles") -> 
     bad = [k for k in hp if k not in META_KEYS and k not in allowed]
     policy_cls = cls.policy_aliases[POLICIES[obs_mode]]
     policy_allowed = set(inspect.signature(policy_cls.__init__).parameters) - {
-        "self", "observation_space", "action_space", "lr_schedule"}
+        "self",
+        "observation_space",
+        "action_space",
+        "lr_schedule",
+    }
     bad += [f"policy_kwargs.{k}" for k in hp.get("policy_kwargs", {}) if k not in policy_allowed]
     if "noise_std" in hp and "noise_type" not in hp:
         bad.append("noise_std")

@@ -17,8 +17,13 @@ Transition = tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray, flo
 
 
 def _obs(points: np.ndarray, labels: np.ndarray, gripper: np.ndarray, place: np.ndarray, step: int) -> dict[str, Any]:
-    return {"points": points.astype(np.float32), "labels": labels.astype(np.int8),
-            "gripper": gripper.astype(np.float32), "place": place.astype(np.float32), "step": np.int64(step)}
+    return {
+        "points": points.astype(np.float32),
+        "labels": labels.astype(np.int8),
+        "gripper": gripper.astype(np.float32),
+        "place": place.astype(np.float32),
+        "step": np.int64(step),
+    }
 
 
 def transitions(path: str | Path, max_trajectories: int | None = None) -> Iterator[Transition]:
@@ -34,11 +39,11 @@ def transitions(path: str | Path, max_trajectories: int | None = None) -> Iterat
         n = len(start) if max_trajectories is None else min(len(start), max_trajectories)
         for i in range(n):
             s, k = int(start[i]), int(length[i])
-            pts = f["frames/points"][s:s + k + 1]
-            grip = f["frames/gripper"][s:s + k + 1]
-            act = f["frames/action"][s:s + k]
-            iou = f["frames/iou"][s:s + k + 1]
-            step = f["frames/step"][s:s + k + 1]
+            pts = f["frames/points"][s : s + k + 1]
+            grip = f["frames/gripper"][s : s + k + 1]
+            act = f["frames/action"][s : s + k]
+            iou = f["frames/iou"][s : s + k + 1]
+            step = f["frames/step"][s : s + k + 1]
             for t in range(k):
                 obs = _obs(pts[t], labels[i], grip[t], place[i], int(step[t]))
                 nxt = _obs(pts[t + 1], labels[i], grip[t + 1], place[i], int(step[t + 1]))
@@ -46,8 +51,15 @@ def transitions(path: str | Path, max_trajectories: int | None = None) -> Iterat
                 yield obs, nxt, action, float(iou[t + 1] - iou[t]), t == k - 1
 
 
-def make_model(*, buffer_size: int, env_kwargs: dict[str, Any] | None = None, seed: int = 0,
-               critic_hidden: int = 64, device: str = "cpu", **kwargs: Any) -> Any:
+def make_model(
+    *,
+    buffer_size: int,
+    env_kwargs: dict[str, Any] | None = None,
+    seed: int = 0,
+    critic_hidden: int = 64,
+    device: str = "cpu",
+    **kwargs: Any,
+) -> Any:
     """SB3 DDPG with the per-point critic on a one-env batch (for its spaces only: training is offline)."""
     from stable_baselines3 import DDPG
 
@@ -56,8 +68,16 @@ def make_model(*, buffer_size: int, env_kwargs: dict[str, Any] | None = None, se
 
     env = make_env(1, seed, dict(env_kwargs or {}, obs_mode="particles"))
     policy_kwargs = dict(kwargs.pop("policy_kwargs", {}), critic_hidden=critic_hidden)
-    return DDPG(PerPointCriticPolicy, env, buffer_size=buffer_size, learning_starts=0, seed=seed, device=device,
-                policy_kwargs=policy_kwargs, **kwargs)
+    return DDPG(
+        PerPointCriticPolicy,
+        env,
+        buffer_size=buffer_size,
+        learning_starts=0,
+        seed=seed,
+        device=device,
+        policy_kwargs=policy_kwargs,
+        **kwargs,
+    )
 
 
 def fill_replay_buffer(model: Any, path: str | Path, max_trajectories: int | None = None) -> int:
@@ -68,8 +88,14 @@ def fill_replay_buffer(model: Any, path: str | Path, max_trajectories: int | Non
     for obs, nxt, action, reward, done in transitions(path, max_trajectories):
         batch = {k: np.asarray(v)[None] for k, v in obs.items()}
         nbatch = {k: np.asarray(v)[None] for k, v in nxt.items()}
-        buf.add(batch, nbatch, action[None], np.array([reward], np.float32), np.array([done]),
-                [{"TimeLimit.truncated": False}])
+        buf.add(
+            batch,
+            nbatch,
+            action[None],
+            np.array([reward], np.float32),
+            np.array([done]),
+            [{"TimeLimit.truncated": False}],
+        )
         n += 1
     return n
 

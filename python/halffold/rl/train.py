@@ -75,14 +75,28 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     env_kwargs = dict(cfg.env, obs_mode=cfg.obs)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    saved = {"algo": cfg.algo, "env_id": hyperparams.ENV_ID, "env_kwargs": env_kwargs, "hyperparams": hp,
-             "seed": cfg.seed}
+    saved = {
+        "algo": cfg.algo,
+        "env_id": hyperparams.ENV_ID,
+        "env_kwargs": env_kwargs,
+        "hyperparams": hp,
+        "seed": cfg.seed,
+    }
 
-    model = build_model(cfg.algo, hp, num_envs=envs, seed=cfg.seed, env_kwargs=env_kwargs, device=cfg.device,
-                        tensorboard_log=str(out / "tb"), verbose=cfg.verbose)
+    model = build_model(
+        cfg.algo,
+        hp,
+        num_envs=envs,
+        seed=cfg.seed,
+        env_kwargs=env_kwargs,
+        device=cfg.device,
+        tensorboard_log=str(out / "tb"),
+        verbose=cfg.verbose,
+    )
     eval_env = make_env(cfg.eval_episodes, cfg.eval_seed, env_kwargs)
-    evaluation = FinalIouEval(eval_env, seed=cfg.eval_seed, n_eval_episodes=cfg.eval_episodes,
-                              eval_freq=max(cfg.eval_every // envs, 1))
+    evaluation = FinalIouEval(
+        eval_env, seed=cfg.eval_seed, n_eval_episodes=cfg.eval_episodes, eval_freq=max(cfg.eval_every // envs, 1)
+    )
     every = cfg.checkpoint_every or cfg.eval_every
     callbacks = CallbackList([evaluation, EveryNTimesteps(every, SaveCheckpoint(out / "checkpoints", saved))])
 
@@ -94,21 +108,40 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     checkpoint.save(model, out, saved)
 
     summary = {
-        "algo": cfg.algo, "obs": cfg.obs, "env_steps": int(model.num_timesteps), "envs": envs, "seed": cfg.seed,
-        "device": str(model.device), "torch_threads": torch.get_num_threads(),
-        "wall_s": wall, "env_steps_per_s": model.num_timesteps / wall, "eval_s": eval_in_training,
+        "algo": cfg.algo,
+        "obs": cfg.obs,
+        "env_steps": int(model.num_timesteps),
+        "envs": envs,
+        "seed": cfg.seed,
+        "device": str(model.device),
+        "torch_threads": torch.get_num_threads(),
+        "wall_s": wall,
+        "env_steps_per_s": model.num_timesteps / wall,
+        "eval_s": eval_in_training,
         "train_env_steps_per_s": model.num_timesteps / max(wall - eval_in_training, 1e-9),
-        "final_iou": final["mean_final_iou"], "final_iou_std": final["std_final_iou"],
+        "final_iou": final["mean_final_iou"],
+        "final_iou_std": final["std_final_iou"],
         "best_final_iou": max(r["mean_final_iou"] for r in evaluation.curve),
-        "eval": {"episodes": cfg.eval_episodes, "seeds": [cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes - 1],
-                 "deterministic": True},
-        "curve": evaluation.curve, "hyperparams": hp, "config": asdict(cfg),
-        "versions": {"halffold": halffold.__version__, "stable_baselines3": stable_baselines3.__version__,
-                     "torch": torch.__version__},
+        "eval": {
+            "episodes": cfg.eval_episodes,
+            "seeds": [cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes - 1],
+            "deterministic": True,
+        },
+        "curve": evaluation.curve,
+        "hyperparams": hp,
+        "config": asdict(cfg),
+        "versions": {
+            "halffold": halffold.__version__,
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+        },
     }
-    plot_curve(evaluation.curve, out / "curve.png",
-               f"{cfg.algo.upper()} on HalfFold-v0 ({cfg.obs}, {envs} envs, seed {cfg.seed})",
-               REFERENCES if not cfg.env else None)  # the references hold for the default env only
+    plot_curve(
+        evaluation.curve,
+        out / "curve.png",
+        f"{cfg.algo.upper()} on HalfFold-v0 ({cfg.obs}, {envs} envs, seed {cfg.seed})",
+        REFERENCES if not cfg.env else None,
+    )  # the references hold for the default env only
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     model.env.close()
     eval_env.close()
