@@ -43,6 +43,22 @@ pub struct ClothConfig {
     pub self_collision: bool,
 }
 
+impl ClothConfig {
+    /// The flat cloth's extent (width, height) in metres: the outline's bounding box, or the
+    /// rectangle's sides.
+    pub fn extent(&self) -> [f64; 2] {
+        match &self.polygon {
+            Some(poly) => [0, 1].map(|k| {
+                let (lo, hi) = poly
+                    .iter()
+                    .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(f64::from(v[k])), hi.max(f64::from(v[k]))));
+                hi - lo
+            }),
+            None => [f64::from(self.width), f64::from(self.height)],
+        }
+    }
+}
+
 impl Default for ClothConfig {
     fn default() -> Self {
         Self {

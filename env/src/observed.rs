@@ -235,18 +235,7 @@ impl SpaceBounds {
         let t = &config.task;
         let [wx, wy, wz] = t.workspace;
         let gripper = [[wx[0], wy[0], wz[0].max(t.min_gripper_z)], [wx[1], wy[1], wz[1]]];
-        let (w, h) = match &config.cloth.polygon {
-            Some(poly) => {
-                let span = |k: usize| {
-                    let (lo, hi) = poly
-                        .iter()
-                        .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(f64::from(v[k])), hi.max(f64::from(v[k]))));
-                    hi - lo
-                };
-                (span(0), span(1))
-            }
-            None => (f64::from(config.cloth.width), f64::from(config.cloth.height)),
-        };
+        let [w, h] = config.cloth.extent();
         let margin = 2.0 * w.hypot(h);
         let ws = t.workspace.map(|[lo, hi]| [f64::from(lo), f64::from(hi)]);
         let low = [ws[0][0].min(-1.0) - margin, ws[1][0].min(-1.0) - margin, ws[2][0].min(0.0) - margin];

@@ -28,16 +28,8 @@ impl ParticleView {
     /// A view that frames the cloth of `config` with room for the gripper.
     pub fn framing(config: &EnvConfig) -> Self {
         let c = &config.cloth;
-        let span = match &c.polygon {
-            Some(poly) => {
-                let extent = |k: usize| {
-                    let (lo, hi) = poly.iter().fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v[k]), hi.max(v[k])));
-                    hi - lo
-                };
-                extent(0).max(extent(1))
-            }
-            None => c.width.max(c.height),
-        };
+        let [w, h] = c.extent();
+        let span = w.max(h) as f32;
         Self {
             center: config.pose.translation,
             half_extent: 0.75 * span + 0.03,
