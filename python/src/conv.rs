@@ -9,39 +9,13 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyList, PyType};
 use serde::Serialize;
-use serde_json::Value;
 
-/// A JSON value as the Python object `json.loads` would make.
-pub fn json_to_py<'py>(py: Python<'py>, value: &Value) -> PyResult<Bound<'py, PyAny>> {
-    Ok(match value {
-        Value::Null => py.None().into_bound(py),
-        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
-        Value::Number(n) => match (n.as_i64(), n.as_f64()) {
-            (Some(i), _) => i.into_pyobject(py)?.into_any(),
-            (None, Some(f)) => f.into_pyobject(py)?.into_any(),
-            _ => n.to_string().into_pyobject(py)?.into_any(),
-        },
-        Value::String(s) => s.into_pyobject(py)?.into_any(),
-        Value::Array(items) => {
-            let list = PyList::empty(py);
-            for item in items {
-                list.append(json_to_py(py, item)?)?;
-            }
-            list.into_any()
-        }
-        Value::Object(map) => {
-            let d = PyDict::new(py);
-            for (k, v) in map {
-                d.set_item(k, json_to_py(py, v)?)?;
-            }
-            d.into_any()
-        }
-    })
-}
-
-/// Any serialisable value (a config) as a Python dict.
+/// Any serialisable value (a config, the bounds) as the Python object `json.loads` makes of its
+/// JSON (floats as their shortest f32 spelling, as the config's JSON has them).
 pub fn to_py<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
-    json_to_py(py, &serde_json::to_value(value).expect("configs serialise"))
+    static LOADS: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+    let json = serde_json::to_string(value).expect("configs serialise");
+    LOADS.get_or_try_init(py, || Ok::<_, PyErr>(py.import("json")?.getattr("loads")?.unbind()))?.bind(py).call1((json,))
 }
 
 /// `numpy.int64(v)`: the observation's `step`, as Gymnasium's `Discrete` samples it.
