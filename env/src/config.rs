@@ -102,6 +102,17 @@ pub struct SimConfig {
     pub air_damping: f32,
 }
 
+impl PoseConfig {
+    /// Checks the ranges, naming fields under `prefix` (`pose`, `options.pose`).
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        in_range(&format!("{prefix}.rotation"), self.rotation, -180.0, 180.0)?;
+        for (k, t) in self.translation.iter().enumerate() {
+            in_range(&format!("{prefix}.translation[{k}]"), *t, -1.0, 1.0)?;
+        }
+        Ok(())
+    }
+}
+
 impl Default for SimConfig {
     fn default() -> Self {
         Self { dt: 0.01, substeps: 10, gravity: -9.81, air_damping: 0.5 }
@@ -271,10 +282,7 @@ impl EnvConfig {
         non_negative("cloth.table_friction", c.table_friction, 10.0)?;
         in_range("cloth.thickness", c.thickness, 0.5, 1.0)?;
 
-        in_range("pose.rotation", self.pose.rotation, -180.0, 180.0)?;
-        for (k, t) in self.pose.translation.iter().enumerate() {
-            in_range(&format!("pose.translation[{k}]"), *t, -1.0, 1.0)?;
-        }
+        self.pose.validate("pose")?;
 
         let s = &self.sim;
         in_range("sim.dt", s.dt, 1e-4, 0.05)?;

@@ -198,8 +198,10 @@ impl HalfFold {
         let mut rng = ChaCha8Rng::seed_from_u64(episode_seed);
 
         let mut cloth = self.config.cloth.clone();
+        if let Some(pose) = &options.pose {
+            pose.validate("options.pose")?;
+        }
         let mut pose = options.pose.clone().unwrap_or_else(|| self.config.pose.clone());
-        let requested_rotation = pose.rotation;
         if self.config.randomize.enabled {
             if let Some(rotation) = Variations::of_randomize(&self.config.randomize).draw(&mut rng, &mut cloth) {
                 pose.rotation += rotation;
@@ -213,15 +215,12 @@ impl HalfFold {
         if j.rotation > 0.0 {
             pose.rotation += rng.random_range(-j.rotation..=j.rotation);
         }
-        // Jitter and randomised rotations may carry a valid pose past +-180 degrees: the same pose,
-        // wrapped back (rotations within the range are left bit-identical; an invalid requested
-        // rotation is left for the check below to name).
-        if (-180.0..=180.0).contains(&requested_rotation) {
-            if pose.rotation > 180.0 {
-                pose.rotation -= 360.0;
-            } else if pose.rotation < -180.0 {
-                pose.rotation += 360.0;
-            }
+        // Jitter and randomised rotations may carry the (valid) pose past +-180 degrees: the same
+        // pose, wrapped back; rotations within the range are left bit-identical.
+        if pose.rotation > 180.0 {
+            pose.rotation -= 360.0;
+        } else if pose.rotation < -180.0 {
+            pose.rotation += 360.0;
         }
         apply_overrides(&mut cloth, &options.cloth);
         let mut check = self.config.clone();
