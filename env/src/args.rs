@@ -33,7 +33,7 @@ pub struct EnvArgs {
     /// Draw `elastic` and `bending` per reset (`randomize.enabled`).
     pub randomize: bool,
     /// The step limit (`task.max_steps`).
-    pub max_steps: Option<Value>,
+    pub max_steps: Option<usize>,
     /// The observation mode (see [`crate::OBS_MODES`]).
     pub obs_mode: String,
     /// Overrides of the perception defaults (camera modes only).
@@ -72,11 +72,8 @@ impl EnvArgs {
         if self.randomize {
             merged["randomize"]["enabled"] = Value::Bool(true);
         }
-        if let Some(max_steps) = &self.max_steps {
-            if !max_steps.is_u64() {
-                return Err(Error::config("max_steps", format!("must be an int in [1, 1000], got {max_steps}")));
-            }
-            merged["task"]["max_steps"] = max_steps.clone();
+        if let Some(max_steps) = self.max_steps {
+            merged["task"]["max_steps"] = max_steps.into();
         }
         parse(merged, "")
     }
