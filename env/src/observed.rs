@@ -3,6 +3,8 @@
 //! and reporting one typed [`StepResult`] per reset or step. The Python env and every
 //! [`crate::Batch`] are made of these, so a Rust user gets exactly Python's observations.
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ClothConfig, EnvConfig};
@@ -134,7 +136,7 @@ impl ParticleObs {
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraObs {
     /// The labelled cloud (and the images in `rgbd`).
-    pub camera: CameraObservation,
+    pub camera: Arc<CameraObservation>,
     /// Gripper position, metres.
     pub gripper: [f32; 3],
     /// Place target, metres.
@@ -288,7 +290,8 @@ fn depth_max(p: &PerceptionConfig, low: [f64; 3], high: [f64; 3]) -> f32 {
 struct Camera {
     mode: ObsMode,
     perceiver: Perceiver,
-    last: CameraObservation,
+    /// Shared with the results that report it, so a step copies no image.
+    last: Arc<CameraObservation>,
 }
 
 /// The task observed through one [`ObsSpec`], acting in [-1, 1] units (the gripper moves by
@@ -321,7 +324,7 @@ impl ObservedEnv {
         let camera = match &spec {
             ObsSpec::Camera(c) => {
                 let mut perceiver = Perceiver::new(&task, c.config.clone(), perceiver_seed(&task))?;
-                let last = perceiver.observe(&task, c.mode)?;
+                let last = Arc::new(perceiver.observe(&task, c.mode)?);
                 Some(Camera { mode: c.mode, perceiver, last })
             }
             _ => None,
@@ -337,7 +340,7 @@ impl ObservedEnv {
         self.initial_iou = self.task.last_iou();
         if let Some(c) = &mut self.camera {
             c.perceiver.reset(&self.task, perceiver_seed(&self.task))?;
-            c.last = c.perceiver.observe(&self.task, c.mode)?;
+            c.last = Arc::new(c.perceiver.observe(&self.task, c.mode)?);
         }
         let mut result = self.current(0.0);
         result.info.cloth = Some(self.task.episode_cloth().clone());
@@ -348,7 +351,7 @@ impl ObservedEnv {
     pub fn step(&mut self, action: [f32; 3]) -> Result<StepResult> {
         let outcome = self.step_unobserved(action)?;
         if let Some(c) = &mut self.camera {
-            c.last = c.perceiver.observe(&self.task, c.mode)?;
+            c.last = Arc::new(c.perceiver.observe(&self.task, c.mode)?);
         }
         let mut result = self.current(outcome.reward);
         result.terminated = outcome.terminated;
@@ -478,7 +481,7 @@ impl ObservedEnv {
             // The images of the last observation are not part of the state; its cloud is.
             let cloud = p.last_cloud().clone();
             let points = cloud.valid.iter().filter(|&&v| v).count() + cloud.dropped;
-            c.last = CameraObservation { dropped: cloud.dropped, points, cloud, images: None };
+            c.last = Arc::new(CameraObservation { dropped: cloud.dropped, points, cloud, images: None });
             c.perceiver = p;
         }
         Ok(())

@@ -57,7 +57,7 @@ pub fn obs_to_py(py: Python<'_>, obs: Observation, flat: bool) -> PyResult<Bound
 fn camera_obs_to_py(py: Python<'_>, obs: CameraObs) -> PyResult<Bound<'_, PyAny>> {
     let d = PyDict::new(py);
     let CameraObs { camera, gripper, place, step } = obs;
-    match camera.images {
+    match &camera.images {
         Some(images) => {
             let c = images.len();
             let (h, w) = images.first().map_or((0, 0), |im| (im.height as usize, im.width as usize));
@@ -77,12 +77,12 @@ fn camera_obs_to_py(py: Python<'_>, obs: CameraObs) -> PyResult<Bound<'_, PyAny>
             )?;
         }
         None => {
-            let cloud = camera.cloud;
+            let cloud = &camera.cloud;
             let m = cloud.labels.len();
-            let points = Array2::from_shape_vec((m, 3), cloud.points.into_flattened()).expect("m x 3");
+            let points = Array2::from_shape_vec((m, 3), cloud.points.as_flattened().to_vec()).expect("m x 3");
             let valid: Vec<i8> = cloud.valid.iter().map(|&v| i8::from(v)).collect();
             d.set_item(intern!(py, "points"), points.into_pyarray(py))?;
-            d.set_item(intern!(py, "labels"), cloud.labels.into_pyarray(py))?;
+            d.set_item(intern!(py, "labels"), cloud.labels.clone().into_pyarray(py))?;
             d.set_item(intern!(py, "valid"), valid.into_pyarray(py))?;
         }
     }
