@@ -93,9 +93,11 @@ def test_critic_reads_the_first_point_and_takes_the_action_per_point() -> None:
     (q,) = critic(obs, a)
     assert q.shape == (1, 1)
     x = critic.point_inputs(obs, a)
-    assert x.shape == (1, obs["points"].shape[1], 13)
+    assert x.shape == (1, obs["points"].shape[1], 14)
     torch.testing.assert_close(critic.q1_forward(obs, a), q)
     assert not torch.equal(critic.q1_forward(obs, torch.ones(1, 3)), q)
+    later = dict(obs, step=obs["step"] + 5)  # the steps left enter the value
+    assert not torch.equal(critic.q1_forward(later, a), q)
 
 
 def test_offline_training_lowers_the_critic_loss(dataset: Path) -> None:

@@ -82,20 +82,34 @@ def _offline(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     model = offline.make_model(buffer_size=args.buffer, **config)
     n = offline.fill_replay_buffer(model, args.data, args.max_trajectories)
-    losses = offline.train_offline(model, args.gradient_steps, args.batch, chunk=args.log_every)
+    out = Path(args.out)
+
+    def save(steps: int, losses: list[float]) -> None:
+        critic_agent.save(model, out, config)
+        record = {
+            "data": args.data,
+            "transitions": n,
+            "gradient_steps": steps,
+            "critic_loss": losses,
+            "seconds": time.perf_counter() - start,
+        }
+        (out / "train.json").write_text(json.dumps(record, indent=2) + "\n")
+
+    saved = [0]  # the steps of the last checkpoint
+
+    def checkpoint(steps: int, losses: list[float]) -> None:
+        if args.save_every and steps - saved[0] >= args.save_every:
+            save(steps, losses)
+            saved[0] = steps
+
+    losses = offline.train_offline(
+        model, args.gradient_steps, args.batch, chunk=args.log_every, progress=not args.quiet, on_chunk=checkpoint
+    )
+    save(args.gradient_steps, losses)
     seconds = time.perf_counter() - start
-    critic_agent.save(model, args.out, config)
-    record = {
-        "data": args.data,
-        "transitions": n,
-        "gradient_steps": args.gradient_steps,
-        "critic_loss": losses,
-        "seconds": seconds,
-    }
-    (Path(args.out) / "train.json").write_text(json.dumps(record, indent=2) + "\n")
     print(
         f"{n} transitions, {args.gradient_steps} gradient steps in {seconds:.1f} s: critic loss "
-        f"{losses[0]:.3e} -> {losses[-1]:.3e} -> {args.out}/critic.safetensors"
+        f"{losses[0]:.3e} -> {losses[-1]:.3e} -> {out}/critic.safetensors"
     )
     return 0
 
@@ -199,4 +213,8 @@ def add_commands(sub: Any) -> None:
     o.add_argument("--log-every", type=int, default=50, help="gradient steps per logged critic loss (default: 50)")
     o.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
     o.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s)")
+    o.add_argument(
+        "--save-every", type=int, default=1000, help="write the checkpoint every N gradient steps (0: only at the end)"
+    )
+    o.add_argument("--quiet", action="store_true", help="no progress bar")
     o.set_defaults(run=_offline)

@@ -5,7 +5,8 @@ the forward model's shape instead: the action enters per point, as in f_θ, and 
 first point of the segmentation output. Here that is a PointNet segmentation head in plain torch (a shared
 per-point MLP, a max-pooled global feature concatenated back to every point, a per-point MLP); it is not the
 PointNet++ of :mod:`halffold.learn` (set abstraction and feature propagation), which would cost far more per
-gradient step on a CPU. Each point's input is its position, its label, the gripper and place offsets and the
+gradient step on a CPU. Each point's input is its position, its label, the gripper and place offsets, the episode's progress (the
+observed step over the step limit: the value of a move depends on how many steps are left) and the
 action (in [-1, 1] units).
 """
 
@@ -20,7 +21,7 @@ from stable_baselines3.td3.policies import MultiInputPolicy
 
 __all__ = ["PerPointCritic", "PerPointCriticPolicy"]
 
-_IN = 3 + 1 + 3 + 3 + 3  # point, label, point - gripper, place - point, action
+_IN = 3 + 1 + 3 + 3 + 1 + 3  # point, label, point - gripper, place - point, progress, action
 
 
 def _mlp(sizes: list[int], last_activation: bool) -> th.nn.Sequential:
@@ -53,18 +54,19 @@ class PerPointCritic(BaseModel):
     ) -> None:
         super().__init__(observation_space, action_space)
         self.n_critics = n_critics
+        self.max_steps = float(observation_space["step"].n - 1)
         self.q_networks = th.nn.ModuleList([_PointNetQ(hidden) for _ in range(n_critics)])
 
-    @staticmethod
-    def point_inputs(obs: dict[str, th.Tensor], actions: th.Tensor) -> th.Tensor:
-        """Each point's input, (B, P, 13)."""
+    def point_inputs(self, obs: dict[str, th.Tensor], actions: th.Tensor) -> th.Tensor:
+        """Each point's input, (B, P, 14)."""
         points = obs["points"].float()
-        n = points.shape[1]
-        labels = obs["labels"].float().reshape(points.shape[0], n, 1)
+        b, n = points.shape[:2]
+        labels = obs["labels"].float().reshape(b, n, 1)
         gripper = obs["gripper"].float()[:, None, :]
         place = obs["place"].float()[:, None, :]
+        progress = (obs["step"].float().reshape(b, 1, 1) / self.max_steps).expand(-1, n, -1)
         act = actions.float()[:, None, :].expand(-1, n, -1)
-        return th.cat([points, labels, points - gripper, place - points, act], dim=-1)
+        return th.cat([points, labels, points - gripper, place - points, progress, act], dim=-1)
 
     def forward(self, obs: dict[str, th.Tensor], actions: th.Tensor) -> tuple[th.Tensor, ...]:
         x = self.point_inputs(obs, actions)

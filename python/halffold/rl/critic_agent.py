@@ -1,7 +1,8 @@
 """DDPG-Critic at test time: AdaFold's sampler (the MPPI planner's ``ask``) draws N candidate action
-sequences each step, the per-point critic scores their first actions, and the best one is executed.
-The planner is told the costs ``-Q`` so that its mean follows the critic; once the planned steps are
-over (``H_t = 0``) it goes straight to the place, as every agent of the project does.
+sequences each step, the per-point critic scores their first actions, and the best one is executed
+(``select="best"``, the paper's rule; ``select="mppi"`` executes the planner's Q-weighted mean
+instead). The planner is told the costs ``-Q`` so that its mean follows the critic; once the planned
+steps are over (``H_t = 0``) it goes straight to the place, as every agent of the project does.
 
 Checkpoints: :func:`save` / :func:`load` (the DDPG policy's weights in safetensors and a JSON record;
 nothing is unpickled)."""
@@ -16,7 +17,8 @@ import numpy as np
 
 __all__ = ["CriticAgent", "save", "load", "make_agent"]
 
-FORMAT = "halffold-ddpg-critic/1"
+FORMAT = "halffold-ddpg-critic/2"  # 2: the critic sees the episode's progress
+SELECT = ("best", "mppi")
 
 
 def save(model: Any, directory: str | Path, config: dict[str, Any]) -> Path:
@@ -49,10 +51,15 @@ def load(directory: str | Path, device: str = "cpu") -> tuple[Any, dict[str, Any
 class CriticAgent:
     """Executes the candidate first action with the highest Q (see the module)."""
 
-    def __init__(self, env: Any, critic: Any, *, seed: int = 0, device: str = "cpu", **settings: Any) -> None:
+    def __init__(
+        self, env: Any, critic: Any, *, seed: int = 0, device: str = "cpu", select: str = "best", **settings: Any
+    ) -> None:
         from halffold import _core
         from halffold.agents import core_env, mppi_config
 
+        if select not in SELECT:
+            raise ValueError(f"select must be one of {SELECT}, got {select!r}")
+        self.select = select
         self._env = core_env(env)
         self._v = float(self._env.action_norm)
         self.critic = critic
@@ -79,11 +86,13 @@ class CriticAgent:
         batch = {
             k: th.as_tensor(np.repeat(np.asarray(v)[None], n, axis=0), device=self.device)
             for k, v in obs.items()
-            if k in ("points", "labels", "gripper", "place")
+            if k in ("points", "labels", "gripper", "place", "step")
         }
         with th.no_grad():
             q = self.critic.q1_forward(batch, th.as_tensor(first, device=self.device)).cpu().numpy().reshape(n)
-        p.tell(np.ascontiguousarray(-q, np.float32))
+        mean = p.tell(np.ascontiguousarray(-q, np.float32))
+        if self.select == "mppi":
+            return (np.asarray(mean, np.float32) / self._v).astype(np.float32)
         return first[int(np.argmax(q))].astype(np.float32)
 
 

@@ -5,7 +5,7 @@ batch_size)`` with no env interaction. The env's reward: the change of fold IoU.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -100,19 +100,34 @@ def fill_replay_buffer(model: Any, path: str | Path, max_trajectories: int | Non
     return n
 
 
-def train_offline(model: Any, gradient_steps: int, batch_size: int, *, chunk: int = 10) -> list[float]:
+def train_offline(
+    model: Any,
+    gradient_steps: int,
+    batch_size: int,
+    *,
+    chunk: int = 10,
+    progress: bool = False,
+    on_chunk: Callable[[int, list[float]], None] | None = None,
+) -> list[float]:
     """Runs ``model.train`` (no env interaction) in chunks of ``chunk`` gradient steps; returns each
-    chunk's mean critic loss. Sets an SB3 logger with no output if the model has none."""
+    chunk's mean critic loss. ``on_chunk(steps_done, losses)`` runs after each chunk (checkpoints);
+    ``progress`` shows a bar. Sets an SB3 logger with no output if the model has none."""
     from stable_baselines3.common.logger import Logger
+    from tqdm import tqdm
 
     if getattr(model, "_logger", None) is None:
         model.set_logger(Logger(folder=None, output_formats=[]))
-    losses = []
+    losses: list[float] = []
     done = 0
-    while done < gradient_steps:
-        g = min(chunk, gradient_steps - done)
-        model.train(gradient_steps=g, batch_size=batch_size)
-        losses.append(float(model.logger.name_to_value["train/critic_loss"]))
-        model.logger.dump(model.num_timesteps)
-        done += g
+    with tqdm(total=gradient_steps, unit="step", disable=not progress, dynamic_ncols=True) as bar:
+        while done < gradient_steps:
+            g = min(chunk, gradient_steps - done)
+            model.train(gradient_steps=g, batch_size=batch_size)
+            losses.append(float(model.logger.name_to_value["train/critic_loss"]))
+            model.logger.dump(model.num_timesteps)
+            done += g
+            bar.update(g)
+            bar.set_postfix_str(f"critic loss {losses[-1]:.3e}")
+            if on_chunk is not None:
+                on_chunk(done, losses)
     return losses
