@@ -123,7 +123,8 @@ def add_commands(sub: Any) -> None:
         "--preset",
         default="quick",
         choices=sorted(PRESETS),
-        help="quick (~10 min on 2 cores) or table1 (the paper's protocol) (default: %(default)s)",
+        help="quick (~10 min on 2 cores), table1 (the paper's protocol), ablations (the paper's ablations and "
+        "horizon sweep), generalization (poses, sizes, pants) (default: %(default)s)",
     )
     b.add_argument("--out", default="out/bench", help="results directory (default: %(default)s)")
     b.add_argument("--agents", nargs="+", default=None, metavar="SPEC", help="agents instead of the preset's")

@@ -220,13 +220,17 @@ def _ddpg_critic(env: Any, seed: int, **config: Any) -> Any:
     return make_agent(env, seed, **config)
 
 
+def _ddpg_critic_check(config: dict[str, Any]) -> str | None:
+    from halffold.rl.critic_agent import check
+
+    return check(config)
+
+
 register(
     "ddpg-critic",
     _ddpg_critic,
     paper="DDPG-Critic",
-    check=lambda config: (
-        None if config.get("checkpoint") else "ddpg-critic needs checkpoint=DIR (`halffold rl offline`)"
-    ),
+    check=_ddpg_critic_check,
     description="DDPG-Critic: a per-point critic trained offline (`halffold rl offline`) picks the best of the "
     "sampler's candidates (settings: checkpoint=DIR, candidates, ...)",
 )

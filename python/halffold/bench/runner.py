@@ -23,24 +23,31 @@ from halffold.bench.registry import AgentUnavailable, resolve
 
 __all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "run", "PRESETS"]
 
-#: ``halffold bench --preset``: tracks, fold ids (None: all) and agent specs.
+#: The quick preset's folds: 6 of the training cloth and one of each of 6 random cloths.
+QUICK_FOLDS = [f"train-{i:02d}" for i in range(6)] + [f"cloth-{k:02d}-0" for k in range(6)]
+#: AdaFold and the oracle as the quick preset runs them (the paper: N = 100).
+_ADAFOLD, _ORACLE = "adafold,candidates=30", "oracle,candidates=10"
+
+#: ``halffold bench --preset``: tracks, fold ids (None: all), agent specs, and the plots of its
+#: summary (``table1``: the bars of every track; ``horizon``: final IoU against H; ``ablations``).
 PRESETS: dict[str, dict[str, Any]] = {
-    # A few minutes on 2 cores (docs/BENCHMARKS.md): 6 folds of the training cloth and one fold of each
-    # of 6 random cloths; the oracle with 10 candidates, the learned agents with 30 (the paper: 100).
+    # A few minutes on 2 cores (docs/BENCHMARKS.md); the oracle with 10 candidates, the learned
+    # agents with 30.
     "quick": {
         "tracks": ["sim"],
-        "folds": [f"train-{i:02d}" for i in range(6)] + [f"cloth-{k:02d}-0" for k in range(6)],
+        "folds": QUICK_FOLDS,
         "agents": [
             "random",
             "triangular",
             "tuned-shape",
-            "oracle,candidates=10",
-            "adafold,candidates=30",
+            _ORACLE,
+            _ADAFOLD,
             "adafold-ol,candidates=30",
             "adafold-nl,candidates=30",
         ],
     },
     # The paper's protocol: every fold of the sim track; the learned agents at the paper's N = 100.
+    # The learned baselines of `halffold rl` run where their checkpoints are (they are not shipped).
     "table1": {
         "tracks": ["sim"],
         "folds": None,
@@ -52,7 +59,35 @@ PRESETS: dict[str, dict[str, Any]] = {
             "adafold",
             "adafold-ol",
             "adafold-nl",
+            "ddpg-critic,checkpoint=runs/ddpg-critic",
+            "rl,checkpoint=runs/rl/ppo",
         ],
+    },
+    # The paper's ablations of AdaFold (each one setting changed from the reference: beta = 0.5,
+    # w2 = 0.03, mean init zero, H = 12) and the horizon sweep, for AdaFold and the oracle, on the
+    # quick folds; Triangular is the bar every ablation should clear.
+    "ablations": {
+        "tracks": ["sim"],
+        "folds": QUICK_FOLDS,
+        "agents": [
+            "triangular",
+            _ADAFOLD,
+            f"{_ADAFOLD},beta=0",
+            f"{_ADAFOLD},w2=0",
+            f"{_ADAFOLD},w2=0.3",
+            f"{_ADAFOLD},init=random",
+            f"{_ADAFOLD},init=triangular",
+            *(f"{_ADAFOLD},horizon={h}" for h in (1, 3, 6, 9)),
+            _ORACLE,
+            *(f"{_ORACLE},horizon={h}" for h in (1, 3, 6, 9)),
+        ],
+        "plots": ["ablations", "horizon"],
+    },
+    # Poses, sizes and pants (the generalization track), agents as in the quick preset.
+    "generalization": {
+        "tracks": ["generalization"],
+        "folds": None,
+        "agents": ["random", "triangular", "tuned-shape", _ORACLE, _ADAFOLD, "adafold-ol,candidates=30"],
     },
 }
 

@@ -13,6 +13,13 @@ Tracks (named configs of the env):
   folds each.
 - ``camera``: the same folds, the agents observing the labelled camera cloud
   (``obs_mode="camera"``).
+- ``generalization``: the paper's variations, on the training cloth: 10 poses with the cloth
+  rotated by -45, -35, ..., 45 degrees (group ``pose``); the paper's three sizes, rectangles of
+  20 x 30, 17 x 25 and 28 x 20 cm, 2 folds each (group ``size``); and a pair of pants (the 7-vertex
+  outline of ``pants_outline`` in the simulator, folded from the waist's corner to the hem of a
+  leg), 2 folds (group ``pants``). A fold whose cloth has another geometry carries it in ``env``
+  (``gym.make`` kwargs: the geometry fixes the observation space). The paper's pants with both legs
+  pre-folded need a pre-folded initial state, which the simulator does not build: not in the track.
 
 ``python -m halffold.bench.suite`` rewrites the data file from :func:`build_suite`; the tests
 check that the file and the generator agree.
@@ -35,6 +42,7 @@ __all__ = [
     "CLOTH_SEED",
     "JITTER",
     "TRACKS",
+    "TABLE1_TRACKS",
     "GROUPS",
     "build_suite",
     "load_suite",
@@ -44,7 +52,8 @@ __all__ = [
     "env_kwargs",
 ]
 
-#: Bumped when the folds change for the same env version.
+#: Bumped when a published fold changes for the same env version (a new track is no change to
+#: the others: their records stay comparable).
 SUITE_VERSION = 1
 #: The paper's training cloth (N/m).
 TRAINING_CLOTH = {"elastic": 40.0, "bending": 60.0}
@@ -54,30 +63,70 @@ CLOTH_SEED = 2024
 JITTER = {"translation": 0.003, "rotation": 3.0}
 #: Nominal pose of every fold of the sim and camera tracks.
 POSE = {"rotation": 0.0, "translation": [0.0, 0.0]}
-#: The cloth groups (the columns of Table I).
-GROUPS = ("training", "random")
+#: The cloth groups: the columns of Table I, then the generalization track's.
+GROUPS = ("training", "random", "pose", "size", "pants")
 #: Track name -> the env's kwargs besides the cloth (``gym.make("HalfFold-v0", **kwargs)``).
 TRACKS: dict[str, dict[str, Any]] = {
     "sim": {"obs_mode": "particles", "config": {"jitter": JITTER}},
     "camera": {"obs_mode": "camera", "config": {"jitter": JITTER}},
+    "generalization": {"obs_mode": "particles", "config": {"jitter": JITTER}},
 }
+#: Table I's tracks (the sim folds); the other tracks have folds of their own.
+TABLE1_TRACKS = ("sim", "camera")
+#: The generalization track's variations (the paper's Section V).
+POSE_ROTATIONS = [-45.0 + 10.0 * k for k in range(10)]
+SIZES = {"20x30": (0.20, 0.30), "17x25": (0.17, 0.25), "28x20": (0.28, 0.20)}
+#: ``pants_outline()`` of the simulator (env/src/cloth.rs), metres, counter-clockwise.
+PANTS_OUTLINE = [[-0.10, 0.12], [-0.10, -0.12], [-0.02, -0.12], [0.0, 0.0], [0.02, -0.12], [0.10, -0.12], [0.10, 0.12]]
 _TRAINING_FOLDS = 20
 _RANDOM_CLOTHS = 10
 _FOLDS_PER_CLOTH = 2
 _RANDOM_SEED0 = 1000  # reset seeds of the random-cloth folds: disjoint from the training folds'
+_GENERALIZATION_SEED0 = 2000  # and those of the generalization folds
+_FOLDS_PER_SHAPE = 2
 
 
-def _fold(fold_id: str, group: str, cloth_id: str, cloth: dict[str, float], seed: int) -> dict[str, Any]:
-    return {
+def _fold(
+    fold_id: str,
+    group: str,
+    cloth_id: str,
+    cloth: dict[str, float],
+    seed: int,
+    *,
+    rotation: float = 0.0,
+    env: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    fold = {
         "id": fold_id,
         "group": group,
         "cloth_id": cloth_id,
         "cloth": dict(cloth),
-        "pose": json.loads(json.dumps(POSE)),
+        "pose": dict(json.loads(json.dumps(POSE)), rotation=rotation),
         "jitter": dict(JITTER),
         "reset_seed": seed,
         "agent_seed": seed,
     }
+    if env:
+        fold["env"] = env
+    return fold
+
+
+def _generalization_folds() -> list[dict[str, Any]]:
+    seeds = iter(range(_GENERALIZATION_SEED0, _GENERALIZATION_SEED0 + 100))
+    folds = [
+        _fold(f"pose-{k:02d}", "pose", "training", TRAINING_CLOTH, next(seeds), rotation=rot)
+        for k, rot in enumerate(POSE_ROTATIONS)
+    ]
+    shapes: dict[str, dict[str, Any]] = {name: {"width": w, "height": h} for name, (w, h) in SIZES.items()}
+    shapes["pants"] = {"polygon": PANTS_OUTLINE}
+    for name, geometry in shapes.items():
+        group = "pants" if name == "pants" else "size"
+        for j in range(_FOLDS_PER_SHAPE):
+            cloth_id = name if group == "pants" else f"size-{name}"
+            folds.append(
+                _fold(f"{cloth_id}-{j}", group, cloth_id, TRAINING_CLOTH, next(seeds), env={"cloth": geometry})
+            )
+    return folds
 
 
 def build_suite() -> dict[str, Any]:
@@ -89,11 +138,12 @@ def build_suite() -> dict[str, Any]:
         for j in range(_FOLDS_PER_CLOTH):
             seed = _RANDOM_SEED0 + _FOLDS_PER_CLOTH * k + j
             folds.append(_fold(f"cloth-{k:02d}-{j}", "random", f"cloth-{k:02d}", cloth, seed))
+    own = {"generalization": _generalization_folds()}
     return {
         "env_version": _core.ENV_VERSION,
         "suite_version": SUITE_VERSION,
         "cloth_seed": CLOTH_SEED,
-        "tracks": {name: {"env": env, "folds": folds} for name, env in TRACKS.items()},
+        "tracks": {name: {"env": env, "folds": own.get(name, folds)} for name, env in TRACKS.items()},
     }
 
 
@@ -144,6 +194,8 @@ def env_kwargs(track_name: str, fold: dict[str, Any]) -> dict[str, Any]:
     """``gym.make`` kwargs for a fold of a track (the cloth itself goes in through the reset)."""
     kwargs = json.loads(json.dumps(track(track_name)["env"]))
     kwargs.setdefault("config", {})["jitter"] = dict(fold["jitter"])
+    for key, value in fold.get("env", {}).items():  # the fold's own geometry
+        kwargs[key] = dict(kwargs.get(key, {}), **value)
     return kwargs
 
 

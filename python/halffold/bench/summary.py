@@ -1,5 +1,7 @@
 """The summary of a results directory: ``summary.md`` (Table I's layout, next to the paper's
-numbers), ``summary.csv`` and ``table1.png`` (bars with 95% bootstrap intervals).
+numbers; the generalization track by variation; the ablations and horizon sweep when the run has
+them), ``summary.csv`` and the figures of :mod:`halffold.bench.plots` (``table1.png``, and
+``horizon.png`` / ``ablations.png`` when the run has them).
 
 Statistics per (track, agent, cloth group) over the fold records: the mean, the sample standard
 deviation (``ddof=1``) and a 95% percentile bootstrap interval of the mean (10,000 resamples of
@@ -15,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from halffold.bench import records
+from halffold.bench import plots, records
 from halffold.bench.registry import resolve
-from halffold.bench.suite import GROUPS
+from halffold.bench.suite import GROUPS, TABLE1_TRACKS
 
-__all__ = ["PAPER_TABLE1", "stats", "bootstrap_interval", "rows", "write_summary"]
+__all__ = ["PAPER_TABLE1", "GROUP_TITLES", "stats", "bootstrap_interval", "rows", "variant_lines", "write_summary"]
 
 #: The paper's Table I (simulation, final IoU, mean ± std): 1 cloth, N = 10 cloths (SPEC §5).
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
@@ -30,7 +32,13 @@ PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
     "AdaFold-NL": {"training": (0.57, 0.08), "random": (0.57, 0.09)},
     "AdaFold": {"training": (0.83, 0.09), "random": (0.78, 0.11)},
 }
-GROUP_TITLES = {"training": "training cloth (40, 60)", "random": "random cloths"}
+GROUP_TITLES = {
+    "training": "training cloth (40, 60)",
+    "random": "random cloths",
+    "pose": "10 poses (-45 to 45 degrees)",
+    "size": "3 sizes",
+    "pants": "pants",
+}
 BOOTSTRAP_RESAMPLES = 10_000
 
 
@@ -110,6 +118,82 @@ def _paper(row: dict[str, Any] | None) -> str:
     return "—" if row is None or row["paper_mean"] is None else f"{row['paper_mean']:.2f} ± {row['paper_std']:.2f}"
 
 
+def _totals(rows_of_agent: list[dict[str, Any]]) -> str:
+    """Success rate, steps and planning time over all of an agent's folds."""
+    n = sum(r["n"] for r in rows_of_agent)
+    success = sum(r["success_rate"] * r["n"] for r in rows_of_agent) / n
+    steps = sum(r["steps"] * r["n"] for r in rows_of_agent) / n
+    plan = sum(r["planning_s_per_step"] * r["n"] for r in rows_of_agent) / n
+    return f"{success:.0%} | {steps:.1f} | {plan:.3g}"
+
+
+def _table1_lines(track: str, sub: list[dict[str, Any]]) -> list[str]:
+    cloths = max((r["cloths"] for r in sub if r["group"] == "random"), default=0)
+    lines = [
+        f"## Track `{track}`",
+        "",
+        f"| agent | {GROUP_TITLES['training']} | paper, 1 cloth | random cloths ({cloths} of 10) | "
+        "paper, N = 10 cloths | success | steps | planning s/step |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for agent in dict.fromkeys(r["agent"] for r in sub):
+        by_group = {r["group"]: r for r in sub if r["agent"] == agent}
+        lines.append(
+            f"| {agent} | {_cell(by_group.get('training'))} | {_paper(by_group.get('training'))} | "
+            f"{_cell(by_group.get('random'))} | {_paper(by_group.get('random'))} | {_totals(list(by_group.values()))} |"
+        )
+    return lines + [""]
+
+
+def _groups_lines(track: str, sub: list[dict[str, Any]]) -> list[str]:
+    """A track with groups of its own (generalization): one column per group."""
+    groups = [g for g in GROUPS if any(r["group"] == g for r in sub)]
+    lines = [
+        f"## Track `{track}`",
+        "",
+        "| agent | " + " | ".join(GROUP_TITLES.get(g, g) for g in groups) + " | success | steps | planning s/step |",
+        "|---|" + "---|" * (len(groups) + 3),
+    ]
+    for agent in dict.fromkeys(r["agent"] for r in sub):
+        by_group = {r["group"]: r for r in sub if r["agent"] == agent}
+        cells = " | ".join(_cell(by_group.get(g)) for g in groups)
+        lines.append(f"| {agent} | {cells} | {_totals(list(by_group.values()))} |")
+    return lines + [""]
+
+
+def _pooled_cell(row: dict[str, Any]) -> str:
+    return f"{row['mean']:.3f} ± {row['std']:.3f} [{row['ci_low']:.3f}, {row['ci_high']:.3f}] ({row['n']})"
+
+
+def variant_lines(recs: list[dict[str, Any]], agents: list[str]) -> list[str]:
+    """The ablations (every agent over all its folds) and the horizon sweep, as markdown."""
+    pooled = plots.pooled(recs)
+    lines = [
+        "## Ablations",
+        "",
+        "Final IoU over every fold of the run (all cloth groups pooled): mean ± sample std [95% bootstrap "
+        "interval] (folds).",
+        "",
+        "| agent | final IoU |",
+        "|---|---|",
+    ]
+    lines += [f"| {a} | {_pooled_cell(pooled[a])} |" for a in agents if a in pooled]
+    families = plots.horizon_families(recs)
+    if families:
+        hs = sorted({h for by_h in families.values() for h in by_h})
+        lines += [
+            "",
+            "## Horizon sweep",
+            "",
+            "| agent | " + " | ".join(f"H = {h}" for h in hs) + " |",
+            "|---|" + "---|" * len(hs),
+        ]
+        for family, by_h in families.items():
+            cells = [f"{pooled[by_h[h]]['mean']:.3f} ± {pooled[by_h[h]]['std']:.3f}" if h in by_h else "—" for h in hs]
+            lines.append(f"| {family} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def _markdown(table: list[dict[str, Any]], manifest: dict[str, Any]) -> str:
     lines = ["# HalfFold bench summary", ""]
     if manifest:
@@ -125,67 +209,12 @@ def _markdown(table: list[dict[str, Any]], manifest: dict[str, Any]) -> str:
         "",
     ]
     for track in dict.fromkeys(r["track"] for r in table):
-        cloths = max((r["cloths"] for r in table if r["track"] == track and r["group"] == "random"), default=0)
-        lines += [
-            f"## Track `{track}`",
-            "",
-            f"| agent | {GROUP_TITLES['training']} | paper, 1 cloth | random cloths ({cloths} of 10) | "
-            "paper, N = 10 cloths | success | steps | planning s/step |",
-            "|---|---|---|---|---|---|---|---|",
-        ]
-        agents = dict.fromkeys(r["agent"] for r in table if r["track"] == track)
-        for agent in agents:
-            by_group = {r["group"]: r for r in table if r["track"] == track and r["agent"] == agent}
-            every = list(by_group.values())
-            n = sum(r["n"] for r in every)
-            success = sum(r["success_rate"] * r["n"] for r in every) / n
-            steps = sum(r["steps"] * r["n"] for r in every) / n
-            plan = sum(r["planning_s_per_step"] * r["n"] for r in every) / n
-            lines.append(
-                f"| {agent} | {_cell(by_group.get('training'))} | {_paper(by_group.get('training'))} | "
-                f"{_cell(by_group.get('random'))} | {_paper(by_group.get('random'))} | "
-                f"{success:.0%} | {steps:.1f} | {plan:.3g} |"
-            )
-        lines.append("")
+        sub = [r for r in table if r["track"] == track]
+        lines += _table1_lines(track, sub) if track in TABLE1_TRACKS else _groups_lines(track, sub)
     skipped = manifest.get("skipped") or {}
     if skipped:
         lines += ["Not run on this installation:", ""] + [f"- {k}: {v}" for k, v in skipped.items()] + [""]
     return "\n".join(lines)
-
-
-def _plot(table: list[dict[str, Any]], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tracks = list(dict.fromkeys(r["track"] for r in table))
-    fig, axes = plt.subplots(1, len(tracks), figsize=(7 * len(tracks), 4), squeeze=False)
-    for ax, track in zip(axes[0], tracks):
-        sub = [r for r in table if r["track"] == track]
-        agents = list(dict.fromkeys(r["agent"] for r in sub))
-        x = np.arange(len(agents))
-        width = 0.38
-        for k, group in enumerate(GROUPS):
-            pick = {r["agent"]: r for r in sub if r["group"] == group}
-            pos = [x[i] + (k - 0.5) * width for i, a in enumerate(agents) if a in pick]
-            got = [pick[a] for a in agents if a in pick]
-            if not got:
-                continue
-            means = np.array([r["mean"] for r in got])
-            err = np.array([[r["mean"] - r["ci_low"] for r in got], [r["ci_high"] - r["mean"] for r in got]])
-            ax.bar(pos, means, width, yerr=err, capsize=3, label=GROUP_TITLES[group])
-            paper = [(p, r["paper_mean"]) for p, r in zip(pos, got) if r["paper_mean"] is not None]
-            if paper:
-                ax.scatter(*zip(*paper), marker="D", s=22, color="black", zorder=3, label="paper" if k == 0 else None)
-        ax.set_xticks(x, agents, rotation=20, ha="right")
-        ax.set_ylim(0, 1)
-        ax.set_ylabel("final IoU (95% bootstrap interval)")
-        ax.set_title(f"track {track}")
-        ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 CSV_FIELDS = [
@@ -210,15 +239,25 @@ CSV_FIELDS = [
 
 
 def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
-    """Writes ``summary.md``, ``summary.csv`` and (with matplotlib) ``table1.png`` into ``out``."""
+    """Writes ``summary.md``, ``summary.csv`` and (with matplotlib) the figures into ``out``."""
+    from halffold.bench.runner import PRESETS
+
     out = Path(out)
     manifest_path = out / "bench.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
-    table = rows(out, [a["label"] for a in manifest.get("agents", [])])
+    agents = [a["label"] for a in manifest.get("agents", [])]
+    table = rows(out, agents)
     if not table:
         raise FileNotFoundError(f"no records under {out / 'records'}")
+    recs = list(records.iter_records(out))
+    wanted = set(PRESETS.get(manifest.get("preset", ""), {}).get("plots", []))
+    variants = "ablations" in wanted or bool(plots.horizon_families(recs))
+    md = _markdown(table, manifest)
+    if variants:
+        order = agents + sorted({r["agent"] for r in recs} - set(agents))
+        md += "\n" + "\n".join(variant_lines(recs, order))
     paths = {"md": out / "summary.md", "csv": out / "summary.csv"}
-    paths["md"].write_text(_markdown(table, manifest))
+    paths["md"].write_text(md)
     with paths["csv"].open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
         writer.writeheader()
@@ -226,5 +265,11 @@ def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
             writer.writerow({k: r[k] for k in CSV_FIELDS})
     if plot:
         paths["png"] = out / "table1.png"
-        _plot(table, paths["png"])
+        plots.table1(table, paths["png"], GROUP_TITLES)
+        if plots.horizon_families(recs):
+            paths["horizon"] = out / "horizon.png"
+            plots.horizon(recs, paths["horizon"])
+        if "ablations" in wanted:
+            paths["ablations"] = out / "ablations.png"
+            plots.ablations(recs, paths["ablations"], order)
     return paths

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CriticAgent", "save", "load", "make_agent"]
+__all__ = ["CriticAgent", "save", "load", "make_agent", "check"]
 
 FORMAT = "halffold-ddpg-critic/2"  # 2: the critic sees the episode's progress
 SELECT = ("best", "mppi")
@@ -101,3 +101,13 @@ def make_agent(env: Any, seed: int, *, checkpoint: str, device: str = "cpu", **s
     the sampler's (``candidates``, ...)."""
     model, _ = load(checkpoint, device)
     return CriticAgent(env, model.critic, seed=seed, device=device, **settings)
+
+
+def check(config: dict[str, Any]) -> str | None:
+    """Why :func:`make_agent` cannot run with ``config``, or None."""
+    path = config.get("checkpoint")
+    if path is None:
+        return "ddpg-critic needs checkpoint=DIR (a folder written by `halffold rl offline`)"
+    if not (Path(path) / "critic.json").exists():
+        return f"{path} is not a `halffold rl offline` checkpoint (no critic.json): train one with `halffold rl offline`"
+    return None
