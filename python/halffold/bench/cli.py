@@ -106,8 +106,20 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _leaderboard(args: argparse.Namespace) -> int:
+    from halffold.bench.leaderboard import write_leaderboard
+
+    try:
+        path = write_leaderboard(args.results, args.out)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"halffold leaderboard: {err}", file=sys.stderr)
+        return 1
+    print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
 def add_commands(sub: Any) -> None:
-    """Adds ``bench`` to the ``halffold`` command's subparsers."""
+    """Adds ``bench`` and ``leaderboard`` to the ``halffold`` command's subparsers."""
     from halffold.bench.registry import AGENTS
     from halffold.bench.runner import PRESETS
 
@@ -143,3 +155,13 @@ def add_commands(sub: Any) -> None:
     b.add_argument("--no-plot", action="store_true", help="skip the PNG (no matplotlib needed)")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(run=_bench)
+
+    lb = sub.add_parser(
+        "leaderboard",
+        help="write LEADERBOARD.md from results directories of `halffold bench`",
+        description="Checks each results directory against the frozen suite (a mismatch is refused), ranks the "
+        "agents that ran every fold of a track, and writes the tables beside the paper's Table I.",
+    )
+    lb.add_argument("results", nargs="+", metavar="DIR", help="results directories (OUT of `halffold bench`)")
+    lb.add_argument("--out", default="LEADERBOARD.md", help="the file to write (default: %(default)s)")
+    lb.set_defaults(run=_leaderboard)

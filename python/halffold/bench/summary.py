@@ -69,7 +69,7 @@ def stats(values: Any) -> dict[str, float]:
     }
 
 
-def _paper_row(entry: str) -> str | None:
+def paper_row(entry: str) -> str | None:
     try:
         return resolve(entry).paper
     except (KeyError, ImportError, ValueError, AttributeError):
@@ -84,7 +84,7 @@ def rows(out: str | Path, agents: list[str] | None = None) -> list[dict[str, Any
         groups.setdefault((r["track"], r["agent"], r["group"]), []).append(r)
     result: list[dict[str, Any]] = []
     for (track, agent, group), recs in groups.items():
-        paper = PAPER_TABLE1.get(_paper_row(recs[0]["entry"]) or "", {}).get(group)
+        paper = PAPER_TABLE1.get(paper_row(recs[0]["entry"]) or "", {}).get(group)
         steps = [r["steps"] for r in recs]
         plan = [r["planning_s_per_step"] for r in recs]
         result.append(

@@ -1,0 +1,205 @@
+"""``LEADERBOARD.md`` from results directories of ``halffold bench``.
+
+Every directory is checked against the frozen suite first (:func:`halffold.bench.check.check`):
+a directory with a record that does not match is refused, so every row was measured on the
+published folds. An agent is ranked on a track only when it ran all of the track's folds. Rows
+of the ``sim`` track stand beside the paper's Table I, and the paper's ordering is checked
+against ours (a claim "A > B" holds when A's mean over all folds is the higher one; "A ≈ B"
+when the two 95% bootstrap intervals overlap).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from halffold import _core
+from halffold.bench import check, records, suite
+from halffold.bench.summary import GROUP_TITLES, PAPER_TABLE1, paper_row, stats
+
+__all__ = ["PAPER_ORDER", "collect", "write_leaderboard"]
+
+#: The paper's ordering of Table I: (better, worse) pairs, and pairs it finds about equal.
+PAPER_ORDER: dict[str, list[tuple[str, str]]] = {
+    "above": [
+        ("AdaFold", "AdaFold-NL"),
+        ("AdaFold", "AdaFold-OL"),
+        ("AdaFold", "DDPG-Critic"),
+        ("AdaFold-NL", "Triangular"),
+        ("AdaFold-OL", "Triangular"),
+        ("DDPG-Critic", "Triangular"),
+        ("AdaFold-Oracle", "AdaFold"),
+    ],
+    "equal": [("Triangular", "Random")],
+}
+
+#: Display names of the agents the paper has no row for.
+_NAMES = {"oracle": "AdaFold-Oracle", "tuned-shape": "best fixed shape (tuned on the training cloth)"}
+
+
+def _name(record: dict[str, Any]) -> str:
+    entry = record["entry"]
+    if entry == "rl":
+        policy = json.loads(_policy_json(record["agent_config"].get("checkpoint", "")))
+        steps = f", {policy['num_timesteps']:,} env steps" if "num_timesteps" in policy else ""
+        return f"{str(policy.get('algo', 'RL')).upper()}{steps} (online RL)"
+    return paper_row(entry) or _NAMES.get(entry, entry)
+
+
+def _policy_json(checkpoint: str) -> str:
+    path = Path(checkpoint) / "policy.json"
+    return path.read_text() if path.exists() else "{}"
+
+
+def collect(dirs: list[str | Path]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The records of ``dirs`` (each checked against the suite) and their manifests; raises
+    ``ValueError`` naming the first directory that does not match."""
+    recs: list[dict[str, Any]] = []
+    manifests = []
+    for d in dirs:
+        ok, lines = check.check(d)
+        if not ok:
+            bad = [line for line in lines if line.startswith("MISMATCH")][:3]
+            raise ValueError(f"{d} does not match the frozen suite: " + "; ".join(bad or lines[-1:]))
+        recs.extend(records.iter_records(d))
+        manifest = Path(d) / "bench.json"
+        manifests.append(json.loads(manifest.read_text()) if manifest.exists() else {"command": f"(records in {d})"})
+    return recs, manifests
+
+
+def _cell(values: list[float]) -> str:
+    if not values:
+        return "—"
+    s = stats(values)
+    return f"{s['mean']:.3f} ± {s['std']:.3f} [{s['ci_low']:.3f}, {s['ci_high']:.3f}]"
+
+
+def _complete(recs: list[dict[str, Any]], track: str) -> dict[str, list[dict[str, Any]]]:
+    """Agent label -> its records on ``track``, for agents that ran every fold of the track."""
+    total = len(suite.folds(track))
+    by_agent: dict[str, dict[str, dict[str, Any]]] = {}
+    for r in recs:
+        if r["track"] == track:
+            by_agent.setdefault(r["agent"], {})[r["fold"]] = r
+    return {a: list(f.values()) for a, f in by_agent.items() if len(f) == total}
+
+
+def _order_checks(rows: dict[str, dict[str, Any]]) -> list[str]:
+    """The paper's claims, each marked as it holds or not on our rows (by display name)."""
+    lines = []
+    for better, worse in PAPER_ORDER["above"]:
+        if better in rows and worse in rows:
+            a, b = rows[better], rows[worse]
+            ok = a["mean"] > b["mean"]
+            lines.append(f"- {'✔' if ok else '✘'} {better} > {worse}: {a['mean']:.3f} vs {b['mean']:.3f}")
+    for x, y in PAPER_ORDER["equal"]:
+        if x in rows and y in rows:
+            a, b = rows[x], rows[y]
+            ok = a["ci_low"] <= b["ci_high"] and b["ci_low"] <= a["ci_high"]
+            lines.append(
+                f"- {'✔' if ok else '✘'} {x} ≈ {y}: {a['mean']:.3f} [{a['ci_low']:.3f}, {a['ci_high']:.3f}] vs "
+                f"{b['mean']:.3f} [{b['ci_low']:.3f}, {b['ci_high']:.3f}]"
+            )
+    return lines
+
+
+def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str, dict[str, Any]]]:
+    complete = _complete(recs, track)
+    ranked = sorted(complete.items(), key=lambda kv: -stats([r["final_iou"] for r in kv[1]])["mean"])
+    lines = [
+        "| # | agent | spec | training cloth (40, 60), 20 folds | paper | 10 random cloths, 20 folds | paper | "
+        "all 40 folds | success | planning s/step |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    by_name: dict[str, dict[str, Any]] = {}
+    for rank, (label, rs) in enumerate(ranked, 1):
+        name = _name(rs[0])
+        paper = PAPER_TABLE1.get(name, {})
+        groups = {g: [r["final_iou"] for r in rs if r["group"] == g] for g in ("training", "random")}
+        every = [r["final_iou"] for r in rs]
+        by_name.setdefault(name, stats(every))
+        cells = [
+            str(rank),
+            name,
+            f"`{label}`",
+            _cell(groups["training"]),
+            "{:.2f} ± {:.2f}".format(*paper["training"]) if paper else "",
+            _cell(groups["random"]),
+            "{:.2f} ± {:.2f}".format(*paper["random"]) if paper else "",
+            _cell(every),
+            f"{sum(r['success'] for r in rs) / len(rs):.0%}",
+            f"{sum(r['planning_s_per_step'] for r in rs) / len(rs):.3g}",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines, by_name
+
+
+def _by_group(recs: list[dict[str, Any]], track: str) -> list[str]:
+    complete = _complete(recs, track)
+    groups = [g for g in suite.GROUPS if any(r["group"] == g for rs in complete.values() for r in rs)]
+    ranked = sorted(complete.items(), key=lambda kv: -stats([r["final_iou"] for r in kv[1]])["mean"])
+    lines = [
+        "| # | agent | spec | " + " | ".join(GROUP_TITLES.get(g, g) for g in groups) + " | all folds |",
+        "|---|---|---|" + "---|" * (len(groups) + 1),
+    ]
+    for rank, (label, rs) in enumerate(ranked, 1):
+        cells = [_cell([r["final_iou"] for r in rs if r["group"] == g]) for g in groups]
+        every = _cell([r["final_iou"] for r in rs])
+        lines.append(f"| {rank} | {_name(rs[0])} | `{label}` | " + " | ".join(cells) + f" | {every} |")
+    return lines
+
+
+def write_leaderboard(dirs: list[str | Path], path: str | Path = "LEADERBOARD.md") -> Path:
+    """Writes the leaderboard of the records in ``dirs`` to ``path``."""
+    recs, manifests = collect(dirs)
+    machines = sorted({json.dumps(r["machine"], sort_keys=True) for r in recs if "machine" in r})
+    lines = [
+        "# HalfFold leaderboard",
+        "",
+        f"Every agent on the frozen suite of `{_core.ENV_VERSION}` (suite version {suite.SUITE_VERSION}, "
+        "`python/halffold/bench/suite-HalfFold-v0.json`): the same folds, seeds and metric (the final IoU "
+        "of the folded cloth). Mean ± sample std [95% bootstrap interval of the mean]; ranked by the mean "
+        "over all of the track's folds. Only agents that ran every fold of a track are ranked.",
+        "",
+        "Generated by `halffold leaderboard " + " ".join(str(d) for d in dirs) + "` from these runs:",
+        "",
+        *[f"- `{m.get('command', '')}`" for m in manifests],
+        "",
+        "Measured on: " + "; ".join(machines),
+        "",
+    ]
+    for track in suite.TABLE1_TRACKS:
+        table, by_name = _table1(recs, track)
+        if len(table) == 2:
+            continue
+        lines += [f"## Table I, track `{track}`", "", *table, ""]
+        checks = _order_checks(by_name)
+        if checks:
+            lines += ["The paper's ordering (all 40 folds):", "", *checks, ""]
+    for track in suite.TRACKS:
+        if track in suite.TABLE1_TRACKS:
+            continue
+        table = _by_group(recs, track)
+        if len(table) > 2:
+            lines += [f"## Track `{track}`", "", *table, ""]
+    lines += [
+        "## Adding an agent",
+        "",
+        "An agent is a Python object with `reset(obs, info)` and `act(obs, info)` (`halffold.agents.Agent`), made "
+        "by a factory `make_agent(env, seed, **config)`. Run it on the whole suite, check the records, and "
+        "regenerate this file with your results directory added:",
+        "",
+        "```sh",
+        "halffold bench --preset table1 --agent-entry mine=mypkg.agents:make_agent --agents mine --out out/mine",
+        "halffold bench --check out/mine",
+        "halffold leaderboard " + " ".join(str(d) for d in dirs) + " out/mine",
+        "```",
+        "",
+        'An installed package can declare the factory as an entry point (`[project.entry-points."halffold.agents"]`) '
+        "and be named by that entry's name. See `halffold.bench.registry`.",
+        "",
+    ]
+    out = Path(path)
+    out.write_text("\n".join(lines))
+    return out
