@@ -89,7 +89,7 @@ def test_stats_match_a_hand_computation() -> None:
 
 def test_smoke_two_agents_two_folds(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "bench"
-    argv = ["bench", "--out", str(out), "--agents", "random", "triangular", "--folds", *TWO_FOLDS, "--quiet"]
+    argv = ["bench", "--out", str(out), "--agents", "random", "triangular", "--folds", *TWO_FOLDS, "--quiet", "--gif"]
     try:
         import matplotlib  # noqa: F401
     except ImportError:
@@ -110,6 +110,12 @@ def test_smoke_two_agents_two_folds(tmp_path: Path, capsys: pytest.CaptureFixtur
         assert float(r["mean"]) == pytest.approx(recs[(r["agent"], r["group"])]) and r["n"] == "1"
     if "--no-plot" not in argv:
         assert (out / "table1.png").stat().st_size > 1000
+    # One GIF per agent, of the run's first fold, linked from the summary.
+    from PIL import Image
+
+    for agent in ("random", "triangular"):
+        gif = Image.open(out / "gifs" / f"{agent}.gif")
+        assert gif.n_frames > 5 and f"gifs/{agent}.gif" in md
     ok, lines = check.check(out)
     assert ok, lines
     assert main(["bench", "--check", str(out)]) == 0

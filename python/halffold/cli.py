@@ -17,7 +17,7 @@ def _demo(args: argparse.Namespace) -> int:
     from halffold.agents import rollout
     from halffold.baselines import Random, Triangular
     from halffold.env import HalfFoldEnv
-    from halffold.render import save_gif
+    from halffold.render import FrameRecorder, save_gif
 
     out = Path(args.out)
     if not args.no_gif:
@@ -26,7 +26,7 @@ def _demo(args: argparse.Namespace) -> int:
     # The paper's scripted baselines (Rust, halffold.baselines); Random is seeded like the reset.
     policies: list[tuple[str, Any]] = [("Triangular", Triangular(env)), ("Random", Random(env, seed=args.seed))]
     for name, agent in policies:
-        recorder = _FrameRecorder(env, name, record=not args.no_gif)
+        recorder = FrameRecorder(env, name, record=not args.no_gif)
         start = time.perf_counter()
         result = rollout(recorder, agent, seed=args.seed)
         elapsed = time.perf_counter() - start
@@ -39,31 +39,6 @@ def _demo(args: argparse.Namespace) -> int:
             line += f"  -> {path}"
         print(line)
     return 0
-
-
-class _FrameRecorder:
-    """Wraps the env for :func:`halffold.agents.rollout`: draws a captioned frame (top and side
-    view) after the reset and after each step."""
-
-    def __init__(self, env: Any, name: str, record: bool) -> None:
-        self.env, self.name, self.record = env, name, record
-        self.unwrapped = env
-        self.frames: list[Any] = []
-
-    def _draw(self, info: dict[str, Any]) -> None:
-        if self.record:
-            iou = info.get("final_iou", info["iou"])
-            self.frames.append(self.env.render_rgb(f"{self.name}  step {info['step']}  IoU {iou:.2f}"))
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(**kwargs)
-        self._draw(info)
-        return obs, info
-
-    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        self._draw(info)
-        return obs, reward, terminated, truncated, info
 
 
 def _info(args: argparse.Namespace) -> int:

@@ -100,6 +100,12 @@ def _bench(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     manifest["wall_s_last_run"] = wall
     manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
+    if args.gif is not None:
+        from halffold.bench.gifs import write_gifs
+
+        fold_id = args.gif or suite.folds(tracks[0], fold_ids)[0]["id"]
+        for label, path in write_gifs(out, agents, tracks[0], fold_id).items():
+            print(f"{label}: {path}", file=sys.stderr)
     paths = summary.write_summary(out, plot=not args.no_plot)
     print(paths["md"].read_text())
     print(f"{len(left)} folds in {wall:.1f} s -> " + ", ".join(str(p) for p in paths.values()), file=sys.stderr)
@@ -153,6 +159,14 @@ def add_commands(sub: Any) -> None:
     b.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS", help="not implemented yet")
     b.add_argument("--check", default=None, metavar="DIR", help="only check that DIR's records match the frozen suite")
     b.add_argument("--no-plot", action="store_true", help="skip the PNG (no matplotlib needed)")
+    b.add_argument(
+        "--gif",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="FOLD",
+        help="also write OUT/gifs/AGENT.gif of one fold per agent (default fold: the run's first)",
+    )
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(run=_bench)
 

@@ -256,6 +256,9 @@ def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
     if variants:
         order = agents + sorted({r["agent"] for r in recs} - set(agents))
         md += "\n" + "\n".join(variant_lines(recs, order))
+    gifs = sorted((out / "gifs").glob("*.gif"))
+    if gifs:
+        md += "\n## One fold per agent\n\n" + "\n".join(f"![{g.stem}](gifs/{g.name})" for g in gifs) + "\n"
     paths = {"md": out / "summary.md", "csv": out / "summary.csv"}
     paths["md"].write_text(md)
     with paths["csv"].open("w", newline="") as f:

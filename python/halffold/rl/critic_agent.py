@@ -109,5 +109,7 @@ def check(config: dict[str, Any]) -> str | None:
     if path is None:
         return "ddpg-critic needs checkpoint=DIR (a folder written by `halffold rl offline`)"
     if not (Path(path) / "critic.json").exists():
-        return f"{path} is not a `halffold rl offline` checkpoint (no critic.json): train one with `halffold rl offline`"
+        return (
+            f"{path} is not a `halffold rl offline` checkpoint (no critic.json): train one with `halffold rl offline`"
+        )
     return None
