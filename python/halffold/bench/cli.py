@@ -110,6 +110,7 @@ def add_commands(sub: Any) -> None:
     """Adds ``bench`` to the ``halffold`` command's subparsers."""
     from halffold.bench.registry import AGENTS
     from halffold.bench.runner import PRESETS
+    from halffold.bench.suite import TRACKS
 
     names = ", ".join(sorted(AGENTS))
     b = sub.add_parser(
@@ -123,7 +124,8 @@ def add_commands(sub: Any) -> None:
         "--preset",
         default="quick",
         choices=sorted(PRESETS),
-        help="quick (~10 min on 2 cores) or table1 (the paper's protocol) (default: %(default)s)",
+        help="quick (~10 min on 2 cores), table1 (the paper's protocol) or perception (the paper's perception "
+        "table, ~2 min on 1 core) (default: %(default)s)",
     )
     b.add_argument("--out", default="out/bench", help="results directory (default: %(default)s)")
     b.add_argument("--agents", nargs="+", default=None, metavar="SPEC", help="agents instead of the preset's")
@@ -134,7 +136,7 @@ def add_commands(sub: Any) -> None:
         metavar="[NAME=]MODULE:FUNCTION",
         help="add an agent: FUNCTION(env, seed, **config) returns it (repeatable)",
     )
-    b.add_argument("--track", nargs="+", default=None, choices=["sim", "camera"], help="tracks instead of the preset's")
+    b.add_argument("--track", nargs="+", default=None, choices=list(TRACKS), help="tracks instead of the preset's")
     b.add_argument("--folds", nargs="+", default=None, metavar="ID", help="fold ids instead of the preset's")
     b.add_argument("--jobs", type=int, default=1, help="folds run in parallel, one process and one thread each")
     b.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS", help="not implemented yet")

@@ -3,6 +3,10 @@
 Layout: ``DIR/records/<track>/<agent label>/<fold id>.json``. A record is written to a temporary
 file and renamed, so a killed run leaves no half record and a resumed run skips exactly the folds
 that finished.
+
+Schema history: 1, the first; 2 adds ``perception`` to the records of the camera tracks (the IoU
+estimate's error, :func:`halffold.bench.runner.perception_stats`). Records of schema 1 are still
+read (they have no ``perception``).
 """
 
 from __future__ import annotations
@@ -16,10 +20,12 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SCHEMA", "record_path", "write", "read", "iter_records", "machine", "slug"]
+__all__ = ["SCHEMA", "READABLE", "record_path", "write", "read", "iter_records", "machine", "slug"]
 
-#: The record format's version.
-SCHEMA = 1
+#: The record format's version (the one written).
+SCHEMA = 2
+#: The versions read.
+READABLE = (1, 2)
 
 
 def slug(label: str) -> str:
@@ -43,8 +49,8 @@ def write(out: str | Path, record: dict[str, Any]) -> Path:
 
 def read(path: str | Path) -> dict[str, Any]:
     record: dict[str, Any] = json.loads(Path(path).read_text())
-    if record.get("schema") != SCHEMA:
-        raise ValueError(f"{path}: record schema {record.get('schema')!r}, expected {SCHEMA}")
+    if record.get("schema") not in READABLE:
+        raise ValueError(f"{path}: record schema {record.get('schema')!r}, expected one of {READABLE}")
     return record
 
 

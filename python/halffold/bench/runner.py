@@ -21,7 +21,7 @@ from typing import Any
 from halffold.bench import records, suite
 from halffold.bench.registry import AgentUnavailable, resolve
 
-__all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "run", "PRESETS"]
+__all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "run", "PRESETS", "perception_stats"]
 
 #: ``halffold bench --preset``: tracks, fold ids (None: all) and agent specs.
 PRESETS: dict[str, dict[str, Any]] = {
@@ -53,6 +53,15 @@ PRESETS: dict[str, dict[str, Any]] = {
             "adafold-ol",
             "adafold-nl",
         ],
+    },
+    # The paper's perception table (docs/BENCHMARKS.md): the IoU estimate's error per representation
+    # (AdaFold labels / no semantics) and camera set-up (Front / Back / Both), every fold of the six
+    # perception tracks, seen while the scripted agents (which do not read the observation) fold.
+    # 480 folds (40 x 6 tracks x 2 agents), about 80 s on one core of the shared 2-core machine.
+    "perception": {
+        "tracks": list(suite.PERCEPTION_TRACKS),
+        "folds": None,
+        "agents": ["random", "triangular"],
     },
 }
 
@@ -136,6 +145,41 @@ class _Timed:
         return a
 
 
+class _InfoLog:
+    """Keeps the infos of an env's reset and steps (what :func:`halffold.agents.rollout` drops)."""
+
+    def __init__(self, env: Any) -> None:
+        self.env, self.infos = env, []
+
+    def reset(self, **kwargs: Any) -> Any:
+        obs, info = self.env.reset(**kwargs)
+        self.infos = [info]
+        return obs, info
+
+    def step(self, action: Any) -> Any:
+        out = self.env.step(action)
+        self.infos.append(out[4])
+        return out
+
+
+def perception_stats(infos: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The error of the camera's IoU estimate over an episode's infos (the reset's, then every
+    step's, the settled final state included): ``mae`` (mean |estimated − true IoU|),
+    ``signed_error`` (mean estimated − true), ``final_error`` and ``final_abs_error`` (the final
+    state's), ``observations``. The truth is ``info["final_iou"]`` where given, else ``info["iou"]``.
+    None when the infos carry no ``estimated_iou`` (a particle track)."""
+    if not infos or any("estimated_iou" not in info for info in infos):
+        return None
+    errors = [float(i["estimated_iou"]) - float(i.get("final_iou", i["iou"])) for i in infos]
+    return {
+        "mae": sum(abs(e) for e in errors) / len(errors),
+        "signed_error": sum(errors) / len(errors),
+        "final_error": errors[-1],
+        "final_abs_error": abs(errors[-1]),
+        "observations": len(errors),
+    }
+
+
 def run_fold(task: Task) -> dict[str, Any]:
     """Runs one fold and returns its record (does not write it)."""
     import gymnasium as gym
@@ -149,10 +193,15 @@ def run_fold(task: Task) -> dict[str, Any]:
     env = gym.make("HalfFold-v0", **suite.env_kwargs(task.track, fold))
     try:
         agent = _Timed(resolve(task.agent.entry).factory(env, fold["agent_seed"], **task.agent.config))
-        result = rollout(env, agent, seed=fold["reset_seed"], options=suite.reset_options(fold))
+        logged = _InfoLog(env)
+        result = rollout(logged, agent, seed=fold["reset_seed"], options=suite.reset_options(fold))
     finally:
         env.close()
     steps = len(result.actions)
+    perception = perception_stats(logged.infos)
+    if perception is not None:
+        representation, cameras = suite.PERCEPTION_TRACKS.get(task.track, (None, None))
+        perception = {"representation": representation, "cameras": cameras, **perception}
     return {
         "schema": records.SCHEMA,
         "agent": task.agent.label,
@@ -174,6 +223,7 @@ def run_fold(task: Task) -> dict[str, Any]:
         "hull_exits": result.hull_exits,
         "planning_s_per_step": agent.seconds / max(steps, 1),
         "planning_s": agent.seconds,
+        **({"perception": perception} if perception is not None else {}),
         "wall_s": time.perf_counter() - start,
         "env_version": _core.ENV_VERSION,
         "halffold": halffold.__version__,

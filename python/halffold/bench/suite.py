@@ -12,10 +12,20 @@ Tracks (named configs of the env):
   cloths drawn once from [20, 100] (numpy ``default_rng(CLOTH_SEED)``, rounded to 0.1 N/m) with 2
   folds each.
 - ``camera``: the same folds, the agents observing the labelled camera cloud
-  (``obs_mode="camera"``).
+  (``obs_mode="camera"``) of both cameras of the default pair.
+- The perception tracks (the paper's perception table: the IoU estimate's error per
+  representation and camera set-up), the same folds again: ``camera-front`` and ``camera-back``
+  (labelled cloud of camera 0, the place side, or camera 1, the pick side, of the default pair
+  alone), and ``camera-nolabel``, ``camera-nolabel-front``, ``camera-nolabel-back``
+  (``obs_mode="camera_nolabel"``: no semantics, the estimate splits the cloud at the fold line)
+  with both cameras, Front and Back. :data:`PERCEPTION_TRACKS` names each one's cell. The camera
+  tracks' records carry the estimate's error (``perception``, :mod:`halffold.bench.runner`).
 
 ``python -m halffold.bench.suite`` rewrites the data file from :func:`build_suite`; the tests
 check that the file and the generator agree.
+
+History of suite version 1: the perception tracks were added later (the folds and the ``sim``
+and ``camera`` tracks unchanged, so the version was not bumped).
 """
 
 from __future__ import annotations
@@ -35,6 +45,7 @@ __all__ = [
     "CLOTH_SEED",
     "JITTER",
     "TRACKS",
+    "PERCEPTION_TRACKS",
     "GROUPS",
     "build_suite",
     "load_suite",
@@ -61,6 +72,27 @@ TRACKS: dict[str, dict[str, Any]] = {
     "sim": {"obs_mode": "particles", "config": {"jitter": JITTER}},
     "camera": {"obs_mode": "camera", "config": {"jitter": JITTER}},
 }
+#: The cameras of the perception tracks: camera 0 (Front) and camera 1 (Back) of the default pair.
+_CAMERA_SETUPS = {"both": None, "front": [0], "back": [1]}
+#: Perception track -> (representation, camera set-up): the cell of the perception table it fills.
+PERCEPTION_TRACKS: dict[str, tuple[str, str]] = {}
+
+
+def _perception_tracks() -> None:
+    cameras = _core.perception_default()["cameras"]
+    for mode, representation, prefix in (("camera", "labels", "camera"), ("camera_nolabel", "none", "camera-nolabel")):
+        for setup, picks in _CAMERA_SETUPS.items():
+            name = prefix if setup == "both" else f"{prefix}-{setup}"
+            env: dict[str, Any] = {"obs_mode": mode, "config": {"jitter": JITTER}}
+            if picks is not None:
+                env["perception"] = {"cameras": [cameras[i] for i in picks]}
+            if name in TRACKS:
+                assert TRACKS[name] == env, name
+            TRACKS[name] = env
+            PERCEPTION_TRACKS[name] = (representation, setup)
+
+
+_perception_tracks()
 _TRAINING_FOLDS = 20
 _RANDOM_CLOTHS = 10
 _FOLDS_PER_CLOTH = 2

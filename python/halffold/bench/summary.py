@@ -4,6 +4,12 @@ numbers), ``summary.csv`` and ``table1.png`` (bars with 95% bootstrap intervals)
 Statistics per (track, agent, cloth group) over the fold records: the mean, the sample standard
 deviation (``ddof=1``) and a 95% percentile bootstrap interval of the mean (10,000 resamples of
 the folds, numpy ``default_rng(0)``, so the same records give the same interval).
+
+Records of the perception tracks (their ``perception`` field) add the paper's perception table:
+the MAE of the estimated fold IoU per representation (no semantics / AdaFold labels) and camera
+set-up (Front / Back / Both), pooled over every observation of every fold and agent of the track,
+and at the settled final state only (:func:`perception_cells`); ``summary.csv`` then carries the
+same numbers in extra columns, per row and in one ``all`` row per perception track.
 """
 
 from __future__ import annotations
@@ -19,7 +25,15 @@ from halffold.bench import records
 from halffold.bench.registry import resolve
 from halffold.bench.suite import GROUPS
 
-__all__ = ["PAPER_TABLE1", "stats", "bootstrap_interval", "rows", "write_summary"]
+__all__ = [
+    "PAPER_TABLE1",
+    "PAPER_PERCEPTION",
+    "stats",
+    "bootstrap_interval",
+    "rows",
+    "perception_cells",
+    "write_summary",
+]
 
 #: The paper's Table I (simulation, final IoU, mean ± std): 1 cloth, N = 10 cloths (SPEC §5).
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
@@ -29,6 +43,11 @@ PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
     "AdaFold-OL": {"training": (0.53, 0.17), "random": (0.48, 0.16)},
     "AdaFold-NL": {"training": (0.57, 0.08), "random": (0.57, 0.09)},
     "AdaFold": {"training": (0.83, 0.09), "random": (0.78, 0.11)},
+}
+#: The paper's perception table (MAE of the estimated fold IoU): representation -> camera set-up -> MAE.
+PAPER_PERCEPTION: dict[str, dict[str, float]] = {
+    "none": {"front": 0.39, "back": 0.15, "both": 0.21},
+    "labels": {"front": 0.09, "back": 0.09, "both": 0.04},
 }
 GROUP_TITLES = {"training": "training cloth (40, 60)", "random": "random cloths"}
 BOOTSTRAP_RESAMPLES = 10_000
@@ -153,6 +172,125 @@ def _markdown(table: list[dict[str, Any]], manifest: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _pool_perception(recs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The perception columns of a set of records: every-step errors pooled over observations,
+    final-state errors averaged over folds."""
+    per = [r["perception"] for r in recs]
+    n = sum(p["observations"] for p in per)
+    return {
+        "representation": per[0]["representation"],
+        "cameras": per[0]["cameras"],
+        "observations": n,
+        "perception_mae": sum(p["mae"] * p["observations"] for p in per) / n,
+        "perception_signed_error": sum(p["signed_error"] * p["observations"] for p in per) / n,
+        "perception_final_mae": float(np.mean([p["final_abs_error"] for p in per])),
+        "perception_final_signed_error": float(np.mean([p["final_error"] for p in per])),
+        "paper_perception_mae": PAPER_PERCEPTION.get(per[0]["representation"] or "", {}).get(per[0]["cameras"]),
+    }
+
+
+def perception_cells(out: str | Path) -> list[dict[str, Any]]:
+    """One cell per track whose records carry ``perception``: its representation and camera set-up,
+    episodes (records), folds, agents and the pooled errors (:func:`_pool_perception`), in the records' track order."""
+    by_track: dict[str, list[dict[str, Any]]] = {}
+    for r in records.iter_records(out):
+        if r.get("perception"):
+            by_track.setdefault(r["track"], []).append(r)
+    return [
+        {
+            "track": track,
+            "episodes": len(recs),
+            "folds": len({r["fold"] for r in recs}),
+            "agents": sorted({r["agent"] for r in recs}),
+            **_pool_perception(recs),
+        }
+        for track, recs in by_track.items()
+    ]
+
+
+_REPRESENTATIONS = {"none": "No semantics (fold-line split)", "labels": "AdaFold labels"}
+_SETUPS = ("front", "back", "both")
+
+
+def _perception_markdown(cells: list[dict[str, Any]]) -> str:
+    if not cells:
+        return ""
+    grid = {(c["representation"], c["cameras"]): c for c in cells}
+
+    def table(key: str) -> list[str]:
+        lines = ["| representation | Front | Back | Both |", "|---|---|---|---|"]
+        for rep, title in _REPRESENTATIONS.items():
+            got = [grid.get((rep, setup)) for setup in _SETUPS]
+            lines.append(f"| {title} | " + " | ".join("—" if c is None else f"{c[key]:.3f}" for c in got) + " |")
+        return lines
+
+    agents = sorted({a for c in cells for a in c["agents"]})
+    lines = [
+        "## Perception: error of the estimated fold IoU",
+        "",
+        "MAE |estimated − true fold IoU| of the camera tracks' `estimated_iou`, every observation (t = 0, "
+        "every step, the settled final state) of every fold and agent, pooled "
+        f"(agents: {', '.join(agents)}), next to the paper's perception table. "
+        "Cells: "
+        + "; ".join(
+            f"`{c['track']}` {c['folds']} folds x {len(c['agents'])} agents, {c['observations']} observations"
+            for c in cells
+        )
+        + ".",
+        "",
+        *table("perception_mae"),
+        "| paper: No Semantic | " + " | ".join(f"{PAPER_PERCEPTION['none'][s]:.2f}" for s in _SETUPS) + " |",
+        "| paper: AdaFold | " + " | ".join(f"{PAPER_PERCEPTION['labels'][s]:.2f}" for s in _SETUPS) + " |",
+        "",
+        "Final (settled) state only, one observation per fold:",
+        "",
+        *table("perception_final_mae"),
+        "",
+        "Mean signed error (estimate − truth), every step:",
+        "",
+        *table("perception_signed_error"),
+        "",
+    ]
+    return "\n" + "\n".join(lines)
+
+
+def _perception_csv_rows(out: Path, table: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The CSV rows with their perception columns, then one ``all`` row per perception track; empty
+    when no record carries ``perception``."""
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    tracks: dict[str, list[dict[str, Any]]] = {}
+    for r in records.iter_records(out):
+        if r.get("perception"):
+            groups.setdefault((r["track"], r["agent"], r["group"]), []).append(r)
+            tracks.setdefault(r["track"], []).append(r)
+    if not tracks:
+        return []
+    blank = dict.fromkeys(PERCEPTION_CSV_FIELDS)
+    result = []
+    for row in table:
+        recs = groups.get((row["track"], row["agent"], row["group"]))
+        result.append({**{k: row[k] for k in CSV_FIELDS}, **(_pool_perception(recs) if recs else blank)})
+    for track, recs in tracks.items():
+        steps = [r["steps"] for r in recs]
+        result.append(
+            {
+                "track": track,
+                "agent": "all",
+                "group": "all",
+                **stats([r["final_iou"] for r in recs]),
+                "cloths": len({r["cloth_id"] for r in recs}),
+                "success_rate": float(np.mean([r["success"] for r in recs])),
+                "steps": float(np.mean(steps)),
+                "planning_s_per_step": float(np.mean([r["planning_s_per_step"] for r in recs])),
+                "wall_s": float(sum(r["wall_s"] for r in recs)),
+                "paper_mean": None,
+                "paper_std": None,
+                **_pool_perception(recs),
+            }
+        )
+    return result
+
+
 def _plot(table: list[dict[str, Any]], path: Path) -> None:
     import matplotlib
 
@@ -207,6 +345,17 @@ CSV_FIELDS = [
     "paper_mean",
     "paper_std",
 ]
+#: The extra columns of ``summary.csv`` when records carry ``perception``.
+PERCEPTION_CSV_FIELDS = [
+    "representation",
+    "cameras",
+    "observations",
+    "perception_mae",
+    "perception_signed_error",
+    "perception_final_mae",
+    "perception_final_signed_error",
+    "paper_perception_mae",
+]
 
 
 def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
@@ -218,12 +367,13 @@ def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
     if not table:
         raise FileNotFoundError(f"no records under {out / 'records'}")
     paths = {"md": out / "summary.md", "csv": out / "summary.csv"}
-    paths["md"].write_text(_markdown(table, manifest))
+    paths["md"].write_text(_markdown(table, manifest) + _perception_markdown(perception_cells(out)))
+    perception_rows = _perception_csv_rows(out, table)
     with paths["csv"].open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS + (PERCEPTION_CSV_FIELDS if perception_rows else []))
         writer.writeheader()
-        for r in table:
-            writer.writerow({k: r[k] for k in CSV_FIELDS})
+        for r in perception_rows or table:
+            writer.writerow(r if perception_rows else {k: r[k] for k in CSV_FIELDS})
     if plot:
         paths["png"] = out / "table1.png"
         _plot(table, paths["png"])
