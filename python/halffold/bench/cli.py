@@ -125,7 +125,7 @@ def add_commands(sub: Any) -> None:
         default="quick",
         choices=sorted(PRESETS),
         help="quick (~10 min on 2 cores), table1 (the paper's protocol) or perception (the paper's perception "
-        "table, ~2 min on 1 core) (default: %(default)s)",
+        "table, ~1 min) (default: %(default)s)",
     )
     b.add_argument("--out", default="out/bench", help="results directory (default: %(default)s)")
     b.add_argument("--agents", nargs="+", default=None, metavar="SPEC", help="agents instead of the preset's")

@@ -57,7 +57,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     # The paper's perception table (docs/BENCHMARKS.md): the IoU estimate's error per representation
     # (AdaFold labels / no semantics) and camera set-up (Front / Back / Both), every fold of the six
     # perception tracks, seen while the scripted agents (which do not read the observation) fold.
-    # 480 folds (40 x 6 tracks x 2 agents), about 80 s on one core of the shared 2-core machine.
+    # 480 folds (40 x 6 tracks x 2 agents): 59 s wall in one process on the shared 2-core machine (load ~4.5).
     "perception": {
         "tracks": list(suite.PERCEPTION_TRACKS),
         "folds": None,
