@@ -128,6 +128,7 @@ def add_commands(sub: Any) -> None:
     """Adds ``bench`` and ``leaderboard`` to the ``halffold`` command's subparsers."""
     from halffold.bench.registry import AGENTS
     from halffold.bench.runner import PRESETS
+    from halffold.bench.suite import TRACKS
 
     names = ", ".join(sorted(AGENTS))
     b = sub.add_parser(
@@ -142,7 +143,8 @@ def add_commands(sub: Any) -> None:
         default="quick",
         choices=sorted(PRESETS),
         help="quick (~10 min on 2 cores), table1 (the paper's protocol), ablations (the paper's ablations and "
-        "horizon sweep), generalization (poses, sizes, pants) (default: %(default)s)",
+        "horizon sweep), generalization (poses, sizes, pants), perception (the paper's perception table, ~1 min) "
+        "(default: %(default)s)",
     )
     b.add_argument("--out", default="out/bench", help="results directory (default: %(default)s)")
     b.add_argument("--agents", nargs="+", default=None, metavar="SPEC", help="agents instead of the preset's")
@@ -153,7 +155,7 @@ def add_commands(sub: Any) -> None:
         metavar="[NAME=]MODULE:FUNCTION",
         help="add an agent: FUNCTION(env, seed, **config) returns it (repeatable)",
     )
-    b.add_argument("--track", nargs="+", default=None, choices=["sim", "camera"], help="tracks instead of the preset's")
+    b.add_argument("--track", nargs="+", default=None, choices=list(TRACKS), help="tracks instead of the preset's")
     b.add_argument("--folds", nargs="+", default=None, metavar="ID", help="fold ids instead of the preset's")
     b.add_argument("--jobs", type=int, default=1, help="folds run in parallel, one process and one thread each")
     b.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS", help="not implemented yet")
