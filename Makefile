@@ -15,7 +15,7 @@ TORCH_PIP_ARGS ?=
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 DEPS_STAMP := $(VENV)/.halffold-deps
-DEPS := numpy gymnasium stable-baselines3 pytest maturin tqdm imageio pillow mypy ruff h5py safetensors tensorboard matplotlib
+DEPS := numpy gymnasium stable-baselines3 pytest maturin tqdm imageio pillow mypy ruff h5py safetensors tensorboard matplotlib ray
 
 # pyo3 builds against the venv's interpreter, in `cargo test` and in maturin alike.
 export PYO3_PYTHON := $(abspath $(PY))

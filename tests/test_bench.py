@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -136,8 +137,11 @@ def test_agent_entry_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert record["agent"] == "mine" and record["entry"] == "halffold.bench.registry:_triangular"
     with pytest.raises(KeyError, match="unknown agent"):
         runner.parse_agent("no-such-agent")
-    assert main(["bench", "--out", str(tmp_path), "--ray"]) == 2
-    assert "not implemented yet" in capsys.readouterr().err
+    # Without Ray installed, --ray says how to get it (tests/test_bench_ray.py runs it when it is).
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setitem(sys.modules, "ray", None)
+        assert main(["bench", "--out", str(tmp_path), "--ray"]) == 2
+    assert "pip install halffold[ray]" in capsys.readouterr().err
     entry = resolve("adafold")
     if entry.unavailable({"model": str(tmp_path / "missing.safetensors")}) is None:
         pytest.fail("a missing checkpoint must make AdaFold unavailable")

@@ -34,6 +34,8 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--agent-entry", entry]
     if args.jobs != 1:
         words += ["--jobs", str(args.jobs)]
+    if args.ray is not None:
+        words += ["--ray", *([args.ray] if args.ray else [])]
     return shlex.join(words)
 
 
@@ -41,13 +43,13 @@ def _bench(args: argparse.Namespace) -> int:
     from halffold import _core
     from halffold.bench import check, runner, suite, summary
 
-    if args.ray is not None:
-        print(
-            "halffold bench: --ray is not implemented yet (issue 11: spreading folds over a Ray cluster); "
-            "use --jobs N on one machine",
-            file=sys.stderr,
-        )
-        return 2
+    if args.ray is not None and args.check is None:
+        from halffold.bench import distributed
+
+        missing = distributed.available()
+        if missing:
+            print(f"halffold bench: --ray: {missing}", file=sys.stderr)
+            return 2
     out = Path(args.out)
     if args.check is not None:
         ok, lines = check.check(args.check)
@@ -90,13 +92,14 @@ def _bench(args: argparse.Namespace) -> int:
             "agents": [a.as_dict() for a in agents],
             "skipped": unavailable,
             "jobs": args.jobs,
+            "ray": args.ray,
             "env_version": _core.ENV_VERSION,
             "suite_version": suite.SUITE_VERSION,
         }
     )
     manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
     start = time.perf_counter()
-    runner.run(out, todo, jobs=args.jobs, quiet=args.quiet)
+    runner.run(out, todo, jobs=args.jobs, ray=args.ray, quiet=args.quiet)
     wall = time.perf_counter() - start
     manifest["wall_s_last_run"] = wall
     manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
@@ -137,7 +140,15 @@ def add_commands(sub: Any) -> None:
     b.add_argument("--track", nargs="+", default=None, choices=["sim", "camera"], help="tracks instead of the preset's")
     b.add_argument("--folds", nargs="+", default=None, metavar="ID", help="fold ids instead of the preset's")
     b.add_argument("--jobs", type=int, default=1, help="folds run in parallel, one process and one thread each")
-    b.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS", help="not implemented yet")
+    b.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run the folds as Ray tasks, one CPU each: on the cluster at ADDRESS (e.g. auto), or without it on a "
+        "local Ray instance of --jobs CPUs (default: all cores); needs pip install halffold[ray]",
+    )
     b.add_argument("--check", default=None, metavar="DIR", help="only check that DIR's records match the frozen suite")
     b.add_argument("--no-plot", action="store_true", help="skip the PNG (no matplotlib needed)")
     b.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -201,14 +201,26 @@ def _note(bar: Any, record: dict[str, Any]) -> None:
     bar.update(1)
 
 
-def run(out: str | Path, todo: list[Task], *, jobs: int = 1, quiet: bool = False) -> list[dict[str, Any]]:
+def run(
+    out: str | Path, todo: list[Task], *, jobs: int = 1, ray: str | None = None, quiet: bool = False
+) -> list[dict[str, Any]]:
     """Runs the tasks without a record under ``out`` and writes their records; returns the new ones.
-    ``jobs > 1`` runs folds in a process pool, one rayon thread each."""
+    ``jobs > 1`` runs folds in a process pool, one rayon thread each. ``ray`` runs them as Ray tasks
+    instead (:mod:`halffold.bench.distributed`): ``""`` on a local Ray instance of ``jobs`` CPUs (all
+    cores if ``jobs`` is 1), otherwise on the cluster at that address; the driver writes the records."""
     left = pending(out, todo)
     new: list[dict[str, Any]] = []
     bar = _progress(len(left), quiet)
     try:
-        if jobs <= 1:
+        if ray is not None and left:  # (nothing to run: no Ray to start)
+            from halffold.bench import distributed
+
+            with distributed.session(ray or None, num_cpus=jobs if jobs > 1 else None):
+                for record in distributed.imap_unordered(run_fold, left):
+                    records.write(out, record)
+                    new.append(record)
+                    _note(bar, record)
+        elif jobs <= 1:
             for task in left:
                 record = run_fold(task)
                 records.write(out, record)

@@ -1,0 +1,102 @@
+"""Runs independent tasks as Ray remote tasks (``halffold bench --ray``, ``halffold collect --ray``).
+
+One job only: call ``fn(item)`` for each item on a Ray cluster, one CPU per task, and hand the
+results back to the driver, which writes them (records, HDF5) as it does without Ray. Ray does the
+scheduling; nothing here decides where a task runs. Without an address :func:`session` starts a
+local Ray instance (``ray.init()``) and shuts it down afterwards; with one it joins that cluster
+(``ray.init(address=...)``, e.g. ``auto`` or ``ray://head:10001``), whose nodes must have the same
+``halffold`` installed. Ray is imported only here and only when used (``pip install halffold[ray]``).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from typing import Any, TypeVar
+
+__all__ = ["MISSING", "available", "session", "imap_unordered", "imap"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: What ``--ray`` says when Ray is not installed.
+MISSING = "Ray is not installed: pip install halffold[ray] (or pip install 'ray>=2.9')"
+
+
+def available() -> str | None:
+    """None if Ray can be imported, else why not (:data:`MISSING`)."""
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        return MISSING
+    return None
+
+
+def _one_thread() -> None:
+    # One core per task, as in the process pool: the tasks themselves are the parallelism. Read by
+    # rayon and torch when they first start their thread pools in this worker process.
+    os.environ["RAYON_NUM_THREADS"] = "1"
+    os.environ["OMP_NUM_THREADS"] = "1"
+
+
+def _call(fn: Callable[[Any], Any], item: Any) -> Any:
+    _one_thread()
+    return fn(item)
+
+
+@contextmanager
+def session(address: str | None = None, num_cpus: int | None = None) -> Iterator[None]:
+    """Ray for the duration of the block: joins ``address``, or starts a local instance with
+    ``num_cpus`` CPUs (None: all cores); a Ray already initialised by the caller is used as is and
+    left running."""
+    import ray
+
+    if ray.is_initialized():
+        yield
+        return
+    if address:
+        ray.init(address=address)
+    else:
+        ray.init(num_cpus=num_cpus, include_dashboard=False)
+    try:
+        yield
+    finally:
+        ray.shutdown()
+
+
+def _submit(fn: Callable[[T], R], items: Iterable[T]) -> list[Any]:
+    import ray
+
+    remote = ray.remote(num_cpus=1, max_retries=0)(_call)
+    return [remote.remote(fn, item) for item in items]
+
+
+def imap_unordered(fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
+    """``fn(item)`` for each item as Ray tasks, yielded as they finish (inside :func:`session`).
+    Tasks not yet finished are cancelled when the caller stops early (an error, Ctrl-C)."""
+    import ray
+
+    left = _submit(fn, items)
+    try:
+        while left:
+            done, left = ray.wait(left, num_returns=1)
+            yield ray.get(done[0])
+    finally:
+        for ref in left:
+            ray.cancel(ref, force=True)
+
+
+def imap(fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
+    """``fn(item)`` for each item as Ray tasks, yielded in the items' order (inside :func:`session`)."""
+    import ray
+
+    refs = _submit(fn, items)
+    try:
+        for i, ref in enumerate(refs):
+            yield ray.get(ref)
+            refs[i] = None  # the driver drops each result once handed over
+    finally:
+        for ref in refs:
+            if ref is not None:
+                ray.cancel(ref, force=True)
