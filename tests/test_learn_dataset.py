@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -33,6 +34,24 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 def test_the_same_seed_writes_the_same_bytes_whatever_the_batch(files: dict[str, Path]) -> None:
     assert _sha(files["a"]) == _sha(files["b"])
     assert _sha(files["a"]) != _sha(files["c"])
+
+
+def test_ray_tasks_write_the_same_bytes(files: dict[str, Path], tmp_path: Path) -> None:
+    ray = pytest.importorskip("ray")
+    # Chunks of 4 and 2 trajectories on a local Ray instance, started and shut down by collect.
+    collect(tmp_path / "ray.h5", 6, seed=5, num_envs=3, cloth=CLOTH, progress=False, ray="", chunk=4)
+    assert not ray.is_initialized()
+    assert _sha(tmp_path / "ray.h5") == _sha(files["a"])
+
+
+def test_collect_ray_without_ray_says_how_to_get_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from halffold.cli import main
+
+    monkeypatch.setitem(sys.modules, "ray", None)
+    assert main(["collect", "--out", str(tmp_path / "x.h5"), "--ray", "--quiet"]) == 2
+    assert "pip install halffold[ray]" in capsys.readouterr().err
 
 
 def test_round_trip_replays_on_the_env(files: dict[str, Path]) -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from typing import Any
 
 __all__ = ["add_commands"]
@@ -14,6 +15,13 @@ __all__ = ["add_commands"]
 def _collect(args: argparse.Namespace) -> int:
     if args.threads is not None:
         os.environ["RAYON_NUM_THREADS"] = str(args.threads)
+    if args.ray is not None:
+        from halffold.bench import distributed
+
+        missing = distributed.available()
+        if missing:
+            print(f"halffold collect: --ray: {missing}", file=sys.stderr)
+            return 2
     from halffold.learn.dataset import collect
 
     cloth: dict[str, Any] = {}
@@ -38,6 +46,8 @@ def _collect(args: argparse.Namespace) -> int:
         preset=args.preset,
         camera=args.camera,
         progress=not args.quiet,
+        ray=args.ray,
+        chunk=args.chunk,
     )
     print(
         f"{summary['trajectories']} trajectories, {summary['transitions']} transitions in "
@@ -98,6 +108,16 @@ def add_commands(sub: Any) -> None:
     c.add_argument("--seed", type=int, default=0, help="first reset seed (default: %(default)s)")
     c.add_argument("--envs", type=int, default=8, help="envs of the native batch (default: %(default)s)")
     c.add_argument("--threads", type=int, default=None, help="RAYON_NUM_THREADS of the batch (default: all cores)")
+    c.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="spread the trajectories over Ray tasks (one CPU and a batch of --envs each), on the cluster at ADDRESS "
+        "or without it on a local Ray instance; the same file as without Ray; needs pip install halffold[ray]",
+    )
+    c.add_argument("--chunk", type=int, default=50, help="trajectories per Ray task (default: %(default)s)")
     c.add_argument(
         "--elastic", type=float, default=None, help="cloth elastic stiffness, N/m (default: the preset's 40)"
     )

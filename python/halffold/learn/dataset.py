@@ -15,6 +15,7 @@ steps) samples of training.
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from collections.abc import Mapping, Sequence
@@ -98,132 +99,54 @@ def collect(
     camera: bool = False,
     perception: Mapping[str, Any] | None = None,
     progress: bool = True,
+    ray: str | None = None,
+    chunk: int = 50,
 ) -> dict[str, Any]:
     """Collects ``trajectories`` episodes of the constrained random sampler (``steps`` random
     moves, then straight to the place) into the HDF5 file ``path``. ``cloth``, ``randomize``,
     ``config`` and ``preset`` are the env's arguments (e.g. ``randomize=True`` for the paper's
     random cloths, ``config={"jitter": {...}}`` or ``{"randomize": {"rotation": 45}}`` for poses,
     ``cloth={"width": 0.3}`` for another size); ``camera=True`` also stores the labelled camera
-    clouds (a second, camera-mode batch stepped in lockstep). Returns a summary dict."""
+    clouds (a second, camera-mode batch stepped in lockstep). ``ray`` spreads the trajectories over
+    Ray tasks of ``chunk`` trajectories each (:mod:`halffold.bench.distributed`; ``""``: a local Ray
+    instance, else the cluster at that address), gathered in order: the same file as without Ray.
+    Returns a summary dict."""
     import h5py
-
-    from halffold.vector import HalfFoldVectorEnv
 
     if trajectories < 1:
         raise ValueError(f"trajectories must be >= 1, got {trajectories}")
-    n_envs = max(1, min(int(num_envs), int(trajectories)))
+    if chunk < 1:
+        raise ValueError(f"chunk must be >= 1, got {chunk}")
     kwargs: dict[str, Any] = dict(
         cloth=dict(cloth or {}), randomize=randomize, config=dict(config or {}), preset=preset
     )
-    envs = HalfFoldVectorEnv(n_envs, **kwargs)
-    cams = HalfFoldVectorEnv(n_envs, obs_mode="camera", perception=perception, **kwargs) if camera else None
-    task = envs._config["task"]
-    v = float(envs.action_norm)
-    lo = np.array([w[0] for w in task["workspace"]], np.float64)
-    hi = np.array([w[1] for w in task["workspace"]], np.float64)
-    max_steps = envs.max_steps
-
-    # Per-trajectory buffers, filled as episodes end.
-    done_traj: dict[int, dict[str, Any]] = {}
-    slot_traj = [-1] * n_envs
-    slot_buf: list[dict[str, Any]] = [{} for _ in range(n_envs)]
-    next_traj = 0
-
+    sample = functools.partial(
+        _sample, steps=steps, seed=seed, num_envs=num_envs, kwargs=kwargs, camera=camera, perception=perception
+    )
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=trajectories, unit="traj", desc="collect")
-
-    def start(mask: list[bool]) -> None:
-        nonlocal next_traj
-        seeds: list[int | None] = [None] * n_envs
-        for i in range(n_envs):
-            if mask[i]:
-                seeds[i] = seed + next_traj
-                slot_traj[i] = next_traj
-                next_traj += 1
-        m = np.array(mask)
-        obs, info = envs.reset(seed=seeds, options={"reset_mask": m})
-        cobs = cams.reset(seed=seeds, options={"reset_mask": m})[0] if cams is not None else None
-        for i in range(n_envs):
-            if not mask[i]:
-                continue
-            k = slot_traj[i]
-            gripper = np.asarray(obs["gripper"][i], np.float64)
-            place = np.asarray(obs["place"][i], np.float64)
-            d = place - gripper
-            d[2] = 0.0
-            nd = float(np.linalg.norm(d))
-            buf = {
-                "rng": np.random.default_rng([seed, k]),
-                "direction": d / nd if nd > 0 else np.array([0.0, -1.0, 0.0]),
-                "aim": np.array([place[0], place[1], max(place[2], lo[2])]),
-                "points": [obs["points"][i].copy()],
-                "gripper": [obs["gripper"][i].copy()],
-                "iou": [float(info["iou"][i])],
-                "actions": [],
-                "labels": obs["labels"][i].copy(),
-                "place": obs["place"][i].copy(),
-                "cloth": json.dumps(_env_cloth(info, i)),
-                "reset_seed": seed + k,
-                "final_iou": float("nan"),
-            }
-            if cobs is not None:
-                buf["cam"] = [{key: cobs[key][i].copy() for key in ("points", "labels", "valid")}]
-            slot_buf[i] = buf
-
-    start([True] * n_envs)
     t0 = time.perf_counter()
-    while any(t >= 0 for t in slot_traj):
-        actions = np.zeros((n_envs, 3), np.float32)
-        for i in range(n_envs):
-            if slot_traj[i] < 0:
-                continue
-            b = slot_buf[i]
-            g = np.asarray(b["gripper"][-1], np.float64)
-            if len(b["actions"]) < steps:
-                a = random_action(b["rng"], g, b["direction"], v, lo, hi)
-            else:
-                a = straight_action(g, b["aim"], v)
-            b["actions"].append(a)
-            actions[i] = a / v
-        # Idle slots repeat a zero action on an episode nobody records (they end after the last trajectory).
-        obs, _r, terminated, _tr, info = envs.step(actions)
-        cobs = cams.step(actions)[0] if cams is not None else None
-        ended = [False] * n_envs
-        for i in range(n_envs):
-            if slot_traj[i] < 0:
-                continue
-            b = slot_buf[i]
-            b["points"].append(obs["points"][i].copy())
-            b["gripper"].append(obs["gripper"][i].copy())
-            b["iou"].append(float(info["final_iou"][i]) if terminated[i] else float(info["iou"][i]))
-            if cobs is not None:
-                b["cam"].append({key: cobs[key][i].copy() for key in ("points", "labels", "valid")})
-            if terminated[i] or len(b["actions"]) >= max_steps:
-                b["final_iou"] = float(info["final_iou"][i]) if terminated[i] else float("nan")
-                done_traj[slot_traj[i]] = b
+    order: list[dict[str, Any]]
+    if ray is None:
+        env_config, v, order = sample((0, trajectories), bar=bar)
+    else:
+        from halffold.bench import distributed
+
+        spans = [(first, min(chunk, trajectories - first)) for first in range(0, trajectories, chunk)]
+        order = []
+        with distributed.session(ray or None):
+            for result in distributed.imap(sample, spans):
+                env_config, v, part = result  # the same config and norm in every chunk
+                order += part
                 if bar is not None:
-                    bar.update(1)
-                ended[i] = True
-        restart = [False] * n_envs
-        for i in range(n_envs):
-            if ended[i]:
-                if next_traj < trajectories:
-                    restart[i] = True
-                else:
-                    slot_traj[i] = -1
-        if any(restart):
-            start(restart)
-        elif any(ended):
-            # Clear NEXT_STEP autoreset of finished slots so they do not step into new episodes unseen.
-            pass
+                    bar.update(len(part))
     if bar is not None:
         bar.close()
     elapsed = time.perf_counter() - t0
 
-    order = [done_traj[k] for k in range(trajectories)]
     lengths = np.array([len(b["actions"]) for b in order], np.int64)
     starts = np.concatenate([[0], np.cumsum(lengths + 1)[:-1]]).astype(np.int64)
     points = np.concatenate([np.stack(b["points"]) for b in order]).astype(np.float32)
@@ -243,7 +166,7 @@ def collect(
         f.attrs["format"] = FORMAT
         f.attrs["version"] = VERSION
         f.attrs["halffold_version"] = str(halffold.__version__)
-        f.attrs["env_config"] = json.dumps(envs._config, sort_keys=True)
+        f.attrs["env_config"] = json.dumps(env_config, sort_keys=True)
         f.attrs["collect"] = json.dumps(
             {
                 "trajectories": trajectories,
@@ -287,9 +210,6 @@ def collect(
             _write(cg, "points", np.stack([c["points"] for c in cam]).astype(np.float32))
             _write(cg, "labels", np.stack([c["labels"] for c in cam]).astype(np.int8))
             _write(cg, "valid", np.stack([c["valid"] for c in cam]).astype(np.int8))
-    envs.close()
-    if cams is not None:
-        cams.close()
     return {
         "path": str(path),
         "trajectories": trajectories,
@@ -447,6 +367,132 @@ class Windows:
             "target": d.points[fut[:, 1:, None], sel[:, None, :]].astype(np.float32),
             "traj": traj,
         }
+
+
+def _sample(
+    span: tuple[int, int],
+    *,
+    steps: int,
+    seed: int,
+    num_envs: int,
+    kwargs: dict[str, Any],
+    camera: bool,
+    perception: Mapping[str, Any] | None,
+    bar: Any = None,
+) -> tuple[dict[str, Any], float, list[dict[str, Any]]]:
+    """Trajectories ``first .. first + count`` (``span``) of :func:`collect`, in order, on a batch of
+    ``num_envs`` envs: the env's config, the action norm and one buffer per trajectory. Trajectory
+    k depends on ``seed`` and k only, so chunks of any size give the same trajectories."""
+    from halffold.vector import HalfFoldVectorEnv
+
+    first, count = span
+    end = first + count
+    n_envs = max(1, min(int(num_envs), int(count)))
+    envs = HalfFoldVectorEnv(n_envs, **kwargs)
+    cams = HalfFoldVectorEnv(n_envs, obs_mode="camera", perception=perception, **kwargs) if camera else None
+    task = envs._config["task"]
+    v = float(envs.action_norm)
+    lo = np.array([w[0] for w in task["workspace"]], np.float64)
+    hi = np.array([w[1] for w in task["workspace"]], np.float64)
+    max_steps = envs.max_steps
+
+    # Per-trajectory buffers, filled as episodes end.
+    done_traj: dict[int, dict[str, Any]] = {}
+    slot_traj = [-1] * n_envs
+    slot_buf: list[dict[str, Any]] = [{} for _ in range(n_envs)]
+    next_traj = first
+
+    def start(mask: list[bool]) -> None:
+        nonlocal next_traj
+        seeds: list[int | None] = [None] * n_envs
+        for i in range(n_envs):
+            if mask[i]:
+                seeds[i] = seed + next_traj
+                slot_traj[i] = next_traj
+                next_traj += 1
+        m = np.array(mask)
+        obs, info = envs.reset(seed=seeds, options={"reset_mask": m})
+        cobs = cams.reset(seed=seeds, options={"reset_mask": m})[0] if cams is not None else None
+        for i in range(n_envs):
+            if not mask[i]:
+                continue
+            k = slot_traj[i]
+            gripper = np.asarray(obs["gripper"][i], np.float64)
+            place = np.asarray(obs["place"][i], np.float64)
+            d = place - gripper
+            d[2] = 0.0
+            nd = float(np.linalg.norm(d))
+            buf = {
+                "rng": np.random.default_rng([seed, k]),
+                "direction": d / nd if nd > 0 else np.array([0.0, -1.0, 0.0]),
+                "aim": np.array([place[0], place[1], max(place[2], lo[2])]),
+                "points": [obs["points"][i].copy()],
+                "gripper": [obs["gripper"][i].copy()],
+                "iou": [float(info["iou"][i])],
+                "actions": [],
+                "labels": obs["labels"][i].copy(),
+                "place": obs["place"][i].copy(),
+                "cloth": json.dumps(_env_cloth(info, i)),
+                "reset_seed": seed + k,
+                "final_iou": float("nan"),
+            }
+            if cobs is not None:
+                buf["cam"] = [{key: cobs[key][i].copy() for key in ("points", "labels", "valid")}]
+            slot_buf[i] = buf
+
+    start([True] * n_envs)
+    while any(t >= 0 for t in slot_traj):
+        actions = np.zeros((n_envs, 3), np.float32)
+        for i in range(n_envs):
+            if slot_traj[i] < 0:
+                continue
+            b = slot_buf[i]
+            g = np.asarray(b["gripper"][-1], np.float64)
+            if len(b["actions"]) < steps:
+                a = random_action(b["rng"], g, b["direction"], v, lo, hi)
+            else:
+                a = straight_action(g, b["aim"], v)
+            b["actions"].append(a)
+            actions[i] = a / v
+        # Idle slots repeat a zero action on an episode nobody records (they end after the last trajectory).
+        obs, _r, terminated, _tr, info = envs.step(actions)
+        cobs = cams.step(actions)[0] if cams is not None else None
+        ended = [False] * n_envs
+        for i in range(n_envs):
+            if slot_traj[i] < 0:
+                continue
+            b = slot_buf[i]
+            b["points"].append(obs["points"][i].copy())
+            b["gripper"].append(obs["gripper"][i].copy())
+            b["iou"].append(float(info["final_iou"][i]) if terminated[i] else float(info["iou"][i]))
+            if cobs is not None:
+                b["cam"].append({key: cobs[key][i].copy() for key in ("points", "labels", "valid")})
+            if terminated[i] or len(b["actions"]) >= max_steps:
+                b["final_iou"] = float(info["final_iou"][i]) if terminated[i] else float("nan")
+                done_traj[slot_traj[i]] = b
+                if bar is not None:
+                    bar.update(1)
+                ended[i] = True
+        restart = [False] * n_envs
+        for i in range(n_envs):
+            if ended[i]:
+                if next_traj < end:
+                    restart[i] = True
+                else:
+                    slot_traj[i] = -1
+        if any(restart):
+            start(restart)
+        elif any(ended):
+            # Clear NEXT_STEP autoreset of finished slots so they do not step into new episodes unseen.
+            pass
+    env_config = envs._config
+    envs.close()
+    if cams is not None:
+        cams.close()
+    order = [done_traj[k] for k in range(first, end)]
+    for b in order:  # the sampler's state, not data
+        del b["rng"], b["direction"], b["aim"]
+    return env_config, v, order
 
 
 def _env_cloth(info: dict[str, Any], i: int) -> dict[str, Any]:
