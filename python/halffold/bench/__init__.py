@@ -5,6 +5,7 @@
 - :mod:`halffold.bench.registry`: agent name -> ``factory(env, seed, **config)``;
 - :mod:`halffold.bench.runner`: agents x folds, one JSON record per fold (:mod:`~halffold.bench.records`),
   resumable, ``--jobs`` through a process pool;
+- :mod:`halffold.bench.distributed`: ``--ray``, the folds as Ray tasks (also ``halffold collect --ray``);
 - :mod:`halffold.bench.summary`: ``summary.md`` / ``summary.csv`` / ``table1.png``;
 - :mod:`halffold.bench.check`: does a results directory match the frozen suite.
 
