@@ -47,16 +47,16 @@ def _call(fn: Callable[[Any], Any], item: Any) -> Any:
 
 @contextmanager
 def session(address: str | None = None, num_cpus: int | None = None) -> Iterator[None]:
-    """Ray for the duration of the block: joins ``address``, or starts a local instance with
-    ``num_cpus`` CPUs (None: all cores); a Ray already initialised by the caller is used as is and
-    left running."""
+    """Ray for the duration of the block: joins ``address`` (or ``RAY_ADDRESS``), or starts a local
+    instance with ``num_cpus`` CPUs (None: all cores); a Ray already initialised by the caller is
+    used as is and left running."""
     import ray
 
     if ray.is_initialized():
         yield
         return
-    if address:
-        ray.init(address=address)
+    if address or os.environ.get("RAY_ADDRESS"):  # Ray's own way to name a cluster counts as an address
+        ray.init(address=address or None)
     else:
         ray.init(num_cpus=num_cpus, include_dashboard=False)
     try:
