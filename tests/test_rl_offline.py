@@ -156,3 +156,48 @@ def test_offline_command_writes_a_critic_the_bench_agent_runs(
     assert 0.0 <= result.final_iou <= 1.0 and len(result.actions) >= 1
     assert np.all(np.abs(result.actions) <= 1.0)
     env.close()
+
+
+class _Recording:
+    """Forwards to the planner and keeps what each ``ask`` returned."""
+
+    def __init__(self, planner: object) -> None:
+        self._planner = planner
+        self.asked: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def ask(self, gripper: np.ndarray) -> tuple:
+        actions, paths, lengths, h = self._planner.ask(gripper)
+        self.asked.append((np.asarray(actions), np.asarray(lengths)))
+        return actions, paths, lengths, h
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._planner, name)
+
+
+@pytest.mark.parametrize("select", ["best", "sequence"])
+def test_critic_agent_executes_the_highest_q(select: str) -> None:
+    import gymnasium as gym
+    from halffold.agents import rollout
+    from halffold.rl.critic_agent import CriticAgent
+
+    env = gym.make("HalfFold-v0", **SMALL)
+    model = _model(10)
+    agent = CriticAgent(env, model.critic, seed=0, select=select, candidates=8)
+    agent.planner = _Recording(agent.planner)
+    result = rollout(env, agent, seed=0)
+    v = float(env.unwrapped._core.action_norm)
+    executed = np.asarray(result.actions) * v
+    first_actions, lengths = agent.planner.asked[0]
+    obs, _ = env.reset(seed=0)
+    q = agent._q(obs, np.clip(first_actions[:, 0] / v, -1, 1))
+    best = int(np.argmax(q))
+    np.testing.assert_allclose(executed[0], first_actions[best, 0], atol=1e-6)
+    if select == "sequence":  # planned once, then the chosen candidate whole
+        assert len(agent.planner.asked) == 1
+        n = int(lengths[best])
+        np.testing.assert_allclose(executed[:n], first_actions[best, :n], atol=1e-6)
+    else:  # re-planned at every planned step
+        assert len(agent.planner.asked) == min(len(result.actions), agent.config["planned_steps"])
+    with pytest.raises(ValueError, match="select"):
+        CriticAgent(env, model.critic, select="worst")
+    env.close()

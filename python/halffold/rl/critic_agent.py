@@ -1,7 +1,9 @@
 """DDPG-Critic at test time: AdaFold's sampler (the MPPI planner's ``ask``) draws N candidate action
 sequences each step, the per-point critic scores their first actions, and the best one is executed
-(``select="best"``, the paper's rule; ``select="mppi"`` executes the planner's Q-weighted mean
-instead). The planner is told the costs ``-Q`` so that its mean follows the critic; once the planned
+(``select="best"``, the paper's rule, re-planned every step; ``select="mppi"`` executes the
+planner's Q-weighted mean instead; ``select="sequence"`` scores the candidates once, at t = 0, and
+executes the best one whole, its sampled actions and its straight place reaching, without
+re-planning). The planner is told the costs ``-Q`` so that its mean follows the critic; once the planned
 steps are over (``H_t = 0``) it goes straight to the place, as every agent of the project does.
 
 Checkpoints: :func:`save` / :func:`load` (the DDPG policy's weights in safetensors and a JSON record;
@@ -18,7 +20,7 @@ import numpy as np
 __all__ = ["CriticAgent", "save", "load", "make_agent", "check"]
 
 FORMAT = "halffold-ddpg-critic/2"  # 2: the critic sees the episode's progress
-SELECT = ("best", "mppi")
+SELECT = ("best", "mppi", "sequence")
 
 
 def save(model: Any, directory: str | Path, config: dict[str, Any]) -> Path:
@@ -72,16 +74,12 @@ class CriticAgent:
     def reset(self, obs: Any, info: dict[str, Any]) -> None:
         self.planner.reset(self._seed + 7919 * self._episodes, env=self._env)
         self._episodes += 1
+        self._plan: list[np.ndarray] | None = None  # select="sequence": the chosen candidate's actions
 
-    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+    def _q(self, obs: Any, first: np.ndarray) -> np.ndarray:
+        """Q of each candidate first action (in [-1, 1] units) from ``obs``."""
         import torch as th
 
-        gripper = np.asarray(info["gripper"], np.float32)
-        p = self.planner
-        if p.horizon == 0:
-            return (np.asarray(p.straight_step(gripper), np.float32) / self._v).astype(np.float32)
-        actions, _paths, _lengths, _h = p.ask(gripper)
-        first = np.clip(np.asarray(actions[:, 0], np.float32) / self._v, -1.0, 1.0)
         n = len(first)
         batch = {
             k: th.as_tensor(np.repeat(np.asarray(v)[None], n, axis=0), device=self.device)
@@ -89,11 +87,27 @@ class CriticAgent:
             if k in ("points", "labels", "gripper", "place", "step")
         }
         with th.no_grad():
-            q = self.critic.q1_forward(batch, th.as_tensor(first, device=self.device)).cpu().numpy().reshape(n)
+            q = self.critic.q1_forward(batch, th.as_tensor(first, device=self.device))
+        return np.asarray(q.cpu().numpy(), np.float32).reshape(n)
+
+    def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        gripper = np.asarray(info["gripper"], np.float32)
+        p = self.planner
+        if self._plan is not None:
+            step = self._plan.pop(0) if self._plan else np.asarray(p.straight_step(gripper), np.float32)
+            return (step / self._v).astype(np.float32)
+        if p.horizon == 0:
+            return (np.asarray(p.straight_step(gripper), np.float32) / self._v).astype(np.float32)
+        actions, _paths, lengths, _h = p.ask(gripper)
+        first = np.clip(np.asarray(actions[:, 0], np.float32) / self._v, -1.0, 1.0)
+        q = self._q(obs, first)
         mean = p.tell(np.ascontiguousarray(-q, np.float32))
+        best = int(np.argmax(q))
         if self.select == "mppi":
             return (np.asarray(mean, np.float32) / self._v).astype(np.float32)
-        return first[int(np.argmax(q))].astype(np.float32)
+        if self.select == "sequence":
+            self._plan = [np.asarray(a, np.float32) for a in actions[best, 1 : int(lengths[best])]]
+        return first[best].astype(np.float32)
 
 
 def make_agent(env: Any, seed: int, *, checkpoint: str, device: str = "cpu", **settings: Any) -> CriticAgent:
