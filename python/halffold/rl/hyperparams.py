@@ -2,7 +2,8 @@
 algorithm in ``halffold/rl/hyperparams/``, keyed by env id), and their conversion to SB3 kwargs.
 
 A file holds the algorithm's constructor kwargs, ``policy_kwargs`` (``activation_fn`` as a name:
-``"relu"``, ``"tanh"``, ...) and a few keys of the zoo that are not constructor kwargs:
+``"relu"``, ``"tanh"``, ...; ``features_extractor_class`` as a name too: ``"pointnet"``, the PointNet++
+extractor of :mod:`halffold.rl.features`, with its ``features_extractor_kwargs``) and a few keys of the zoo that are not constructor kwargs:
 ``n_timesteps`` and ``n_envs`` (the defaults of ``--steps`` and ``--envs``) and, for TD3 and DDPG,
 ``noise_type`` (``"normal"``) with ``noise_std`` (the exploration noise, in [-1, 1] action units).
 """
@@ -28,6 +29,9 @@ META_KEYS = frozenset({"n_timesteps", "n_envs", "noise_type", "noise_std"})
 POLICIES = {"particles": "MultiInputPolicy", "particles_flat": "MlpPolicy"}
 
 _ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu", "gelu", "silu")
+#: The features extractors that ``policy_kwargs.features_extractor_class`` can name (their classes
+#: are in :data:`halffold.rl.features.FEATURES_EXTRACTORS`, imported only when used).
+FEATURES_EXTRACTORS = ("pointnet",)
 
 
 def algo_class(algo: str) -> Any:
@@ -89,13 +93,25 @@ def _activation(name: str) -> Any:
     return classes[name]
 
 
+def _features_extractor(name: Any) -> Any:
+    if not isinstance(name, str) or name not in FEATURES_EXTRACTORS:
+        raise ValueError(
+            f"policy_kwargs.features_extractor_class must be one of {', '.join(FEATURES_EXTRACTORS)}, got {name!r}"
+        )
+    from halffold.rl.features import FEATURES_EXTRACTORS as classes
+
+    return classes[name]
+
+
 def sb3_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
     """The constructor kwargs of the algorithm for the JSON form ``hp`` (meta keys dropped, the
-    activation resolved, the action noise built)."""
+    activation and the features extractor resolved, the action noise built)."""
     kwargs = {k: copy.deepcopy(v) for k, v in hp.items() if k not in META_KEYS}
     policy_kwargs = kwargs.get("policy_kwargs")
     if policy_kwargs and isinstance(policy_kwargs.get("activation_fn"), str):
         policy_kwargs["activation_fn"] = _activation(policy_kwargs["activation_fn"])
+    if policy_kwargs and "features_extractor_class" in policy_kwargs:
+        policy_kwargs["features_extractor_class"] = _features_extractor(policy_kwargs["features_extractor_class"])
     noise = hp.get("noise_type")
     if noise is not None:
         from stable_baselines3.common.noise import NormalActionNoise
@@ -108,7 +124,8 @@ def sb3_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
 
 
 def invalid_keys(algo: str, hp: dict[str, Any], obs_mode: str = "particles") -> list[str]:
-    """The keys of ``hp`` that are not kwargs of the algorithm's constructor or of its policy."""
+    """The keys of ``hp`` that are not kwargs of the algorithm's constructor or of its policy (nor,
+    for a named features extractor, of the extractor)."""
     cls = algo_class(algo)
     allowed = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
     bad = [k for k in hp if k not in META_KEYS and k not in allowed]
@@ -119,7 +136,17 @@ def invalid_keys(algo: str, hp: dict[str, Any], obs_mode: str = "particles") -> 
         "action_space",
         "lr_schedule",
     }
-    bad += [f"policy_kwargs.{k}" for k in hp.get("policy_kwargs", {}) if k not in policy_allowed]
+    policy_kwargs = hp.get("policy_kwargs", {})
+    bad += [f"policy_kwargs.{k}" for k in policy_kwargs if k not in policy_allowed]
+    name = policy_kwargs.get("features_extractor_class")
+    if isinstance(name, str) and name in FEATURES_EXTRACTORS:
+        extractor = _features_extractor(name)
+        extractor_allowed = set(inspect.signature(extractor.__init__).parameters) - {"self", "observation_space"}
+        bad += [
+            f"policy_kwargs.features_extractor_kwargs.{k}"
+            for k in policy_kwargs.get("features_extractor_kwargs", {})
+            if k not in extractor_allowed
+        ]
     if "noise_std" in hp and "noise_type" not in hp:
         bad.append("noise_std")
     return bad

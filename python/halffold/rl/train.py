@@ -67,6 +67,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     bad = hyperparams.invalid_keys(cfg.algo, hp, cfg.obs)
     if bad:
         raise ValueError(f"not {cfg.algo.upper()} hyperparameters: {', '.join(bad)}")
+    hyperparams.sb3_kwargs(hp)  # resolves the names (activation, features extractor): a bad one fails here
     steps = int(cfg.steps if cfg.steps is not None else hp["n_timesteps"])
     envs = int(cfg.envs if cfg.envs is not None else hp["n_envs"])
     hp["n_timesteps"], hp["n_envs"] = steps, envs
