@@ -149,7 +149,8 @@ def test_offline_command_writes_a_critic_the_bench_agent_runs(
     record = json.loads((out / "train.json").read_text())
     assert len(record["critic_loss"]) == 2
     entry = resolve("ddpg-critic")
-    assert entry.unavailable({}) is not None and entry.unavailable({"checkpoint": str(out)}) is None
+    assert entry.unavailable({"checkpoint": str(tmp_path / "none")}) is not None
+    assert entry.unavailable({"checkpoint": str(out)}) is None
     env = gym.make("HalfFold-v0", **SMALL)
     agent = entry.factory(env, 0, checkpoint=str(out), candidates=8)
     result = rollout(env, agent, seed=0)

@@ -44,10 +44,12 @@ PRESETS: dict[str, dict[str, Any]] = {
             _ADAFOLD,
             "adafold-ol,candidates=30",
             "adafold-nl,candidates=30",
+            "ddpg-critic",
         ],
     },
     # The paper's protocol: every fold of the sim track; the learned agents at the paper's N = 100.
-    # The learned baselines of `halffold rl` run where their checkpoints are (they are not shipped).
+    # PPO runs where its checkpoint is (not shipped, 5.5 MB: `halffold rl train --algo ppo --steps 49152
+    # --out runs/rl/ppo-49k`); DDPG-Critic's critic is shipped.
     "table1": {
         "tracks": ["sim"],
         "folds": None,
@@ -59,8 +61,8 @@ PRESETS: dict[str, dict[str, Any]] = {
             "adafold",
             "adafold-ol",
             "adafold-nl",
-            "ddpg-critic,checkpoint=runs/ddpg-critic",
-            "rl,checkpoint=runs/rl/ppo",
+            "ddpg-critic",
+            "rl,checkpoint=runs/rl/ppo-49k",
         ],
     },
     # The paper's ablations of AdaFold (each one setting changed from the reference: beta = 0.5,

@@ -17,10 +17,12 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CriticAgent", "save", "load", "make_agent", "check"]
+__all__ = ["CriticAgent", "SHIPPED", "save", "load", "make_agent", "check"]
 
 FORMAT = "halffold-ddpg-critic/2"  # 2: the critic sees the episode's progress
 SELECT = ("best", "mppi", "sequence")
+#: The shipped critic, trained by `halffold rl offline` on the default dataset (docs/BENCHMARKS.md).
+SHIPPED = Path(__file__).resolve().parent / "checkpoints" / "ddpg-critic"
 
 
 def save(model: Any, directory: str | Path, config: dict[str, Any]) -> Path:
@@ -110,18 +112,18 @@ class CriticAgent:
         return first[best].astype(np.float32)
 
 
-def make_agent(env: Any, seed: int, *, checkpoint: str, device: str = "cpu", **settings: Any) -> CriticAgent:
-    """The benchmark's factory: ``checkpoint`` is a folder of ``halffold rl offline``; ``settings`` are
-    the sampler's (``candidates``, ...)."""
-    model, _ = load(checkpoint, device)
+def make_agent(
+    env: Any, seed: int, *, checkpoint: str | None = None, device: str = "cpu", **settings: Any
+) -> CriticAgent:
+    """The benchmark's factory: ``checkpoint`` is a folder of ``halffold rl offline`` (default: the
+    shipped :data:`SHIPPED`); ``settings`` are the sampler's (``candidates``, ...) and ``select``."""
+    model, _ = load(checkpoint or SHIPPED, device)
     return CriticAgent(env, model.critic, seed=seed, device=device, **settings)
 
 
 def check(config: dict[str, Any]) -> str | None:
     """Why :func:`make_agent` cannot run with ``config``, or None."""
-    path = config.get("checkpoint")
-    if path is None:
-        return "ddpg-critic needs checkpoint=DIR (a folder written by `halffold rl offline`)"
+    path = config.get("checkpoint") or SHIPPED
     if not (Path(path) / "critic.json").exists():
         return (
             f"{path} is not a `halffold rl offline` checkpoint (no critic.json): train one with `halffold rl offline`"
