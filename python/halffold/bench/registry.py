@@ -232,6 +232,6 @@ register(
     paper="DDPG-Critic",
     check=_ddpg_critic_check,
     description="DDPG-Critic: a per-point critic trained offline (`halffold rl offline`) picks the best of the "
-    "sampler's candidates (settings: checkpoint=DIR, default the shipped critic; select=best|mppi|sequence; "
+    "sampler's candidates (settings: checkpoint=DIR, default the shipped critic; select=sequence|best|mppi; "
     "candidates, ...)",
 )

@@ -1,10 +1,17 @@
 """DDPG-Critic at test time: AdaFold's sampler (the MPPI planner's ``ask``) draws N candidate action
-sequences each step, the per-point critic scores their first actions, and the best one is executed
-(``select="best"``, the paper's rule, re-planned every step; ``select="mppi"`` executes the
-planner's Q-weighted mean instead; ``select="sequence"`` scores the candidates once, at t = 0, and
-executes the best one whole, its sampled actions and its straight place reaching, without
-re-planning). The planner is told the costs ``-Q`` so that its mean follows the critic; once the planned
-steps are over (``H_t = 0``) it goes straight to the place, as every agent of the project does.
+sequences, the per-point critic scores their first actions, and the best candidate is executed.
+
+``select`` says how (the paper's "execute the best one" reads two ways):
+
+- ``"sequence"`` (default): score once, at t = 0, and execute the best candidate whole, its sampled
+  actions and its straight place reaching, without re-planning;
+- ``"best"``: re-plan every step and execute the best first action;
+- ``"mppi"``: re-plan every step and execute the planner's Q-weighted mean.
+
+The planner is told the costs ``-Q`` so that its mean follows the critic; once the planned steps
+are over (``H_t = 0``) it goes straight to the place, as every agent of the project does. On the
+suite (docs/BENCHMARKS.md) re-planning drives the gripper past the place: the dataset's
+trajectories never go there, and the critic's values beyond them are extrapolated.
 
 Checkpoints: :func:`save` / :func:`load` (the DDPG policy's weights in safetensors and a JSON record;
 nothing is unpickled)."""
@@ -20,7 +27,7 @@ import numpy as np
 __all__ = ["CriticAgent", "SHIPPED", "save", "load", "make_agent", "check"]
 
 FORMAT = "halffold-ddpg-critic/2"  # 2: the critic sees the episode's progress
-SELECT = ("best", "mppi", "sequence")
+SELECT = ("sequence", "best", "mppi")
 #: The shipped critic, trained by `halffold rl offline` on the default dataset (docs/BENCHMARKS.md).
 SHIPPED = Path(__file__).resolve().parent / "checkpoints" / "ddpg-critic"
 
@@ -56,7 +63,7 @@ class CriticAgent:
     """Executes the candidate first action with the highest Q (see the module)."""
 
     def __init__(
-        self, env: Any, critic: Any, *, seed: int = 0, device: str = "cpu", select: str = "best", **settings: Any
+        self, env: Any, critic: Any, *, seed: int = 0, device: str = "cpu", select: str = "sequence", **settings: Any
     ) -> None:
         from halffold import _core
         from halffold.agents import core_env, mppi_config
