@@ -83,13 +83,19 @@ def _bench(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     manifest_path = out / "bench.json"
     manifest: dict[str, Any] = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
+    # A results directory can grow over several runs: keep every command and agent.
+    command = _command(args)
+    commands = [c for c in manifest.get("commands", [manifest.get("command")]) if c and c != command]
+    known = {a["label"]: a for a in manifest.get("agents", [])}
+    known.update({a.label: a.as_dict() for a in agents})
     manifest.update(
         {
-            "command": _command(args),
+            "command": command,
+            "commands": [*commands, command],
             "preset": args.preset,
             "tracks": tracks,
             "folds": fold_ids,
-            "agents": [a.as_dict() for a in agents],
+            "agents": list(known.values()),
             "skipped": unavailable,
             "jobs": args.jobs,
             "ray": args.ray,
