@@ -27,7 +27,7 @@ help:
 	@echo "make demo      set up .venv, build, run 'halffold demo' (GIFs in out/)"
 	@echo "make test      set up .venv, build, lint, cargo test --workspace, pytest tests/, stubtest"
 	@echo "make fmt       format the Rust (cargo fmt) and Python (ruff format, ruff check --fix) sources"
-	@echo "make bench     the benchmark's quick preset: every agent on 12 folds (out/bench/summary.md)"
+	@echo "make bench     the benchmark's quick preset: every agent on 12 folds (out/bench/summary.md, GIFs)"
 	@echo "make bench-env the Python env speed benchmark (bench/bench_env.py)"
 	@echo "make develop   (re)build the package into .venv (maturin develop --release)"
 
@@ -72,7 +72,7 @@ fmt: $(DEPS_STAMP)
 test: lint develop cargo-test pytest stubtest
 
 bench: develop
-	$(VENV)/bin/halffold bench --preset quick --out out/bench
+	$(VENV)/bin/halffold bench --preset quick --out out/bench --gif
 
 bench-env: develop
 	$(PY) bench/bench_env.py
