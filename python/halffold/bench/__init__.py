@@ -1,13 +1,15 @@
 """The HalfFold benchmark: the frozen evaluation suite and the ``halffold bench`` runner.
 
-- :mod:`halffold.bench.suite`: the folds of each track (``sim``, ``camera``), published as data
-  versioned with ``ENV_VERSION``;
+- :mod:`halffold.bench.suite`: the folds of each track (``sim``, ``camera``, the perception
+  tracks, ``generalization``), published as data versioned with ``ENV_VERSION``;
 - :mod:`halffold.bench.registry`: agent name -> ``factory(env, seed, **config)``;
 - :mod:`halffold.bench.runner`: agents x folds, one JSON record per fold (:mod:`~halffold.bench.records`),
   resumable, ``--jobs`` through a process pool;
 - :mod:`halffold.bench.distributed`: ``--ray``, the folds as Ray tasks (also ``halffold collect --ray``);
-- :mod:`halffold.bench.summary`: ``summary.md`` / ``summary.csv`` / ``table1.png``;
-- :mod:`halffold.bench.check`: does a results directory match the frozen suite.
+- :mod:`halffold.bench.summary`: ``summary.md`` / ``summary.csv``, with the figures of
+  :mod:`~halffold.bench.plots` and the GIFs of :mod:`~halffold.bench.gifs`;
+- :mod:`halffold.bench.check`: does a results directory match the frozen suite;
+- :mod:`halffold.bench.leaderboard`: ``LEADERBOARD.md`` from checked results directories.
 
 From Python::
 

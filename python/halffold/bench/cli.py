@@ -145,7 +145,7 @@ def add_commands(sub: Any) -> None:
         help="run agents on the frozen evaluation suite; one JSON record per fold, then a summary",
         description="Runs agents x folds of the frozen suite (halffold.bench.suite), writes one JSON record per "
         "fold under OUT/records (resumable: finished folds are skipped), then OUT/summary.md, summary.csv and "
-        f"table1.png. Agents: {names}; an agent spec is NAME[,key=value,...] (e.g. oracle,candidates=10).",
+        f"the figures (table1.png; horizon.png and ablations.png when the run has them). Agents: {names}; an agent spec is NAME[,key=value,...] (e.g. oracle,candidates=10).",
     )
     b.add_argument(
         "--preset",
