@@ -169,7 +169,7 @@ def write_leaderboard(dirs: list[str | Path], path: str | Path = "LEADERBOARD.md
         "Measured on: " + "; ".join(machines),
         "",
         "Why a number differs from the paper's, and what the ablations, the horizon sweep and the other tracks "
-        "show: docs/BENCHMARKS.md, section \"The bench\".",
+        'show: docs/BENCHMARKS.md, section "The bench".',
         "",
     ]
     for track in suite.TABLE1_TRACKS:
