@@ -22,11 +22,14 @@ def test_generalization_folds_cover_poses_sizes_and_pants() -> None:
     sizes = {(f["env"]["cloth"]["width"], f["env"]["cloth"]["height"]) for f in by_group["size"]}
     assert sizes == {(0.20, 0.30), (0.17, 0.25), (0.28, 0.20)} and len(by_group["size"]) == 6
     assert len(by_group["pants"]) == 2 and all(len(f["env"]["cloth"]["polygon"]) == 7 for f in by_group["pants"])
+    assert len(by_group["pants-leg"]) == 2 and all(
+        len(f["env"]["cloth"]["polygon"]) == 5 for f in by_group["pants-leg"]
+    )
     seeds = [f["reset_seed"] for f in folds] + [f["reset_seed"] for f in suite.folds("sim")]
     assert len(set(seeds)) == len(seeds)  # no fold replays another's jitter
 
 
-@pytest.mark.parametrize("fold_id", ["pose-00", "size-28x20-0", "pants-0"])
+@pytest.mark.parametrize("fold_id", ["pose-00", "size-28x20-0", "pants-0", "pants-leg-1"])
 def test_a_folds_geometry_and_pose_reach_the_env(fold_id: str) -> None:
     (fold,) = suite.folds("generalization", [fold_id])
     env = gym.make("HalfFold-v0", **suite.env_kwargs("generalization", fold))

@@ -22,9 +22,10 @@ Tracks (named configs of the env):
   tracks' records carry the estimate's error (``perception``, :mod:`halffold.bench.runner`).
 - ``generalization``: the paper's variations, on the training cloth: 10 poses with the cloth
   rotated by -45, -35, ..., 45 degrees (group ``pose``); the paper's three sizes, rectangles of
-  20 x 30, 17 x 25 and 28 x 20 cm, 2 folds each (group ``size``); and a pair of pants (the 7-vertex
+  20 x 30, 17 x 25 and 28 x 20 cm, 2 folds each (group ``size``); a pair of pants (the 7-vertex
   outline of ``pants_outline`` in the simulator, folded from the waist's corner to the hem of a
-  leg), 2 folds (group ``pants``). A fold whose cloth has another geometry carries it in ``env``
+  leg), 2 folds (group ``pants``); and one leg of those pants, folded along its length, 2 folds
+  (group ``pants-leg``). A fold whose cloth has another geometry carries it in ``env``
   (``gym.make`` kwargs: the geometry fixes the observation space). The paper's pants with both legs
   pre-folded need a pre-folded initial state, which the simulator does not build: not in the track.
 
@@ -75,7 +76,7 @@ JITTER = {"translation": 0.003, "rotation": 3.0}
 #: Nominal pose of every fold of the sim and camera tracks.
 POSE = {"rotation": 0.0, "translation": [0.0, 0.0]}
 #: The cloth groups: the columns of Table I, then the generalization track's.
-GROUPS = ("training", "random", "pose", "size", "pants")
+GROUPS = ("training", "random", "pose", "size", "pants", "pants-leg")
 #: Track name -> the env's kwargs besides the cloth (``gym.make("HalfFold-v0", **kwargs)``).
 TRACKS: dict[str, dict[str, Any]] = {
     "sim": {"obs_mode": "particles", "config": {"jitter": JITTER}},
@@ -87,6 +88,8 @@ POSE_ROTATIONS = [-45.0 + 10.0 * k for k in range(10)]
 SIZES = {"20x30": (0.20, 0.30), "17x25": (0.17, 0.25), "28x20": (0.28, 0.20)}
 #: ``pants_outline()`` of the simulator (env/src/cloth.rs), metres, counter-clockwise.
 PANTS_OUTLINE = [[-0.10, 0.12], [-0.10, -0.12], [-0.02, -0.12], [0.0, 0.0], [0.02, -0.12], [0.10, -0.12], [0.10, 0.12]]
+#: One leg of those pants (its left half), folded along its length.
+PANTS_LEG_OUTLINE = [[-0.10, 0.12], [-0.10, -0.12], [-0.02, -0.12], [0.0, 0.0], [0.0, 0.12]]
 #: The cameras of the perception tracks: camera 0 (Front) and camera 1 (Back) of the default pair.
 _CAMERA_SETUPS = {"both": None, "front": [0], "back": [1]}
 #: Perception track -> (representation, camera set-up): the cell of the perception table it fills.
@@ -151,10 +154,12 @@ def _generalization_folds() -> list[dict[str, Any]]:
     ]
     shapes: dict[str, dict[str, Any]] = {name: {"width": w, "height": h} for name, (w, h) in SIZES.items()}
     shapes["pants"] = {"polygon": PANTS_OUTLINE}
+    # One leg, at the lattice spacing of the other cloths (13 particles across its 0.10 m).
+    shapes["pants-leg"] = {"polygon": PANTS_LEG_OUTLINE, "resolution": 13}
     for name, geometry in shapes.items():
-        group = "pants" if name == "pants" else "size"
+        group = name if name.startswith("pants") else "size"
         for j in range(_FOLDS_PER_SHAPE):
-            cloth_id = name if group == "pants" else f"size-{name}"
+            cloth_id = name if group != "size" else f"size-{name}"
             folds.append(
                 _fold(f"{cloth_id}-{j}", group, cloth_id, TRAINING_CLOTH, next(seeds), env={"cloth": geometry})
             )

@@ -59,6 +59,7 @@ GROUP_TITLES = {
     "pose": "10 poses (-45 to 45 degrees)",
     "size": "3 sizes",
     "pants": "pants",
+    "pants-leg": "pants leg",
 }
 BOOTSTRAP_RESAMPLES = 10_000
 
