@@ -29,7 +29,7 @@ def test_generalization_folds_cover_poses_sizes_and_pants() -> None:
     assert len(set(seeds)) == len(seeds)  # no fold replays another's jitter
 
 
-@pytest.mark.parametrize("fold_id", ["pose-00", "size-28x20-0", "pants-0", "pants-leg-1"])
+@pytest.mark.parametrize("fold_id", ["pose-00", "size-28x20-0", "pants-0", "pants-leg-1", "pants-prefolded-0"])
 def test_a_folds_geometry_and_pose_reach_the_env(fold_id: str) -> None:
     (fold,) = suite.folds("generalization", [fold_id])
     env = gym.make("HalfFold-v0", **suite.env_kwargs("generalization", fold))

@@ -98,8 +98,9 @@ impl EnvArgs {
     }
 }
 
-/// The cloth fields a reset cannot change: they fix the observation's shape.
-pub const GEOMETRY_FIELDS: [&str; 6] = ["width", "height", "resolution", "polygon", "thickness", "self_collision"];
+/// The cloth fields a reset cannot change: they fix the observation's shape or the start layout.
+pub const GEOMETRY_FIELDS: [&str; 7] =
+    ["width", "height", "resolution", "polygon", "thickness", "self_collision", "prefold_x"];
 
 /// Parses `reset(options=...)` (JSON; `{"cloth": {...}, "pose": {...}}`), naming fields as
 /// `options.cloth.elastic`.

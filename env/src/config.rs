@@ -41,6 +41,10 @@ pub struct ClothConfig {
     pub thickness: f32,
     /// Self-collision between cloth layers (default true).
     pub self_collision: bool,
+    /// A pre-folded start (default `None`: flat): the part of the cloth beyond this x of the
+    /// cloth frame (metres) starts folded over onto the rest, mirrored across the line
+    /// x = `prefold_x` and one contact diameter up, e.g. the pants with one leg on the other.
+    pub prefold_x: Option<f32>,
 }
 
 impl ClothConfig {
@@ -74,6 +78,7 @@ impl Default for ClothConfig {
             table_friction: 1.0,
             thickness: 0.9,
             self_collision: true,
+            prefold_x: None,
         }
     }
 }
@@ -281,6 +286,19 @@ impl EnvConfig {
         non_negative("cloth.friction", c.friction, 10.0)?;
         non_negative("cloth.table_friction", c.table_friction, 10.0)?;
         in_range("cloth.thickness", c.thickness, 0.5, 1.0)?;
+        if let Some(x) = c.prefold_x {
+            let half = c.extent()[0] as f32 / 2.0;
+            let (lo, hi) = match &c.polygon {
+                Some(poly) => poly.iter().fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v[0]), hi.max(v[0]))),
+                None => (-half, half),
+            };
+            if !(x.is_finite() && lo < x && x < hi) {
+                return Err(Error::config(
+                    "cloth.prefold_x",
+                    format!("must lie inside the cloth's x range ({lo}, {hi}), got {x}"),
+                ));
+            }
+        }
 
         self.pose.validate("pose")?;
 

@@ -159,6 +159,16 @@ impl HalfFold {
         if pick == place_particle {
             return Err(Error::config("task.place", "selects the same particle as task.pick"));
         }
+        if let Some(x) = config.cloth.prefold_x {
+            for (what, p) in [("task.pick", pick), ("task.place", place_particle)] {
+                if mesh.rest[p][0] > x {
+                    return Err(Error::config(
+                        "cloth.prefold_x",
+                        format!("folds the particle of {what} under: it must lie at x <= prefold_x"),
+                    ));
+                }
+            }
+        }
         let labels = Arc::new(upper_labels(&mesh, pick, place_particle));
         let solver = Arc::new(Solver::new(&mesh, &config.cloth, &config.sim));
         let episode = Snapshot {
@@ -232,7 +242,7 @@ impl HalfFold {
             self.solver = Arc::new(Solver::new(&self.mesh, &cloth, &self.config.sim));
         }
         let radius = self.solver.radius();
-        let positions = lay_flat(&self.mesh, &pose, radius);
+        let positions = lay_flat(&self.mesh, &pose, radius, self.config.cloth.prefold_x);
         let place = positions[self.place_particle];
         let grasp = positions[self.pick];
         let lifted = [grasp[0], grasp[1], grasp[2] + self.config.task.lift];
@@ -568,13 +578,20 @@ fn upper_labels(mesh: &ClothMesh, pick: usize, place: usize) -> Vec<u8> {
     mesh.rest.iter().map(|r| (((r[0] - mid[0]) * dir[0] + (r[1] - mid[1]) * dir[1]) > tol) as u8).collect()
 }
 
-/// The rest layout placed on the table: rotated about z, translated, resting at z = radius.
-fn lay_flat(mesh: &ClothMesh, pose: &PoseConfig, radius: f32) -> Vec<[f32; 3]> {
+/// The rest layout placed on the table: rotated about z, translated, resting at z = radius. With
+/// `prefold_x`, the part beyond that x is mirrored onto the rest, one contact diameter (2 radius) up.
+fn lay_flat(mesh: &ClothMesh, pose: &PoseConfig, radius: f32, prefold_x: Option<f32>) -> Vec<[f32; 3]> {
     // libm keeps the pose bit-identical across platforms.
     let angle = pose.rotation.to_radians();
     let (s, c) = (libm::sinf(angle), libm::cosf(angle));
     mesh.rest
         .iter()
-        .map(|r| [c * r[0] - s * r[1] + pose.translation[0], s * r[0] + c * r[1] + pose.translation[1], radius])
+        .map(|r| {
+            let (x, z) = match prefold_x {
+                Some(a) if r[0] > a => (2.0 * a - r[0], 3.0 * radius),
+                _ => (r[0], radius),
+            };
+            [c * x - s * r[1] + pose.translation[0], s * x + c * r[1] + pose.translation[1], z]
+        })
         .collect()
 }

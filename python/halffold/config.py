@@ -53,6 +53,7 @@ class ClothConfig(TypedDict, total=False):
     table_friction: float  #: cloth-table friction (1.0)
     thickness: float  #: contact diameter / spacing (0.9)
     self_collision: bool  #: layers collide (True)
+    prefold_x: float | None  #: start pre-folded: the part beyond this x lies mirrored on the rest (None: flat)
 
 
 class PoseConfig(TypedDict, total=False):

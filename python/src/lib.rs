@@ -52,7 +52,7 @@ mod _core {
 
     /// The cloth fields a reset cannot change (they fix the observation space).
     #[pymodule_export]
-    const GEOMETRY_FIELDS: [&str; 6] = halffold_env::GEOMETRY_FIELDS;
+    const GEOMETRY_FIELDS: [&str; 7] = halffold_env::GEOMETRY_FIELDS;
 
     /// The one palette of every picture (cameras, compositor, `halffold.render`): `(name, rgb)`.
     #[pymodule_export]

@@ -24,10 +24,11 @@ Tracks (named configs of the env):
   rotated by -45, -35, ..., 45 degrees (group ``pose``); the paper's three sizes, rectangles of
   20 x 30, 17 x 25 and 28 x 20 cm, 2 folds each (group ``size``); a pair of pants (the 7-vertex
   outline of ``pants_outline`` in the simulator, folded from the waist's corner to the hem of a
-  leg), 2 folds (group ``pants``); and one leg of those pants, folded along its length, 2 folds
-  (group ``pants-leg``). A fold whose cloth has another geometry carries it in ``env``
-  (``gym.make`` kwargs: the geometry fixes the observation space). The paper's pants with both legs
-  pre-folded need a pre-folded initial state, which the simulator does not build: not in the track.
+  leg), 2 folds (group ``pants``); one leg of those pants, folded along its length, 2 folds
+  (group ``pants-leg``); and the pants pre-folded along their seam, the right leg lying on the
+  left (``cloth.prefold_x = 0``: two layers, standing in for the paper's pants with both legs
+  pre-folded), 2 folds (group ``pants-prefolded``). A fold whose cloth has another geometry
+  carries it in ``env`` (``gym.make`` kwargs: the geometry fixes the observation space).
 
 ``python -m halffold.bench.suite`` rewrites the data file from :func:`build_suite`; the tests
 check that the file and the generator agree.
@@ -76,7 +77,7 @@ JITTER = {"translation": 0.003, "rotation": 3.0}
 #: Nominal pose of every fold of the sim and camera tracks.
 POSE = {"rotation": 0.0, "translation": [0.0, 0.0]}
 #: The cloth groups: the columns of Table I, then the generalization track's.
-GROUPS = ("training", "random", "pose", "size", "pants", "pants-leg")
+GROUPS = ("training", "random", "pose", "size", "pants", "pants-leg", "pants-prefolded")
 #: Track name -> the env's kwargs besides the cloth (``gym.make("HalfFold-v0", **kwargs)``).
 TRACKS: dict[str, dict[str, Any]] = {
     "sim": {"obs_mode": "particles", "config": {"jitter": JITTER}},
@@ -156,6 +157,8 @@ def _generalization_folds() -> list[dict[str, Any]]:
     shapes["pants"] = {"polygon": PANTS_OUTLINE}
     # One leg, at the lattice spacing of the other cloths (13 particles across its 0.10 m).
     shapes["pants-leg"] = {"polygon": PANTS_LEG_OUTLINE, "resolution": 13}
+    # Several layers: the pants start folded along their seam, the right leg over the left.
+    shapes["pants-prefolded"] = {"polygon": PANTS_OUTLINE, "prefold_x": 0.0}
     for name, geometry in shapes.items():
         group = name if name.startswith("pants") else "size"
         for j in range(_FOLDS_PER_SHAPE):

@@ -60,6 +60,7 @@ GROUP_TITLES = {
     "size": "3 sizes",
     "pants": "pants",
     "pants-leg": "pants leg",
+    "pants-prefolded": "pants, pre-folded (2 layers)",
 }
 BOOTSTRAP_RESAMPLES = 10_000
 
