@@ -6,8 +6,9 @@
 - :mod:`halffold.bench.runner`: agents x folds, one JSON record per fold (:mod:`~halffold.bench.records`),
   resumable, ``--jobs`` through a process pool;
 - :mod:`halffold.bench.distributed`: ``--ray``, the folds as Ray tasks (also ``halffold collect --ray``);
-- :mod:`halffold.bench.summary`: ``summary.md`` / ``summary.csv``, with the figures of
-  :mod:`~halffold.bench.plots` and the GIFs of :mod:`~halffold.bench.gifs`;
+- :mod:`halffold.bench.summary`: ``summary.md`` / ``summary.csv`` (statistics of
+  :mod:`~halffold.bench.stats`, the perception table of :mod:`~halffold.bench.perception`), with the
+  figures of :mod:`~halffold.bench.plots` and the GIFs of :mod:`~halffold.bench.gifs`;
 - :mod:`halffold.bench.check`: does a results directory match the frozen suite;
 - :mod:`halffold.bench.leaderboard`: ``LEADERBOARD.md`` from checked results directories.
 

@@ -16,7 +16,8 @@ from typing import Any
 
 from halffold import _core
 from halffold.bench import check, records, suite
-from halffold.bench.summary import GROUP_TITLES, PAPER_TABLE1, paper_row, stats
+from halffold.bench.stats import stats
+from halffold.bench.summary import GROUP_TITLES, PAPER_TABLE1, paper_row
 
 __all__ = ["PAPER_ORDER", "collect", "write_leaderboard"]
 

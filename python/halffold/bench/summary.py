@@ -3,14 +3,12 @@ numbers; the generalization track by variation; the ablations and horizon sweep 
 them), ``summary.csv`` and the figures of :mod:`halffold.bench.plots` (``table1.png``, and
 ``horizon.png`` / ``ablations.png`` when the run has them).
 
-Statistics per (track, agent, cloth group) over the fold records: the mean, the sample standard
-deviation (``ddof=1``) and a 95% percentile bootstrap interval of the mean (10,000 resamples of
-the folds, numpy ``default_rng(0)``, so the same records give the same interval).
+Statistics per (track, agent, cloth group) over the fold records: :func:`halffold.bench.stats.stats`.
 
 Records of the perception tracks (their ``perception`` field) add the paper's perception table:
 the MAE of the estimated fold IoU per representation (no semantics / AdaFold labels) and camera
 set-up (Front / Back / Both), pooled over every observation of every fold and agent of the track,
-and at the settled final state only (:func:`perception_cells`); ``summary.csv`` then carries the
+and at the settled final state only (:mod:`halffold.bench.perception`); ``summary.csv`` then carries the
 same numbers in extra columns, per row and in one ``all`` row per perception track.
 """
 
@@ -23,8 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from halffold.bench import plots, records
+from halffold.bench import perception, plots, records
+from halffold.bench.perception import PAPER_PERCEPTION
+from halffold.bench.perception import cells as perception_cells
 from halffold.bench.registry import resolve
+from halffold.bench.stats import bootstrap_interval, stats
 from halffold.bench.suite import GROUPS, TABLE1_TRACKS
 
 __all__ = [
@@ -48,11 +49,6 @@ PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
     "AdaFold-NL": {"training": (0.57, 0.08), "random": (0.57, 0.09)},
     "AdaFold": {"training": (0.83, 0.09), "random": (0.78, 0.11)},
 }
-#: The paper's perception table (MAE of the estimated fold IoU): representation -> camera set-up -> MAE.
-PAPER_PERCEPTION: dict[str, dict[str, float]] = {
-    "none": {"front": 0.39, "back": 0.15, "both": 0.21},
-    "labels": {"front": 0.09, "back": 0.09, "both": 0.04},
-}
 GROUP_TITLES = {
     "training": "training cloth (40, 60)",
     "random": "random cloths",
@@ -62,34 +58,6 @@ GROUP_TITLES = {
     "pants-leg": "pants leg",
     "pants-prefolded": "pants, pre-folded (2 layers)",
 }
-BOOTSTRAP_RESAMPLES = 10_000
-
-
-def bootstrap_interval(
-    values: Any, *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
-) -> tuple[float, float]:
-    """Percentile bootstrap interval of the mean of ``values``."""
-    x = np.asarray(values, dtype=np.float64)
-    idx = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
-    means = x[idx].mean(axis=1)
-    tail = 100.0 * (1.0 - level) / 2.0
-    low, high = np.percentile(means, [tail, 100.0 - tail])
-    return float(low), float(high)
-
-
-def stats(values: Any) -> dict[str, float]:
-    """``n``, ``mean``, ``std`` (ddof = 1; 0 for one value), ``ci_low``, ``ci_high``, ``min``, ``max``."""
-    x = np.asarray(values, dtype=np.float64)
-    low, high = bootstrap_interval(x)
-    return {
-        "n": int(len(x)),
-        "mean": float(x.mean()),
-        "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
-        "ci_low": low,
-        "ci_high": high,
-        "min": float(x.min()),
-        "max": float(x.max()),
-    }
 
 
 def paper_row(entry: str) -> str | None:
@@ -240,88 +208,6 @@ def _markdown(table: list[dict[str, Any]], manifest: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _pool_perception(recs: list[dict[str, Any]]) -> dict[str, Any]:
-    """The perception columns of a set of records: every-step errors pooled over observations,
-    final-state errors averaged over folds."""
-    per = [r["perception"] for r in recs]
-    n = sum(p["observations"] for p in per)
-    return {
-        "representation": per[0]["representation"],
-        "cameras": per[0]["cameras"],
-        "observations": n,
-        "perception_mae": sum(p["mae"] * p["observations"] for p in per) / n,
-        "perception_signed_error": sum(p["signed_error"] * p["observations"] for p in per) / n,
-        "perception_final_mae": float(np.mean([p["final_abs_error"] for p in per])),
-        "perception_final_signed_error": float(np.mean([p["final_error"] for p in per])),
-        "paper_perception_mae": PAPER_PERCEPTION.get(per[0]["representation"] or "", {}).get(per[0]["cameras"]),
-    }
-
-
-def perception_cells(out: str | Path) -> list[dict[str, Any]]:
-    """One cell per track whose records carry ``perception``: its representation and camera set-up,
-    episodes (records), folds, agents and the pooled errors (:func:`_pool_perception`), in the records' track order."""
-    by_track: dict[str, list[dict[str, Any]]] = {}
-    for r in records.iter_records(out):
-        if r.get("perception"):
-            by_track.setdefault(r["track"], []).append(r)
-    return [
-        {
-            "track": track,
-            "episodes": len(recs),
-            "folds": len({r["fold"] for r in recs}),
-            "agents": sorted({r["agent"] for r in recs}),
-            **_pool_perception(recs),
-        }
-        for track, recs in by_track.items()
-    ]
-
-
-_REPRESENTATIONS = {"none": "No semantics (fold-line split)", "labels": "AdaFold labels"}
-_SETUPS = ("front", "back", "both")
-
-
-def _perception_markdown(cells: list[dict[str, Any]]) -> str:
-    if not cells:
-        return ""
-    grid = {(c["representation"], c["cameras"]): c for c in cells}
-
-    def table(key: str) -> list[str]:
-        lines = ["| representation | Front | Back | Both |", "|---|---|---|---|"]
-        for rep, title in _REPRESENTATIONS.items():
-            got = [grid.get((rep, setup)) for setup in _SETUPS]
-            lines.append(f"| {title} | " + " | ".join("—" if c is None else f"{c[key]:.3f}" for c in got) + " |")
-        return lines
-
-    agents = sorted({a for c in cells for a in c["agents"]})
-    lines = [
-        "## Perception: error of the estimated fold IoU",
-        "",
-        "MAE |estimated − true fold IoU| of the camera tracks' `estimated_iou`, every observation (t = 0, "
-        "every step, the settled final state) of every fold and agent, pooled "
-        f"(agents: {', '.join(agents)}), next to the paper's perception table. "
-        "Cells: "
-        + "; ".join(
-            f"`{c['track']}` {c['folds']} folds x {len(c['agents'])} agents, {c['observations']} observations"
-            for c in cells
-        )
-        + ".",
-        "",
-        *table("perception_mae"),
-        "| paper: No Semantic | " + " | ".join(f"{PAPER_PERCEPTION['none'][s]:.2f}" for s in _SETUPS) + " |",
-        "| paper: AdaFold | " + " | ".join(f"{PAPER_PERCEPTION['labels'][s]:.2f}" for s in _SETUPS) + " |",
-        "",
-        "Final (settled) state only, one observation per fold:",
-        "",
-        *table("perception_final_mae"),
-        "",
-        "Mean signed error (estimate − truth), every step:",
-        "",
-        *table("perception_signed_error"),
-        "",
-    ]
-    return "\n" + "\n".join(lines)
-
-
 def _perception_csv_rows(out: Path, table: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The CSV rows with their perception columns, then one ``all`` row per perception track; empty
     when no record carries ``perception``."""
@@ -333,11 +219,11 @@ def _perception_csv_rows(out: Path, table: list[dict[str, Any]]) -> list[dict[st
             tracks.setdefault(r["track"], []).append(r)
     if not tracks:
         return []
-    blank = dict.fromkeys(PERCEPTION_CSV_FIELDS)
+    blank = dict.fromkeys(perception.CSV_FIELDS)
     result = []
     for row in table:
         recs = groups.get((row["track"], row["agent"], row["group"]))
-        result.append({**{k: row[k] for k in CSV_FIELDS}, **(_pool_perception(recs) if recs else blank)})
+        result.append({**{k: row[k] for k in CSV_FIELDS}, **(perception.pool(recs) if recs else blank)})
     for track, recs in tracks.items():
         steps = [r["steps"] for r in recs]
         result.append(
@@ -353,45 +239,10 @@ def _perception_csv_rows(out: Path, table: list[dict[str, Any]]) -> list[dict[st
                 "wall_s": float(sum(r["wall_s"] for r in recs)),
                 "paper_mean": None,
                 "paper_std": None,
-                **_pool_perception(recs),
+                **perception.pool(recs),
             }
         )
     return result
-
-
-def _plot(table: list[dict[str, Any]], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tracks = list(dict.fromkeys(r["track"] for r in table))
-    fig, axes = plt.subplots(1, len(tracks), figsize=(7 * len(tracks), 4), squeeze=False)
-    for ax, track in zip(axes[0], tracks):
-        sub = [r for r in table if r["track"] == track]
-        agents = list(dict.fromkeys(r["agent"] for r in sub))
-        x = np.arange(len(agents))
-        width = 0.38
-        for k, group in enumerate(GROUPS):
-            pick = {r["agent"]: r for r in sub if r["group"] == group}
-            pos = [x[i] + (k - 0.5) * width for i, a in enumerate(agents) if a in pick]
-            got = [pick[a] for a in agents if a in pick]
-            if not got:
-                continue
-            means = np.array([r["mean"] for r in got])
-            err = np.array([[r["mean"] - r["ci_low"] for r in got], [r["ci_high"] - r["mean"] for r in got]])
-            ax.bar(pos, means, width, yerr=err, capsize=3, label=GROUP_TITLES[group])
-            paper = [(p, r["paper_mean"]) for p, r in zip(pos, got) if r["paper_mean"] is not None]
-            if paper:
-                ax.scatter(*zip(*paper), marker="D", s=22, color="black", zorder=3, label="paper" if k == 0 else None)
-        ax.set_xticks(x, agents, rotation=20, ha="right")
-        ax.set_ylim(0, 1)
-        ax.set_ylabel("final IoU (95% bootstrap interval)")
-        ax.set_title(f"track {track}")
-        ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 CSV_FIELDS = [
@@ -413,17 +264,6 @@ CSV_FIELDS = [
     "paper_mean",
     "paper_std",
 ]
-#: The extra columns of ``summary.csv`` when records carry ``perception``.
-PERCEPTION_CSV_FIELDS = [
-    "representation",
-    "cameras",
-    "observations",
-    "perception_mae",
-    "perception_signed_error",
-    "perception_final_mae",
-    "perception_final_signed_error",
-    "paper_perception_mae",
-]
 
 
 def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
@@ -441,7 +281,7 @@ def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
     wanted = set(PRESETS.get(manifest.get("preset", ""), {}).get("plots", []))
     variants = "ablations" in wanted or bool(plots.horizon_families(recs))
     order = agents + sorted({r["agent"] for r in recs} - set(agents))
-    md = _markdown(table, manifest) + _perception_markdown(perception_cells(out))
+    md = _markdown(table, manifest) + perception.markdown(perception_cells(out))
     if variants:
         md += "\n" + "\n".join(variant_lines(recs, order))
     gifs = sorted((out / "gifs").glob("*.gif"))
@@ -451,7 +291,7 @@ def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
     paths["md"].write_text(md)
     perception_rows = _perception_csv_rows(out, table)
     with paths["csv"].open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS + (PERCEPTION_CSV_FIELDS if perception_rows else []))
+        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS + (perception.CSV_FIELDS if perception_rows else []))
         writer.writeheader()
         for r in perception_rows or table:
             writer.writerow(r if perception_rows else {k: r[k] for k in CSV_FIELDS})

@@ -1,0 +1,40 @@
+"""The statistics of the bench: over a set of folds, the mean, the sample standard deviation
+(``ddof=1``) and a 95% percentile bootstrap interval of the mean (10,000 resamples of the folds,
+numpy ``default_rng(0)``, so the same records give the same interval)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BOOTSTRAP_RESAMPLES", "bootstrap_interval", "stats"]
+
+BOOTSTRAP_RESAMPLES = 10_000
+
+
+def bootstrap_interval(
+    values: Any, *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean of ``values``."""
+    x = np.asarray(values, dtype=np.float64)
+    idx = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
+    means = x[idx].mean(axis=1)
+    tail = 100.0 * (1.0 - level) / 2.0
+    low, high = np.percentile(means, [tail, 100.0 - tail])
+    return float(low), float(high)
+
+
+def stats(values: Any) -> dict[str, float]:
+    """``n``, ``mean``, ``std`` (ddof = 1; 0 for one value), ``ci_low``, ``ci_high``, ``min``, ``max``."""
+    x = np.asarray(values, dtype=np.float64)
+    low, high = bootstrap_interval(x)
+    return {
+        "n": int(len(x)),
+        "mean": float(x.mean()),
+        "std": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
+        "ci_low": low,
+        "ci_high": high,
+        "min": float(x.min()),
+        "max": float(x.max()),
+    }
