@@ -12,7 +12,7 @@ import numpy as np
 
 from halffold.bench import records
 
-__all__ = ["PAPER_PERCEPTION", "CSV_FIELDS", "pool", "cells", "markdown"]
+__all__ = ["PAPER_PERCEPTION", "CSV_FIELDS", "episode_errors", "pool", "cells", "markdown"]
 
 #: The paper's perception table (MAE of the estimated fold IoU): representation -> camera set-up -> MAE.
 PAPER_PERCEPTION: dict[str, dict[str, float]] = {
@@ -30,6 +30,24 @@ CSV_FIELDS = [
     "perception_final_signed_error",
     "paper_perception_mae",
 ]
+
+
+def episode_errors(infos: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The error of the camera's IoU estimate over an episode's infos (the reset's, then every
+    step's, the settled final state included): ``mae`` (mean |estimated − true IoU|),
+    ``signed_error`` (mean estimated − true), ``final_error`` and ``final_abs_error`` (the final
+    state's), ``observations``. The truth is ``info["final_iou"]`` where given, else ``info["iou"]``.
+    None when the infos carry no ``estimated_iou`` (a particle track)."""
+    if not infos or any("estimated_iou" not in info for info in infos):
+        return None
+    errors = [float(i["estimated_iou"]) - float(i.get("final_iou", i["iou"])) for i in infos]
+    return {
+        "mae": sum(abs(e) for e in errors) / len(errors),
+        "signed_error": sum(errors) / len(errors),
+        "final_error": errors[-1],
+        "final_abs_error": abs(errors[-1]),
+        "observations": len(errors),
+    }
 
 
 def pool(recs: list[dict[str, Any]]) -> dict[str, Any]:

@@ -5,7 +5,7 @@ file and renamed, so a killed run leaves no half record and a resumed run skips 
 that finished.
 
 Schema history: 1, the first; 2 adds ``perception`` to the records of the camera tracks (the IoU
-estimate's error, :func:`halffold.bench.runner.perception_stats`). Records of schema 1 are still
+estimate's error, :func:`halffold.bench.perception.episode_errors`). Records of schema 1 are still
 read (they have no ``perception``).
 """
 

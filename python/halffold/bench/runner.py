@@ -19,9 +19,10 @@ from pathlib import Path
 from typing import Any
 
 from halffold.bench import records, suite
+from halffold.bench.perception import episode_errors
 from halffold.bench.registry import AgentUnavailable, resolve
 
-__all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "run", "PRESETS", "perception_stats"]
+__all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "run", "PRESETS"]
 
 #: The quick preset's folds: 6 of the training cloth and one of each of 6 random cloths.
 QUICK_FOLDS = [f"train-{i:02d}" for i in range(6)] + [f"cloth-{k:02d}-0" for k in range(6)]
@@ -199,24 +200,6 @@ class _InfoLog:
         return out
 
 
-def perception_stats(infos: list[dict[str, Any]]) -> dict[str, Any] | None:
-    """The error of the camera's IoU estimate over an episode's infos (the reset's, then every
-    step's, the settled final state included): ``mae`` (mean |estimated − true IoU|),
-    ``signed_error`` (mean estimated − true), ``final_error`` and ``final_abs_error`` (the final
-    state's), ``observations``. The truth is ``info["final_iou"]`` where given, else ``info["iou"]``.
-    None when the infos carry no ``estimated_iou`` (a particle track)."""
-    if not infos or any("estimated_iou" not in info for info in infos):
-        return None
-    errors = [float(i["estimated_iou"]) - float(i.get("final_iou", i["iou"])) for i in infos]
-    return {
-        "mae": sum(abs(e) for e in errors) / len(errors),
-        "signed_error": sum(errors) / len(errors),
-        "final_error": errors[-1],
-        "final_abs_error": abs(errors[-1]),
-        "observations": len(errors),
-    }
-
-
 def run_fold(task: Task) -> dict[str, Any]:
     """Runs one fold and returns its record (does not write it)."""
     import gymnasium as gym
@@ -235,7 +218,7 @@ def run_fold(task: Task) -> dict[str, Any]:
     finally:
         env.close()
     steps = len(result.actions)
-    perception = perception_stats(logged.infos)
+    perception = episode_errors(logged.infos)
     if perception is not None:
         representation, cameras = suite.PERCEPTION_TRACKS.get(task.track, (None, None))
         perception = {"representation": representation, "cameras": cameras, **perception}
