@@ -48,18 +48,23 @@ pub struct ClothConfig {
 }
 
 impl ClothConfig {
-    /// The flat cloth's extent (width, height) in metres: the outline's bounding box, or the
-    /// rectangle's sides.
-    pub fn extent(&self) -> [f64; 2] {
+    /// The flat cloth's bounding box in its own frame, `[[xmin, xmax], [ymin, ymax]]` in metres:
+    /// the outline's, or the rectangle's (centred on the origin).
+    pub fn bounds(&self) -> [[f64; 2]; 2] {
         match &self.polygon {
             Some(poly) => [0, 1].map(|k| {
                 let (lo, hi) = poly
                     .iter()
                     .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(f64::from(v[k])), hi.max(f64::from(v[k]))));
-                hi - lo
+                [lo, hi]
             }),
-            None => [f64::from(self.width), f64::from(self.height)],
+            None => [self.width, self.height].map(|side| [-f64::from(side) / 2.0, f64::from(side) / 2.0]),
         }
+    }
+
+    /// The flat cloth's extent (width, height) in metres: the sides of [`Self::bounds`].
+    pub fn extent(&self) -> [f64; 2] {
+        self.bounds().map(|[lo, hi]| hi - lo)
     }
 }
 
@@ -287,15 +292,11 @@ impl EnvConfig {
         non_negative("cloth.table_friction", c.table_friction, 10.0)?;
         in_range("cloth.thickness", c.thickness, 0.5, 1.0)?;
         if let Some(x) = c.prefold_x {
-            let half = c.extent()[0] as f32 / 2.0;
-            let (lo, hi) = match &c.polygon {
-                Some(poly) => poly.iter().fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v[0]), hi.max(v[0]))),
-                None => (-half, half),
-            };
-            if !(x.is_finite() && lo < x && x < hi) {
+            let [lo, hi] = c.bounds()[0];
+            if !(x.is_finite() && lo < f64::from(x) && f64::from(x) < hi) {
                 return Err(Error::config(
                     "cloth.prefold_x",
-                    format!("must lie inside the cloth's x range ({lo}, {hi}), got {x}"),
+                    format!("must lie inside the cloth's x range ({lo:.4}, {hi:.4}), got {x}"),
                 ));
             }
         }
