@@ -41,6 +41,7 @@ __all__ = [
     "core_env",
     "RustAgent",
     "OracleAgent",
+    "PlannerAgent",
     "MppiAgent",
     "Model",
     "mppi_config",
@@ -92,7 +93,30 @@ class OracleAgent(RustAgent):
 Model = Callable[[Any, dict[str, Any], np.ndarray, np.ndarray], np.ndarray]
 
 
-class MppiAgent:
+class PlannerAgent:
+    """What every agent planning with the Rust MPPI planner (``ask`` / ``tell``) shares: the env's
+    core, its action norm, the planner's config and seed, and the reset that seeds episode k of
+    the agent with its own stream. Subclasses score the candidates (:class:`MppiAgent` with a
+    model of the cloth, DDPG-Critic with a value function)."""
+
+    def __init__(self, env: Any, *, seed: int = 0, **settings: Any) -> None:
+        self._env = core_env(env)
+        self._v = float(self._env.action_norm)
+        self.config = mppi_config(**settings)
+        self._seed = int(seed)
+        self._episodes = 0
+        self.planner = _core.Mppi.from_env(self._env, config_json=json.dumps(self.config), seed=self._seed)
+
+    def reset(self, obs: Any, info: dict[str, Any]) -> None:
+        self.planner.reset(self._seed + 7919 * self._episodes, env=self._env)
+        self._episodes += 1
+
+    def _units(self, action: Any) -> np.ndarray:
+        """A planner's action (metres) in the env's [-1, 1] action units."""
+        return (np.asarray(action, np.float32) / self._v).astype(np.float32)
+
+
+class MppiAgent(PlannerAgent):
     """MPPI with a Python model of the cloth: at each step ``ask`` (Rust samples N candidates),
     ``model`` predicts the upper half after every action, the paper's cost scores them (Rust,
     parallel IoUs), and ``tell`` returns the action. The bottom half is the t = 0 reference
@@ -102,19 +126,13 @@ class MppiAgent:
     bottom reference; the model sees only what the agent is given (obs, info)."""
 
     def __init__(self, env: Any, model: Model, *, seed: int = 0, **settings: Any) -> None:
-        self._env = core_env(env)
-        self._v = float(self._env.action_norm)
+        super().__init__(env, seed=seed, **settings)
         self.model = model
-        self.config = mppi_config(**settings)
-        self._seed = int(seed)
-        self._episodes = 0
-        self.planner = _core.Mppi.from_env(self._env, config_json=json.dumps(self.config), seed=self._seed)
         self._bottom = np.zeros((0, 3), np.float32)
         self._hull = np.zeros((0, 2), np.float32)
 
     def reset(self, obs: Any, info: dict[str, Any]) -> None:
-        self.planner.reset(self._seed + 7919 * self._episodes, env=self._env)
-        self._episodes += 1
+        super().reset(obs, info)
         self._bottom = np.asarray(self._env.bottom_reference(), np.float32)
         self._hull = np.asarray(self._env.hull, np.float32).reshape(-1, 2)
 
@@ -132,7 +150,7 @@ class MppiAgent:
             upper = np.ascontiguousarray(self.model(obs, info, actions, paths), dtype=np.float32)
             costs = p.cost(upper, self._bottom, self._hull)
             a = p.tell(costs)
-        return (np.asarray(a, np.float32) / self._v).astype(np.float32)
+        return self._units(a)
 
 
 def batch_cost(

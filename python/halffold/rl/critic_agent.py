@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from halffold.agents import PlannerAgent
+
 __all__ = ["CriticAgent", "SHIPPED", "save", "load", "make_agent", "check"]
 
 FORMAT = "halffold-ddpg-critic/2"  # 2: the critic sees the episode's progress
@@ -59,30 +61,21 @@ def load(directory: str | Path, device: str = "cpu") -> tuple[Any, dict[str, Any
     return model, config
 
 
-class CriticAgent:
-    """Executes the candidate first action with the highest Q (see the module)."""
+class CriticAgent(PlannerAgent):
+    """Executes the candidate with the highest Q (see the module)."""
 
     def __init__(
         self, env: Any, critic: Any, *, seed: int = 0, device: str = "cpu", select: str = "sequence", **settings: Any
     ) -> None:
-        from halffold import _core
-        from halffold.agents import core_env, mppi_config
-
         if select not in SELECT:
             raise ValueError(f"select must be one of {SELECT}, got {select!r}")
+        super().__init__(env, seed=seed, **settings)
         self.select = select
-        self._env = core_env(env)
-        self._v = float(self._env.action_norm)
         self.critic = critic
         self.device = device
-        self.config = mppi_config(**settings)
-        self._seed = int(seed)
-        self._episodes = 0
-        self.planner = _core.Mppi.from_env(self._env, config_json=json.dumps(self.config), seed=self._seed)
 
     def reset(self, obs: Any, info: dict[str, Any]) -> None:
-        self.planner.reset(self._seed + 7919 * self._episodes, env=self._env)
-        self._episodes += 1
+        super().reset(obs, info)
         self._plan: list[np.ndarray] | None = None  # select="sequence": the chosen candidate's actions
 
     def _q(self, obs: Any, first: np.ndarray) -> np.ndarray:
@@ -103,19 +96,18 @@ class CriticAgent:
         gripper = np.asarray(info["gripper"], np.float32)
         p = self.planner
         if self._plan is not None:
-            step = self._plan.pop(0) if self._plan else np.asarray(p.straight_step(gripper), np.float32)
-            return (step / self._v).astype(np.float32)
+            return self._units(self._plan.pop(0) if self._plan else p.straight_step(gripper))
         if p.horizon == 0:
-            return (np.asarray(p.straight_step(gripper), np.float32) / self._v).astype(np.float32)
+            return self._units(p.straight_step(gripper))
         actions, _paths, lengths, _h = p.ask(gripper)
         first = np.clip(np.asarray(actions[:, 0], np.float32) / self._v, -1.0, 1.0)
         q = self._q(obs, first)
         mean = p.tell(np.ascontiguousarray(-q, np.float32))
         best = int(np.argmax(q))
         if self.select == "mppi":
-            return (np.asarray(mean, np.float32) / self._v).astype(np.float32)
+            return self._units(mean)
         if self.select == "sequence":
-            self._plan = [np.asarray(a, np.float32) for a in actions[best, 1 : int(lengths[best])]]
+            self._plan = list(actions[best, 1 : int(lengths[best])])
         return first[best].astype(np.float32)
 
 
