@@ -41,15 +41,10 @@ def _command(args: argparse.Namespace) -> str:
 
 def _bench(args: argparse.Namespace) -> int:
     from halffold import _core
-    from halffold.bench import check, runner, suite, summary
+    from halffold.bench import check, distributed, runner, suite, summary
 
-    if args.ray is not None and args.check is None:
-        from halffold.bench import distributed
-
-        missing = distributed.available()
-        if missing:
-            print(f"halffold bench: --ray: {missing}", file=sys.stderr)
-            return 2
+    if args.ray is not None and args.check is None and not distributed.check_installed("halffold bench"):
+        return 2
     out = Path(args.out)
     if args.check is not None:
         ok, lines = check.check(args.check)
@@ -135,6 +130,7 @@ def _leaderboard(args: argparse.Namespace) -> int:
 
 def add_commands(sub: Any) -> None:
     """Adds ``bench`` and ``leaderboard`` to the ``halffold`` command's subparsers."""
+    from halffold.bench import distributed
     from halffold.bench.registry import AGENTS
     from halffold.bench.runner import PRESETS
     from halffold.bench.suite import TRACKS
@@ -167,14 +163,10 @@ def add_commands(sub: Any) -> None:
     b.add_argument("--track", nargs="+", default=None, choices=list(TRACKS), help="tracks instead of the preset's")
     b.add_argument("--folds", nargs="+", default=None, metavar="ID", help="fold ids instead of the preset's")
     b.add_argument("--jobs", type=int, default=1, help="folds run in parallel, one process and one thread each")
-    b.add_argument(
-        "--ray",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="ADDRESS",
-        help="run the folds as Ray tasks, one CPU each: on the cluster at ADDRESS (e.g. auto), or without it on a "
-        "local Ray instance of --jobs CPUs (default: all cores); needs pip install halffold[ray]",
+    distributed.add_argument(
+        b,
+        "run the folds as Ray tasks, one CPU each: on the cluster at ADDRESS (e.g. auto), or without it on a "
+        "local Ray instance of --jobs CPUs (default: all cores)",
     )
     b.add_argument("--check", default=None, metavar="DIR", help="only check that DIR's records match the frozen suite")
     b.add_argument("--no-plot", action="store_true", help="skip the PNG (no matplotlib needed)")

@@ -11,11 +11,12 @@ local Ray instance (``ray.init()``) and shuts it down afterwards; with one it jo
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
-__all__ = ["MISSING", "available", "session", "imap_unordered", "imap"]
+__all__ = ["MISSING", "available", "add_argument", "check_installed", "one_thread", "session", "imap_unordered", "imap"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -33,15 +34,30 @@ def available() -> str | None:
     return None
 
 
-def _one_thread() -> None:
-    # One core per task, as in the process pool: the tasks themselves are the parallelism. Read by
-    # rayon and torch when they first start their thread pools in this worker process.
+def add_argument(parser: Any, help: str) -> None:
+    """Adds ``--ray [ADDRESS]`` to a command: None when not given, ``""`` for a local instance."""
+    parser.add_argument(
+        "--ray", nargs="?", const="", default=None, metavar="ADDRESS", help=f"{help}; needs pip install halffold[ray]"
+    )
+
+
+def check_installed(command: str) -> bool:
+    """False, having said why on stderr, when ``command --ray`` cannot run (Ray is missing)."""
+    missing = available()
+    if missing:
+        print(f"{command}: --ray: {missing}", file=sys.stderr)
+    return missing is None
+
+
+def one_thread() -> None:
+    """One core per worker (a Ray task, a process of the pool): the tasks themselves are the
+    parallelism. Read by rayon and torch when they first start their thread pools in the worker."""
     os.environ["RAYON_NUM_THREADS"] = "1"
     os.environ["OMP_NUM_THREADS"] = "1"
 
 
 def _call(fn: Callable[[Any], Any], item: Any) -> Any:
-    _one_thread()
+    one_thread()
     return fn(item)
 
 

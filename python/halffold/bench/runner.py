@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import multiprocessing
-import os
 import time
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -19,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from halffold.bench import records, suite
+from halffold.bench.distributed import one_thread
 from halffold.bench.perception import episode_errors
 from halffold.bench.registry import AgentUnavailable, resolve
 
@@ -254,12 +254,6 @@ def run_fold(task: Task) -> dict[str, Any]:
     }
 
 
-def _init_worker() -> None:
-    # One core per worker: the folds themselves are the parallelism.
-    os.environ["RAYON_NUM_THREADS"] = "1"
-    os.environ["OMP_NUM_THREADS"] = "1"
-
-
 def _progress(total: int, quiet: bool) -> Any:
     from tqdm import tqdm
 
@@ -298,7 +292,7 @@ def run(
                 _note(bar, record)
         else:
             ctx = multiprocessing.get_context("spawn")  # no fork of a process holding rayon's threads
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker) as pool:
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=one_thread) as pool:
                 futures = [pool.submit(run_fold, task) for task in left]
                 for future in as_completed(futures):
                     record = future.result()

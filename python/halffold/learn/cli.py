@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from typing import Any
 
 __all__ = ["add_commands"]
@@ -18,9 +17,7 @@ def _collect(args: argparse.Namespace) -> int:
     if args.ray is not None:
         from halffold.bench import distributed
 
-        missing = distributed.available()
-        if missing:
-            print(f"halffold collect: --ray: {missing}", file=sys.stderr)
+        if not distributed.check_installed("halffold collect"):
             return 2
     from halffold.learn.dataset import collect
 
@@ -95,6 +92,8 @@ def _train(args: argparse.Namespace) -> int:
 
 def add_commands(sub: Any) -> None:
     """Adds ``collect`` and ``train`` to the ``halffold`` command's subparsers."""
+    from halffold.bench import distributed
+
     c = sub.add_parser(
         "collect",
         help="collect AdaFold's dataset (constrained random trajectories) into an HDF5 file",
@@ -108,14 +107,10 @@ def add_commands(sub: Any) -> None:
     c.add_argument("--seed", type=int, default=0, help="first reset seed (default: %(default)s)")
     c.add_argument("--envs", type=int, default=8, help="envs of the native batch (default: %(default)s)")
     c.add_argument("--threads", type=int, default=None, help="RAYON_NUM_THREADS of the batch (default: all cores)")
-    c.add_argument(
-        "--ray",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="ADDRESS",
-        help="spread the trajectories over Ray tasks (one CPU and a batch of --envs each), on the cluster at ADDRESS "
-        "or without it on a local Ray instance; the same file as without Ray; needs pip install halffold[ray]",
+    distributed.add_argument(
+        c,
+        "spread the trajectories over Ray tasks (one CPU and a batch of --envs each), on the cluster at ADDRESS "
+        "or without it on a local Ray instance; the same file as without Ray",
     )
     c.add_argument("--chunk", type=int, default=50, help="trajectories per Ray task (default: %(default)s)")
     c.add_argument(
