@@ -14,6 +14,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from halffold import _core
 from halffold.bench import check, records, suite
 from halffold.bench.stats import stats
@@ -76,14 +78,16 @@ def _cell(values: list[float]) -> str:
     return f"{s['mean']:.3f} ± {s['std']:.3f} [{s['ci_low']:.3f}, {s['ci_high']:.3f}]"
 
 
-def _complete(recs: list[dict[str, Any]], track: str) -> dict[str, list[dict[str, Any]]]:
-    """Agent label -> its records on ``track``, for agents that ran every fold of the track."""
+def _ranked(recs: list[dict[str, Any]], track: str) -> list[tuple[str, list[dict[str, Any]]]]:
+    """(agent label, its records on ``track``) for the agents that ran every fold of the track,
+    best mean final IoU first."""
     total = len(suite.folds(track))
     by_agent: dict[str, dict[str, dict[str, Any]]] = {}
     for r in recs:
         if r["track"] == track:
             by_agent.setdefault(r["agent"], {})[r["fold"]] = r
-    return {a: list(f.values()) for a, f in by_agent.items() if len(f) == total}
+    complete = [(a, list(f.values())) for a, f in by_agent.items() if len(f) == total]
+    return sorted(complete, key=lambda kv: -float(np.mean([r["final_iou"] for r in kv[1]])))
 
 
 def _order_checks(rows: dict[str, dict[str, Any]]) -> list[str]:
@@ -106,8 +110,7 @@ def _order_checks(rows: dict[str, dict[str, Any]]) -> list[str]:
 
 
 def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str, dict[str, Any]]]:
-    complete = _complete(recs, track)
-    ranked = sorted(complete.items(), key=lambda kv: -stats([r["final_iou"] for r in kv[1]])["mean"])
+    ranked = _ranked(recs, track)
     lines = [
         "| # | agent | spec | training cloth (40, 60), 20 folds | paper | 10 random cloths, 20 folds | paper | "
         "all 40 folds | success | planning s/step |",
@@ -137,9 +140,8 @@ def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str
 
 
 def _by_group(recs: list[dict[str, Any]], track: str) -> list[str]:
-    complete = _complete(recs, track)
-    groups = [g for g in suite.GROUPS if any(r["group"] == g for rs in complete.values() for r in rs)]
-    ranked = sorted(complete.items(), key=lambda kv: -stats([r["final_iou"] for r in kv[1]])["mean"])
+    ranked = _ranked(recs, track)
+    groups = [g for g in suite.GROUPS if any(r["group"] == g for _, rs in ranked for r in rs)]
     lines = [
         "| # | agent | spec | " + " | ".join(GROUP_TITLES.get(g, g) for g in groups) + " | all folds |",
         "|---|---|---|" + "---|" * (len(groups) + 1),
