@@ -81,12 +81,12 @@ def horizon_families(records: list[dict[str, Any]]) -> dict[str, dict[int, str]]
     return {k: dict(sorted(v.items())) for k, v in families.items() if len(v) > 1}
 
 
-def horizon(records: list[dict[str, Any]], path: Path) -> None:
-    """Final IoU (all folds pooled, 95% bootstrap interval) against the planner's horizon H."""
+def horizon(stats: dict[str, dict[str, Any]], families: dict[str, dict[int, str]], path: Path) -> None:
+    """Final IoU (all folds pooled, :func:`pooled`; 95% bootstrap interval) against the planner's
+    horizon H, one line per family of :func:`horizon_families`."""
     plt = _pyplot()
-    stats = pooled(records)
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for family, by_h in horizon_families(records).items():
+    for family, by_h in families.items():
         hs = list(by_h)
         got = [stats[by_h[h]] for h in hs]
         ax.errorbar(hs, [r["mean"] for r in got], yerr=_errors(got), marker="o", capsize=3, label=family)
@@ -100,10 +100,9 @@ def horizon(records: list[dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
-def ablations(records: list[dict[str, Any]], path: Path, agents: list[str]) -> None:
-    """Horizontal bars: every agent's final IoU (all folds pooled), in ``agents``' order."""
+def ablations(stats: dict[str, dict[str, Any]], path: Path, agents: list[str]) -> None:
+    """Horizontal bars: every agent's final IoU (all folds pooled, :func:`pooled`), in ``agents``' order."""
     plt = _pyplot()
-    stats = pooled(records)
     got = [stats[a] for a in agents if a in stats][::-1]
     fig, ax = plt.subplots(figsize=(7, 0.32 * len(got) + 1.2))
     y = np.arange(len(got))

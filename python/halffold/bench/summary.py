@@ -156,9 +156,11 @@ def _pooled_cell(row: dict[str, Any]) -> str:
     return f"{row['mean']:.3f} ± {row['std']:.3f} [{row['ci_low']:.3f}, {row['ci_high']:.3f}] ({row['n']})"
 
 
-def variant_lines(recs: list[dict[str, Any]], agents: list[str]) -> list[str]:
-    """The ablations (every agent over all its folds) and the horizon sweep, as markdown."""
-    pooled = plots.pooled(recs)
+def variant_lines(
+    pooled: dict[str, dict[str, Any]], families: dict[str, dict[int, str]], agents: list[str]
+) -> list[str]:
+    """The ablations (every agent over all its folds, :func:`plots.pooled`) and the horizon sweep
+    (:func:`plots.horizon_families`), as markdown."""
     lines = [
         "## Ablations",
         "",
@@ -169,7 +171,6 @@ def variant_lines(recs: list[dict[str, Any]], agents: list[str]) -> list[str]:
         "|---|---|",
     ]
     lines += [f"| {a} | {_pooled_cell(pooled[a])} |" for a in agents if a in pooled]
-    families = plots.horizon_families(recs)
     if families:
         hs = sorted({h for by_h in families.values() for h in by_h})
         lines += [
@@ -279,11 +280,13 @@ def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
         raise FileNotFoundError(f"no records under {out / 'records'}")
     recs = list(records.iter_records(out))
     wanted = set(PRESETS.get(manifest.get("preset", ""), {}).get("plots", []))
-    variants = "ablations" in wanted or bool(plots.horizon_families(recs))
+    families = plots.horizon_families(recs)
+    variants = "ablations" in wanted or bool(families)
+    pooled = plots.pooled(recs) if variants else {}
     order = agents + sorted({r["agent"] for r in recs} - set(agents))
     md = _markdown(table, manifest) + perception.markdown(perception_cells(out))
     if variants:
-        md += "\n" + "\n".join(variant_lines(recs, order))
+        md += "\n" + "\n".join(variant_lines(pooled, families, order))
     gifs = sorted((out / "gifs").glob("*.gif"))
     if gifs:
         md += "\n## One fold per agent\n\n" + "\n".join(f"![{g.stem}](gifs/{g.name})" for g in gifs) + "\n"
@@ -298,10 +301,10 @@ def write_summary(out: str | Path, *, plot: bool = True) -> dict[str, Path]:
     if plot:
         paths["png"] = out / "table1.png"
         plots.table1(table, paths["png"], GROUP_TITLES)
-        if plots.horizon_families(recs):
+        if families:
             paths["horizon"] = out / "horizon.png"
-            plots.horizon(recs, paths["horizon"])
+            plots.horizon(pooled, families, paths["horizon"])
         if "ablations" in wanted:
             paths["ablations"] = out / "ablations.png"
-            plots.ablations(recs, paths["ablations"], order)
+            plots.ablations(pooled, paths["ablations"], order)
     return paths
