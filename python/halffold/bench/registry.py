@@ -194,43 +194,28 @@ for _name, _row in (("adafold", "AdaFold"), ("adafold-ol", "AdaFold-OL"), ("adaf
     )
 
 
-def _rl(env: Any, seed: int, **config: Any) -> Any:
-    from halffold.rl.agent import make_agent
+def _lazy(target: str) -> Callable[..., Any]:
+    """``module:function``, imported at its first call (so listing the agents imports no torch)."""
 
-    return make_agent(env, seed, **config)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        return _load_object(target)(*args, **kwargs)
 
-
-def _rl_check(config: dict[str, Any]) -> str | None:
-    from halffold.rl.agent import check
-
-    return check(config)
+    return call
 
 
 register(
     "rl",
-    _rl,
-    check=_rl_check,
+    _lazy("halffold.rl.agent:make_agent"),
+    check=_lazy("halffold.rl.agent:check"),
     description="a policy of `halffold rl train` (SAC, TD3, PPO, DDPG; particle tracks; settings: checkpoint=DIR)",
 )
 
 
-def _ddpg_critic(env: Any, seed: int, **config: Any) -> Any:
-    from halffold.rl.critic_agent import make_agent
-
-    return make_agent(env, seed, **config)
-
-
-def _ddpg_critic_check(config: dict[str, Any]) -> str | None:
-    from halffold.rl.critic_agent import check
-
-    return check(config)
-
-
 register(
     "ddpg-critic",
-    _ddpg_critic,
+    _lazy("halffold.rl.critic_agent:make_agent"),
     paper="DDPG-Critic",
-    check=_ddpg_critic_check,
+    check=_lazy("halffold.rl.critic_agent:check"),
     description="DDPG-Critic: a per-point critic trained offline (`halffold rl offline`) picks the best of the "
     "sampler's candidates (settings: checkpoint=DIR, default the shipped critic; select=sequence|best|mppi; "
     "candidates, ...)",
