@@ -18,7 +18,7 @@ import numpy as np
 
 from halffold import _core
 
-__all__ = ["Agent", "Rollout", "rollout", "core_env", "RustAgent"]
+__all__ = ["Agent", "Rollout", "rollout", "EnvTap", "core_env", "RustAgent"]
 
 
 @runtime_checkable
@@ -47,6 +47,28 @@ class Rollout(NamedTuple):
     rewards: np.ndarray
     #: Actions whose gripper ended outside the flat cloth's hull (the paper's c2).
     hull_exits: int
+
+
+class EnvTap:
+    """Wraps an env for :func:`rollout` and hands every info, the reset's then each step's, to
+    :meth:`on_info` (frames, logs); the agent sees the env unchanged."""
+
+    def __init__(self, env: Any) -> None:
+        self.env = env
+        self.unwrapped = env.unwrapped
+
+    def on_info(self, info: dict[str, Any]) -> None:
+        """Called after the reset and after each step."""
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self.on_info(info)
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.on_info(info)
+        return obs, reward, terminated, truncated, info
 
 
 def rollout(

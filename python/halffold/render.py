@@ -12,6 +12,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from halffold import _core
+from halffold.protocol import EnvTap
 
 __all__ = ["PALETTE", "CAPTION_ROWS", "annotate", "save_gif", "FrameRecorder"]
 
@@ -50,26 +51,16 @@ def save_gif(path: str, frames: Sequence[np.ndarray], fps: float = 8.0) -> None:
     images[0].save(path, save_all=True, append_images=images[1:], duration=duration, loop=0, optimize=False)
 
 
-class FrameRecorder:
+class FrameRecorder(EnvTap):
     """Wraps an env for :func:`halffold.agents.rollout`: draws a captioned frame (top and side
     view) after the reset and after each step; the agent sees the env unchanged."""
 
     def __init__(self, env: Any, name: str, record: bool = True) -> None:
-        self.env, self.name, self.record = env, name, record
-        self.unwrapped = env.unwrapped
+        super().__init__(env)
+        self.name, self.record = name, record
         self.frames: list[np.ndarray] = []
 
-    def _draw(self, info: dict[str, Any]) -> None:
+    def on_info(self, info: dict[str, Any]) -> None:
         if self.record:
             iou = info.get("final_iou", info["iou"])
             self.frames.append(self.unwrapped.render_rgb(f"{self.name}  step {info['step']}  IoU {iou:.2f}"))
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(**kwargs)
-        self._draw(info)
-        return obs, info
-
-    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        self._draw(info)
-        return obs, reward, terminated, truncated, info

@@ -21,6 +21,7 @@ from halffold.bench import records, suite
 from halffold.bench.distributed import one_thread
 from halffold.bench.perception import episode_errors
 from halffold.bench.registry import AgentUnavailable, resolve
+from halffold.protocol import EnvTap
 
 __all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "run", "PRESETS"]
 
@@ -183,21 +184,19 @@ class _Timed:
         return a
 
 
-class _InfoLog:
+class _InfoLog(EnvTap):
     """Keeps the infos of an env's reset and steps (what :func:`halffold.agents.rollout` drops)."""
 
     def __init__(self, env: Any) -> None:
-        self.env, self.infos = env, []
+        super().__init__(env)
+        self.infos: list[dict[str, Any]] = []
 
-    def reset(self, **kwargs: Any) -> Any:
-        obs, info = self.env.reset(**kwargs)
-        self.infos = [info]
-        return obs, info
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self.infos = []
+        return super().reset(**kwargs)
 
-    def step(self, action: Any) -> Any:
-        out = self.env.step(action)
-        self.infos.append(out[4])
-        return out
+    def on_info(self, info: dict[str, Any]) -> None:
+        self.infos.append(info)
 
 
 def run_fold(task: Task) -> dict[str, Any]:
