@@ -102,7 +102,9 @@ def main() -> None:
         results[f"threads_{threads}"] = line
 
     if not args.no_train:
-        from halffold.learn.dataset import Trajectories, Windows, collect
+        from halffold.data.collect import collect
+        from halffold.data.schema import Trajectories
+        from halffold.data.windows import Windows
         from halffold.learn.train import Augment, _loss, augment, to_tensors
 
         with tempfile.TemporaryDirectory() as d:

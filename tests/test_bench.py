@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from halffold import _core
+from halffold.agents.registry import AgentUnavailable, resolve
 from halffold.bench import check, records, runner, suite, summary
-from halffold.bench.registry import AgentUnavailable, resolve
 from halffold.cli import main
 
 TWO_FOLDS = ["train-00", "cloth-00-0"]
@@ -137,10 +137,10 @@ def test_process_pool_gives_the_same_records(tmp_path: Path) -> None:
 
 
 def test_agent_entry_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    spec = runner.parse_agent("mine", {"mine": "halffold.bench.registry:_triangular"})
-    assert spec.entry == "halffold.bench.registry:_triangular"
+    spec = runner.parse_agent("mine", {"mine": "halffold.agents.registry:_triangular"})
+    assert spec.entry == "halffold.agents.registry:_triangular"
     (record,) = runner.run(tmp_path, runner.tasks([spec], ["sim"], ["train-00"]), quiet=True)
-    assert record["agent"] == "mine" and record["entry"] == "halffold.bench.registry:_triangular"
+    assert record["agent"] == "mine" and record["entry"] == "halffold.agents.registry:_triangular"
     with pytest.raises(KeyError, match="unknown agent"):
         runner.parse_agent("no-such-agent")
     # Without Ray installed, --ray says how to get it (tests/test_bench_ray.py runs it when it is).
@@ -159,7 +159,7 @@ def test_agent_entry_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture[st
 
 
 def test_evaluate_from_python(tmp_path: Path) -> None:
-    from halffold.bench.registry import _triangular
+    from halffold.agents.registry import _triangular
     from halffold.evaluate import evaluate, summary_of
 
     by_name = evaluate("triangular", folds=TWO_FOLDS)

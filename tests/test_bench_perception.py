@@ -10,8 +10,8 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from halffold.agents.registry import resolve
 from halffold.bench import records, runner, suite, summary
-from halffold.bench.registry import resolve
 from halffold.cli import main
 from halffold.config import default_perception
 

@@ -7,7 +7,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from halffold.bench import distributed, records, runner
+from halffold import parallel
+from halffold.bench import records, runner
 from halffold.cli import main
 
 ray = pytest.importorskip("ray")
@@ -58,7 +59,7 @@ def test_a_local_ray_sweep_gives_the_in_process_records_and_resumes(
 
 def test_ray_task_errors_reach_the_driver(no_ray_left: None) -> None:
     ray.init(num_cpus=1, include_dashboard=False)
-    with distributed.session():
-        assert list(distributed.imap(abs, [-3, 2, -1])) == [3, 2, 1]
+    with parallel.session():
+        assert list(parallel.ray_imap(abs, [-3, 2, -1])) == [3, 2, 1]
         with pytest.raises(TypeError):
-            list(distributed.imap_unordered(abs, ["not a number"]))
+            list(parallel.ray_imap_unordered(abs, ["not a number"]))

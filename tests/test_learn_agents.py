@@ -14,8 +14,8 @@ pytest.importorskip("h5py")
 pytest.importorskip("safetensors")
 
 from halffold.agents import Agent, rollout  # noqa: E402
+from halffold.data.collect import collect  # noqa: E402
 from halffold.learn.agents import SHIPPED, AdaFold, AdaFoldNL, AdaFoldOL  # noqa: E402
-from halffold.learn.dataset import collect  # noqa: E402
 from halffold.learn.model import load  # noqa: E402
 from halffold.learn.train import Augment, TrainConfig, train  # noqa: E402
 

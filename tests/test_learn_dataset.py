@@ -12,7 +12,9 @@ import pytest
 
 pytest.importorskip("h5py")
 
-from halffold.learn.dataset import Trajectories, Windows, collect  # noqa: E402
+from halffold.data.collect import collect  # noqa: E402
+from halffold.data.schema import Trajectories  # noqa: E402
+from halffold.data.windows import Windows  # noqa: E402
 
 CLOTH = {"resolution": 9}
 

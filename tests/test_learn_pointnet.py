@@ -9,8 +9,8 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("safetensors")
 
-from halffold.learn import pointnet as pn  # noqa: E402
 from halffold.learn.model import AdaFoldModel, load, model_config, save  # noqa: E402
+from halffold.nn import pointnet as pn  # noqa: E402
 
 torch.set_num_threads(1)
 

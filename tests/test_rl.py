@@ -167,7 +167,7 @@ def test_flat_policy_takes_dict_observations(tmp_path: Path) -> None:
 
 
 def test_bench_entry(tmp_path: Path) -> None:
-    from halffold.bench.registry import resolve
+    from halffold.agents.registry import resolve
 
     entry = resolve("halffold.rl.agent:make_agent")
     assert entry.factory is make_agent
@@ -181,7 +181,7 @@ def test_not_a_checkpoint(tmp_path: Path) -> None:
 
 
 def test_registered_in_the_bench(tmp_path: Path) -> None:
-    from halffold.bench.registry import resolve
+    from halffold.agents.registry import resolve
 
     entry = resolve("rl")
     assert "checkpoint=DIR" in (entry.unavailable({}) or "")

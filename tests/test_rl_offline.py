@@ -26,7 +26,7 @@ def _one_thread() -> None:
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from halffold.learn.dataset import collect
+    from halffold.data.collect import collect
 
     path = tmp_path_factory.mktemp("rl_offline") / "tiny.h5"
     collect(path, 6, steps=4, seed=0, num_envs=2, cloth=SMALL["cloth"], progress=False)
@@ -116,7 +116,7 @@ def test_offline_command_writes_a_critic_the_bench_agent_runs(
 
     import gymnasium as gym
     from halffold.agents import rollout
-    from halffold.bench.registry import resolve
+    from halffold.agents.registry import resolve
     from halffold.cli import main
 
     out = tmp_path / "critic"

@@ -27,7 +27,10 @@ mod sampling;
 pub use cost::{batch_cost, CostConfig, CostInputs};
 pub use error::{Error, Result};
 pub use mppi::{mppi_weights, MeanInit, Mppi, MppiConfig};
-pub use oracle::{episode_seed, oracle_costs, oracle_costs_counted, rollout, OracleAgent, Rollout};
+pub use oracle::{
+    episode_seed, oracle_costs, oracle_costs_counted, rollout, simulate_candidates, OracleAgent, Rollout,
+    SimulatedCandidate,
+};
 pub use sampling::{pack, sample_candidates, Candidates, Row};
 
 /// The names most users need.

@@ -33,6 +33,11 @@ pub struct Rollout {
 /// reaching). The rollout stops early where the real episode would end: once the gripper is
 /// within the env's place tolerance, or at its step limit.
 pub fn rollout(env: &HalfFold, actions: &[[f32; 3]], aim: [f32; 3], v: f32) -> Result<Rollout> {
+    Ok(rollout_state(env, actions, aim, v)?.0)
+}
+
+/// [`rollout`] and the clone it moved, in the state the rollout left it.
+fn rollout_state(env: &HalfFold, actions: &[[f32; 3]], aim: [f32; 3], v: f32) -> Result<(Rollout, HalfFold)> {
     if env.is_done() {
         return Err(Error::Env(halffold_env::Error::EpisodeOver));
     }
@@ -54,7 +59,7 @@ pub fn rollout(env: &HalfFold, actions: &[[f32; 3]], aim: [f32; 3], v: f32) -> R
         out.path.push(sim.gripper());
     }
     out.final_iou = out.ious.last().copied().unwrap_or_else(|| env.iou());
-    Ok(out)
+    Ok((out, sim))
 }
 
 /// The cost J of every candidate, rolled out on clones of `env` in parallel.
@@ -84,6 +89,39 @@ pub fn oracle_costs_counted(
         .collect::<Result<_>>()?;
     let simulated = scored.iter().map(|s| s.1).sum();
     Ok((scored.into_iter().map(|s| s.0).collect(), simulated))
+}
+
+/// What the simulator says of one candidate: the ranking benchmark's ground truth.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulatedCandidate {
+    /// The paper's cost J of the rollout (what the oracle plans with).
+    pub cost: f32,
+    /// The fold IoU after place reaching.
+    pub final_iou: f32,
+    /// Every particle's position after place reaching.
+    pub positions: Vec<[f32; 3]>,
+}
+
+/// Every candidate rolled out on a clone of `env` (in parallel, as [`oracle_costs`] does), with
+/// its cost, its final IoU and the cloth it leaves: what a learned model's scores are judged by.
+pub fn simulate_candidates(
+    env: &HalfFold,
+    candidates: &Candidates,
+    cost: &CostConfig,
+    geometry: &FoldGeometry,
+) -> Result<Vec<SimulatedCandidate>> {
+    (0..candidates.count)
+        .into_par_iter()
+        .map(|n| {
+            let (r, sim) = rollout_state(env, candidates.actions_of(n), geometry.aim, geometry.action_norm)?;
+            let exits = cost.hull_exits(env.hull(), &r.path);
+            Ok(SimulatedCandidate {
+                cost: cost.trajectory_cost(candidates.horizon, &r.ious, exits),
+                final_iou: r.final_iou,
+                positions: sim.positions().to_vec(),
+            })
+        })
+        .collect()
 }
 
 /// AdaFold-Oracle: MPPI whose model is the true simulator, re-planned at every step from the

@@ -41,6 +41,8 @@ __all__ = [
     "Agent",
     "mppi_batch_cost",
     "mppi_weights",
+    "fold_ious",
+    "convex_hull",
     "fixed_path",
     "reference_grid_json",
     "MPPI_DEFAULT_CONFIG",
@@ -308,6 +310,10 @@ class Mppi:
         """Updates the mean from (N,) costs and returns the action to execute, (3,) metres."""
     def update(self, costs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
         """Eq. (3) without executing (another MPPI iteration at the same t): the updated plan."""
+    def simulate(self, env: Env) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+        """The pending candidates rolled out on clones of ``env``'s true state: ``(costs (N,),
+        final_ious (N,), positions (N, P, 3))`` (the cost J, the IoU after place reaching, every
+        particle's final position). The planner's state is unchanged."""
     def advance(self) -> npt.NDArray[np.float32] | None:
         """Open loop: the next action of the plan without re-planning (None once used up)."""
     def straight_step(self, gripper: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
@@ -354,6 +360,14 @@ def mppi_batch_cost(
     """The paper's batched cost: ``upper`` (N, L, P, 3) predicted upper halves, ``paths``
     (N, L, 3) gripper positions, ``lengths`` (N,), ``horizon`` H_t, ``bottom`` (B, 3), ``hull``
     (V, 2) -> (N,). ``cost_json``: the cost weights (default: the paper's)."""
+
+def fold_ious(
+    upper: npt.NDArray[np.float32], bottom: npt.NDArray[np.float32], cell: float = 0.01
+) -> npt.NDArray[np.float32]:
+    """The fold IoU of each of N clouds ``upper`` (N, P, 3) against one ``bottom`` (B, 3), (N,)."""
+
+def convex_hull(points: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+    """The convex hull of the xy projections of ``points`` (P, 3), counter-clockwise, (V, 2)."""
 
 def mppi_weights(costs: npt.NDArray[np.float32], temperature: float) -> npt.NDArray[np.float32]:
     """The MPPI weights of Eq. (3) for (N,) costs at temperature lambda (shifted by the minimum)."""

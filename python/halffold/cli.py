@@ -79,9 +79,11 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("--preset", default="default", choices=["default", "reference"], help="config preset")
     info.set_defaults(run=_info)
 
-    from halffold.learn.cli import add_commands
+    from halffold.data.cli import add_commands as add_data
+    from halffold.learn.cli import add_commands as add_learn
 
-    add_commands(sub)  # collect, train (AdaFold's dataset and model)
+    add_data(sub)  # collect (datasets)
+    add_learn(sub)  # train (AdaFold's model)
 
     from halffold.bench.cli import add_commands as add_bench
 

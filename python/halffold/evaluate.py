@@ -17,8 +17,8 @@ import tempfile
 from collections.abc import Callable
 from typing import Any
 
+from halffold.agents.registry import register
 from halffold.bench import runner
-from halffold.bench.registry import register
 from halffold.bench.suite import TRACKS, folds, load_suite, track
 from halffold.bench.summary import stats
 

@@ -5,7 +5,7 @@
 //! and return actions in the env's [-1, 1] units. The planner's ask/tell speaks metres, as
 //! models do.
 
-use halffold_agents::{batch_cost, CostConfig, CostInputs, Mppi, MppiConfig, OracleAgent};
+use halffold_agents::{batch_cost, simulate_candidates, CostConfig, CostInputs, Mppi, MppiConfig, OracleAgent};
 use halffold_baselines::{FixedShape, RandomPolicy, Shape, Split};
 use halffold_env::{Bounds, FoldGeometry, Policy};
 use halffold_env::{ConvexHull, Error};
@@ -25,6 +25,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyAgent>()?;
     m.add_function(wrap_pyfunction!(mppi_batch_cost, m)?)?;
     m.add_function(wrap_pyfunction!(mppi_weights, m)?)?;
+    m.add_function(wrap_pyfunction!(fold_ious, m)?)?;
+    m.add_function(wrap_pyfunction!(convex_hull, m)?)?;
     m.add_function(wrap_pyfunction!(fixed_path, m)?)?;
     m.add_function(wrap_pyfunction!(reference_grid_json, m)?)?;
     m.add("MPPI_DEFAULT_CONFIG", serde_json::to_string(&MppiConfig::default()).expect("configs serialise"))?;
@@ -209,6 +211,27 @@ impl PyMppi {
     ) -> BindResult<Bound<'py, PyArray2<f32>>> {
         let plan = self.inner.update(costs.as_slice()?)?.to_vec();
         Ok(rows(py, &plan))
+    }
+
+    /// The pending candidates rolled out on clones of `env`'s true state (the oracle's rollouts):
+    /// `(costs (N,), final_ious (N,), positions (N, P, 3))`, the cost J, the fold IoU after place
+    /// reaching and every particle's final position. The planner's state is unchanged: this is
+    /// what a learned model's scores of the same candidates are judged against.
+    #[allow(clippy::type_complexity)]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        env: PyRef<'py, Env>,
+    ) -> BindResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray3<f32>>)> {
+        let c = self.inner.pending().ok_or(halffold_agents::Error::Protocol("simulate() needs a pending ask()"))?;
+        let (task, cost, geometry) = (env.inner.task(), self.inner.config().cost, *self.inner.geometry());
+        let sims = enter(py, move || simulate_candidates(task, c, &cost, &geometry))?;
+        let p = sims.first().map_or(0, |s| s.positions.len());
+        let costs = Array1::from_iter(sims.iter().map(|s| s.cost));
+        let ious = Array1::from_iter(sims.iter().map(|s| s.final_iou));
+        let flat: Vec<f32> = sims.iter().flat_map(|s| s.positions.as_flattened().iter().copied()).collect();
+        let positions = Array3::from_shape_vec((sims.len(), p, 3), flat).expect("n x p x 3");
+        Ok((costs.into_pyarray(py), ious.into_pyarray(py), positions.into_pyarray(py)))
     }
 
     /// Open loop: the next action of the plan without re-planning (None once used up).
@@ -423,4 +446,50 @@ impl PyAgent {
     fn __repr__(&self) -> String {
         format!("Agent({})", self.policy.name())
     }
+}
+
+/// The fold IoU (the env's metric, cell `cell` m) of each of N clouds `upper` (N, P, 3) against
+/// one bottom (B, 3): (N,), in parallel. What a predicted state's IoU is, scored as the env scores.
+#[pyfunction]
+#[pyo3(signature = (upper, bottom, cell=halffold_env::FOLD_IOU_CELL))]
+fn fold_ious<'py>(
+    py: Python<'py>,
+    upper: numpy::PyReadonlyArray3<'py, f32>,
+    bottom: PyReadonlyArray2<'py, f32>,
+    cell: f32,
+) -> BindResult<Bound<'py, PyArray1<f32>>> {
+    use rayon::prelude::*;
+    if upper.shape()[2] != 3 {
+        return Err(halffold_agents::Error::shape("upper", "(N, P, 3)", upper.shape()[2]).into());
+    }
+    if bottom.shape()[1] != 3 {
+        return Err(halffold_agents::Error::shape("bottom", "(B, 3)", bottom.shape()[1]).into());
+    }
+    if !(cell.is_finite() && cell > 0.0) {
+        return Err(Error::config("cell", format!("must be a positive number of metres, got {cell}")).into());
+    }
+    let p = upper.shape()[1];
+    let flat: Vec<f32> = upper.as_array().iter().copied().collect();
+    let bottom: Vec<[f32; 3]> = bottom.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+    let ious = enter(py, move || {
+        let (clouds, _) = flat.as_chunks::<3>();
+        Ok::<_, Error>(
+            clouds.par_chunks(p.max(1)).map(|c| halffold_env::fold_iou(c, &bottom, cell)).collect::<Vec<f32>>(),
+        )
+    })?;
+    Ok(ious.into_pyarray(py))
+}
+
+/// The convex hull of the xy projections of `points` (P, 3), counter-clockwise, (V, 2): the hull
+/// an agent computes from its t = 0 observation (the env's own `hull` is that of its particles).
+#[pyfunction]
+fn convex_hull<'py>(py: Python<'py>, points: PyReadonlyArray2<'py, f32>) -> BindResult<Bound<'py, PyArray2<f32>>> {
+    if points.shape()[1] != 3 {
+        return Err(halffold_agents::Error::shape("points", "(P, 3)", points.shape()[1]).into());
+    }
+    let pts: Vec<[f32; 3]> = points.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+    let hull = ConvexHull::of(&pts);
+    Ok(Array2::from_shape_vec((hull.vertices.len(), 2), hull.vertices.as_flattened().to_vec())
+        .expect("v x 2")
+        .into_pyarray(py))
 }

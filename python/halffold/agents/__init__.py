@@ -47,6 +47,7 @@ __all__ = [
     "mppi_config",
     "MPPI_DEFAULTS",
     "batch_cost",
+    "t0_reference",
     "mppi_weights",
 ]
 
@@ -119,22 +120,23 @@ class PlannerAgent:
 class MppiAgent(PlannerAgent):
     """MPPI with a Python model of the cloth: at each step ``ask`` (Rust samples N candidates),
     ``model`` predicts the upper half after every action, the paper's cost scores them (Rust,
-    parallel IoUs), and ``tell`` returns the action. The bottom half is the t = 0 reference
-    (labels 0 at reset), the hull that of the t = 0 cloth.
+    parallel IoUs), and ``tell`` returns the action. The bottom half and the hull are those of the
+    t = 0 observation (:func:`t0_reference`): in the camera modes the labelled camera cloud, never
+    the simulator's particles, as on a real robot.
 
-    ``env`` is read at each reset for the fold's geometry (start, place, workspace) and the
-    bottom reference; the model sees only what the agent is given (obs, info)."""
+    ``env`` is read at each reset for the fold's geometry (start, place, workspace); the model sees
+    only what the agent is given (obs, info)."""
 
     def __init__(self, env: Any, model: Model, *, seed: int = 0, **settings: Any) -> None:
         super().__init__(env, seed=seed, **settings)
         self.model = model
-        self._bottom = np.zeros((0, 3), np.float32)
-        self._hull = np.zeros((0, 2), np.float32)
+        #: The t = 0 bottom half (B, 3) and hull (V, 2) the cost scores against.
+        self.bottom = np.zeros((0, 3), np.float32)
+        self.hull = np.zeros((0, 2), np.float32)
 
     def reset(self, obs: Any, info: dict[str, Any]) -> None:
         super().reset(obs, info)
-        self._bottom = np.asarray(self._env.bottom_reference(), np.float32)
-        self._hull = np.asarray(self._env.hull, np.float32).reshape(-1, 2)
+        self.bottom, self.hull = t0_reference(obs, info, self._env)
 
     def act(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
         gripper = np.asarray(info["gripper"], np.float32)
@@ -148,9 +150,30 @@ class MppiAgent(PlannerAgent):
         else:
             actions, paths, _lengths, _h = p.ask(gripper)
             upper = np.ascontiguousarray(self.model(obs, info, actions, paths), dtype=np.float32)
-            costs = p.cost(upper, self._bottom, self._hull)
+            costs = p.cost(upper, self.bottom, self.hull)
             a = p.tell(costs)
         return self._units(a)
+
+
+def t0_reference(obs: Any, info: dict[str, Any], env: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The bottom half (B, 3) and the cloth's hull (V, 2) a planner scores against, from the t = 0
+    observation. Particle modes observe the particles themselves: their bottom half (labels 0) and
+    the hull the task publishes for its flat cloth. Camera modes read the camera cloud only: the
+    valid points labelled bottom (without labels, those on the place side of the fold line, the
+    perpendicular bisector of pick and place) and the hull of every valid point."""
+    points = np.asarray(obs["points"], np.float32)
+    labels = np.asarray(obs["labels"])
+    if "valid" not in obs:
+        return np.ascontiguousarray(points[labels == 0]), np.asarray(env.hull, np.float32).reshape(-1, 2)
+    keep = np.asarray(obs["valid"]).astype(bool)
+    cloud, labels = points[keep], labels[keep]
+    if np.any(labels >= 0):
+        bottom = cloud[labels == 0]
+    else:
+        pick = np.asarray(info["gripper"], np.float64)[:2]
+        place = np.asarray(obs["place"], np.float64)[:2]
+        bottom = cloud[((cloud[:, :2] - (pick + place) / 2) @ (place - pick)) > 0]
+    return np.ascontiguousarray(bottom, np.float32), np.asarray(_core.convex_hull(cloud), np.float32)
 
 
 def batch_cost(

@@ -21,10 +21,12 @@ import numpy as np
 from halffold import _core
 from halffold.protocol import RustAgent, core_env
 
-__all__ = ["Triangular", "Random", "FixedShape", "reference_grid", "fixed_path", "TRIANGULAR_HEIGHT"]
+__all__ = ["Triangular", "Random", "FixedShape", "reference_grid", "fixed_path", "TRIANGULAR_HEIGHT", "TUNED_SHAPE"]
 
 #: The paper's apex height of the Triangular path, in metres.
 TRIANGULAR_HEIGHT = 0.08
+#: The best fixed shape of the reference grid, tuned on the training cloth (docs/BENCHMARKS.md).
+TUNED_SHAPE = {"kind": "arc3d", "height": 0.08, "alpha": 0.7, "offset": 0.07}
 
 
 def reference_grid() -> list[dict[str, Any]]:

@@ -2,12 +2,12 @@
 
 - :mod:`halffold.bench.suite`: the folds of each track (``sim``, ``camera``, the perception
   tracks, ``generalization``), published as data versioned with ``ENV_VERSION``;
-- :mod:`halffold.bench.registry`: agent name -> ``factory(env, seed, **config)``;
+- :mod:`halffold.bench.paper`: the paper's numbers (Table I, its ordering, the perception table);
 - :mod:`halffold.bench.runner`: agents x folds, one JSON record per fold (:mod:`~halffold.bench.records`),
-  resumable, ``--jobs`` through a process pool;
-- :mod:`halffold.bench.distributed`: ``--ray``, the folds as Ray tasks (also ``halffold collect --ray``);
+  resumable, ``--jobs`` / ``--ray`` through :mod:`halffold.parallel`; agents looked up by name in
+  :mod:`halffold.agents.registry`;
 - :mod:`halffold.bench.summary`: ``summary.md`` / ``summary.csv`` (statistics of
-  :mod:`~halffold.bench.stats`, the perception table of :mod:`~halffold.bench.perception`), with the
+  :mod:`halffold.stats`, the perception table of :mod:`~halffold.bench.perception`), with the
   figures of :mod:`~halffold.bench.plots` and the GIFs of :mod:`~halffold.bench.gifs`;
 - :mod:`halffold.bench.check`: does a results directory match the frozen suite;
 - :mod:`halffold.bench.leaderboard`: ``LEADERBOARD.md`` from checked results directories.

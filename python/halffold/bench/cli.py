@@ -40,10 +40,10 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from halffold import _core
-    from halffold.bench import check, distributed, runner, suite, summary
+    from halffold import _core, parallel
+    from halffold.bench import check, runner, suite, summary
 
-    if args.ray is not None and args.check is None and not distributed.check_installed("halffold bench"):
+    if args.ray is not None and args.check is None and not parallel.check_installed("halffold bench"):
         return 2
     out = Path(args.out)
     if args.check is not None:
@@ -130,12 +130,12 @@ def _leaderboard(args: argparse.Namespace) -> int:
 
 def add_commands(sub: Any) -> None:
     """Adds ``bench`` and ``leaderboard`` to the ``halffold`` command's subparsers."""
-    from halffold.bench import distributed
-    from halffold.bench.registry import AGENTS
+    from halffold import parallel
+    from halffold.agents.registry import names as agent_names
     from halffold.bench.runner import PRESETS
     from halffold.bench.suite import TRACKS
 
-    names = ", ".join(sorted(AGENTS))
+    names = ", ".join(agent_names())
     b = sub.add_parser(
         "bench",
         help="run agents on the frozen evaluation suite; one JSON record per fold, then a summary",
@@ -163,7 +163,7 @@ def add_commands(sub: Any) -> None:
     b.add_argument("--track", nargs="+", default=None, choices=list(TRACKS), help="tracks instead of the preset's")
     b.add_argument("--folds", nargs="+", default=None, metavar="ID", help="fold ids instead of the preset's")
     b.add_argument("--jobs", type=int, default=1, help="folds run in parallel, one process and one thread each")
-    distributed.add_argument(
+    parallel.add_argument(
         b,
         "run the folds as Ray tasks, one CPU each: on the cluster at ADDRESS (e.g. auto), or without it on a "
         "local Ray instance of --jobs CPUs (default: all cores)",

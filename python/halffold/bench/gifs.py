@@ -6,8 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from halffold.agents.registry import resolve
 from halffold.bench import records, suite
-from halffold.bench.registry import resolve
 from halffold.bench.runner import AgentSpec
 
 __all__ = ["write_gif", "write_gifs"]

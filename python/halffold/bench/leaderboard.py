@@ -17,25 +17,11 @@ from typing import Any
 import numpy as np
 
 from halffold import _core
-from halffold.bench import check, records, suite
-from halffold.bench.stats import stats
-from halffold.bench.summary import GROUP_TITLES, PAPER_TABLE1, paper_row
+from halffold.bench import check, paper, records, suite
+from halffold.bench.summary import GROUP_TITLES, paper_row
+from halffold.stats import stats
 
-__all__ = ["PAPER_ORDER", "collect", "write_leaderboard"]
-
-#: The paper's ordering of Table I: (better, worse) pairs, and pairs it finds about equal.
-PAPER_ORDER: dict[str, list[tuple[str, str]]] = {
-    "above": [
-        ("AdaFold", "AdaFold-NL"),
-        ("AdaFold", "AdaFold-OL"),
-        ("AdaFold", "DDPG-Critic"),
-        ("AdaFold-NL", "Triangular"),
-        ("AdaFold-OL", "Triangular"),
-        ("DDPG-Critic", "Triangular"),
-        ("AdaFold-Oracle", "AdaFold"),
-    ],
-    "equal": [("Triangular", "Random")],
-}
+__all__ = ["collect", "write_leaderboard"]
 
 #: Display names of the agents the paper has no row for.
 _NAMES = {"oracle": "AdaFold-Oracle", "tuned-shape": "best fixed shape (tuned on the training cloth)"}
@@ -93,12 +79,12 @@ def _ranked(recs: list[dict[str, Any]], track: str) -> list[tuple[str, list[dict
 def _order_checks(rows: dict[str, dict[str, Any]]) -> list[str]:
     """The paper's claims, each marked as it holds or not on our rows (by display name)."""
     lines = []
-    for better, worse in PAPER_ORDER["above"]:
+    for better, worse in paper.ORDER["above"]:
         if better in rows and worse in rows:
             a, b = rows[better], rows[worse]
             ok = a["mean"] > b["mean"]
             lines.append(f"- {'✔' if ok else '✘'} {better} > {worse}: {a['mean']:.3f} vs {b['mean']:.3f}")
-    for x, y in PAPER_ORDER["equal"]:
+    for x, y in paper.ORDER["equal"]:
         if x in rows and y in rows:
             a, b = rows[x], rows[y]
             ok = a["ci_low"] <= b["ci_high"] and b["ci_low"] <= a["ci_high"]
@@ -119,7 +105,7 @@ def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str
     by_name: dict[str, dict[str, Any]] = {}
     for rank, (label, rs) in enumerate(ranked, 1):
         name = _name(rs[0])
-        paper = PAPER_TABLE1.get(name, {})
+        cells = paper.TABLE1.get(name, {})
         groups = {g: [r["final_iou"] for r in rs if r["group"] == g] for g in ("training", "random")}
         every = [r["final_iou"] for r in rs]
         by_name.setdefault(name, stats(every))
@@ -128,9 +114,9 @@ def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str
             name,
             f"`{label}`",
             _cell(groups["training"]),
-            "{:.2f} ± {:.2f}".format(*paper["training"]) if paper else "",
+            "{:.2f} ± {:.2f}".format(*cells["training"]) if cells else "",
             _cell(groups["random"]),
-            "{:.2f} ± {:.2f}".format(*paper["random"]) if paper else "",
+            "{:.2f} ± {:.2f}".format(*cells["random"]) if cells else "",
             _cell(every),
             f"{sum(r['success'] for r in rs) / len(rs):.0%}",
             f"{sum(r['planning_s_per_step'] for r in rs) / len(rs):.3g}",
@@ -203,7 +189,7 @@ def write_leaderboard(dirs: list[str | Path], path: str | Path = "LEADERBOARD.md
         "```",
         "",
         'An installed package can declare the factory as an entry point (`[project.entry-points."halffold.agents"]`) '
-        "and be named by that entry's name. See `halffold.bench.registry`.",
+        "and be named by that entry's name. See `halffold.agents.registry`.",
         "",
     ]
     out = Path(path)

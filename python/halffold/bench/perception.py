@@ -10,15 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from halffold.bench import records
+from halffold.bench import paper, records
 
-__all__ = ["PAPER_PERCEPTION", "CSV_FIELDS", "episode_errors", "pool", "cells", "markdown"]
+__all__ = ["CSV_FIELDS", "episode_errors", "pool", "cells", "markdown"]
 
-#: The paper's perception table (MAE of the estimated fold IoU): representation -> camera set-up -> MAE.
-PAPER_PERCEPTION: dict[str, dict[str, float]] = {
-    "none": {"front": 0.39, "back": 0.15, "both": 0.21},
-    "labels": {"front": 0.09, "back": 0.09, "both": 0.04},
-}
 #: The extra columns of ``summary.csv`` when records carry ``perception``.
 CSV_FIELDS = [
     "representation",
@@ -63,7 +58,7 @@ def pool(recs: list[dict[str, Any]]) -> dict[str, Any]:
         "perception_signed_error": sum(p["signed_error"] * p["observations"] for p in per) / n,
         "perception_final_mae": float(np.mean([p["final_abs_error"] for p in per])),
         "perception_final_signed_error": float(np.mean([p["final_error"] for p in per])),
-        "paper_perception_mae": PAPER_PERCEPTION.get(per[0]["representation"] or "", {}).get(per[0]["cameras"]),
+        "paper_perception_mae": paper.PERCEPTION.get(per[0]["representation"] or "", {}).get(per[0]["cameras"]),
     }
 
 
@@ -118,8 +113,8 @@ def markdown(cells: list[dict[str, Any]]) -> str:
         + ".",
         "",
         *table("perception_mae"),
-        "| paper: No Semantic | " + " | ".join(f"{PAPER_PERCEPTION['none'][s]:.2f}" for s in _SETUPS) + " |",
-        "| paper: AdaFold | " + " | ".join(f"{PAPER_PERCEPTION['labels'][s]:.2f}" for s in _SETUPS) + " |",
+        "| paper: No Semantic | " + " | ".join(f"{paper.PERCEPTION['none'][s]:.2f}" for s in _SETUPS) + " |",
+        "| paper: AdaFold | " + " | ".join(f"{paper.PERCEPTION['labels'][s]:.2f}" for s in _SETUPS) + " |",
         "",
         "Final (settled) state only, one observation per fold:",
         "",

@@ -61,7 +61,7 @@ def table1(table: list[dict[str, Any]], path: Path, titles: dict[str, str]) -> N
 
 def pooled(records: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Agent label -> the statistics of its final IoUs over every fold it ran (all groups)."""
-    from halffold.bench.stats import stats
+    from halffold.stats import stats
 
     by_agent: dict[str, list[float]] = {}
     for r in records:

@@ -1,7 +1,7 @@
 """Runs agents x folds of the frozen suite, one record per fold, resumable, on one or more cores.
 
 An agent is given as a spec string ``NAME[,key=value,...]``: ``NAME`` is a registered agent
-(:mod:`halffold.bench.registry`) and the settings go to its factory (values are read as JSON
+(:mod:`halffold.agents.registry`) and the settings go to its factory (values are read as JSON
 where they parse, e.g. ``oracle,candidates=10``). The spec string is the agent's label in the
 records, so two settings of one agent never mix.
 """
@@ -9,19 +9,18 @@ records, so two settings of one agent never mix.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import time
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from halffold import parallel
+from halffold.agents.registry import AgentUnavailable, resolve
 from halffold.bench import records, suite
-from halffold.bench.distributed import one_thread
 from halffold.bench.perception import episode_errors
-from halffold.bench.registry import AgentUnavailable, resolve
 from halffold.protocol import EnvTap
+from halffold.stats import SUCCESS_IOU
 
 __all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "run", "PRESETS"]
 
@@ -237,7 +236,7 @@ def run_fold(task: Task) -> dict[str, Any]:
         "reset_seed": fold["reset_seed"],
         "agent_seed": fold["agent_seed"],
         "final_iou": result.final_iou,
-        "success": result.final_iou >= 0.8,
+        "success": result.final_iou >= SUCCESS_IOU,
         "steps": steps,
         "hull_exits": result.hull_exits,
         "planning_s_per_step": agent.seconds / max(steps, 1),
@@ -269,35 +268,16 @@ def run(
 ) -> list[dict[str, Any]]:
     """Runs the tasks without a record under ``out`` and writes their records; returns the new ones.
     ``jobs > 1`` runs folds in a process pool, one rayon thread each. ``ray`` runs them as Ray tasks
-    instead (:mod:`halffold.bench.distributed`): ``""`` on a local Ray instance of ``jobs`` CPUs (all
+    instead (:mod:`halffold.parallel`): ``""`` on a local Ray instance of ``jobs`` CPUs (all
     cores if ``jobs`` is 1), otherwise on the cluster at that address; the driver writes the records."""
     left = pending(out, todo)
     new: list[dict[str, Any]] = []
     bar = _progress(len(left), quiet)
     try:
-        if ray is not None and left:  # (nothing to run: no Ray to start)
-            from halffold.bench import distributed
-
-            with distributed.session(ray or None, num_cpus=jobs if jobs > 1 else None):
-                for record in distributed.imap_unordered(run_fold, left):
-                    records.write(out, record)
-                    new.append(record)
-                    _note(bar, record)
-        elif jobs <= 1:
-            for task in left:
-                record = run_fold(task)
-                records.write(out, record)
-                new.append(record)
-                _note(bar, record)
-        else:
-            ctx = multiprocessing.get_context("spawn")  # no fork of a process holding rayon's threads
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=one_thread) as pool:
-                futures = [pool.submit(run_fold, task) for task in left]
-                for future in as_completed(futures):
-                    record = future.result()
-                    records.write(out, record)
-                    new.append(record)
-                    _note(bar, record)
+        for record in parallel.imap(run_fold, left, jobs=jobs, ray=ray, ordered=False):
+            records.write(out, record)
+            new.append(record)
+            _note(bar, record)
     finally:
         bar.close()
     return new

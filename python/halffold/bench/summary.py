@@ -3,7 +3,7 @@ numbers; the generalization track by variation; the ablations and horizon sweep 
 them), ``summary.csv`` and the figures of :mod:`halffold.bench.plots` (``table1.png``, and
 ``horizon.png`` / ``ablations.png`` when the run has them).
 
-Statistics per (track, agent, cloth group) over the fold records: :func:`halffold.bench.stats.stats`.
+Statistics per (track, agent, cloth group) over the fold records: :func:`halffold.stats.stats`.
 
 Records of the perception tracks (their ``perception`` field) add the paper's perception table:
 the MAE of the estimated fold IoU per representation (no semantics / AdaFold labels) and camera
@@ -21,16 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from halffold.bench import perception, plots, records
-from halffold.bench.perception import PAPER_PERCEPTION
+from halffold.agents.registry import resolve
+from halffold.bench import paper, perception, plots, records
 from halffold.bench.perception import cells as perception_cells
-from halffold.bench.registry import resolve
-from halffold.bench.stats import bootstrap_interval, stats
 from halffold.bench.suite import GROUPS, TABLE1_TRACKS
+from halffold.stats import bootstrap_interval, stats
 
 __all__ = [
-    "PAPER_TABLE1",
-    "PAPER_PERCEPTION",
     "GROUP_TITLES",
     "stats",
     "bootstrap_interval",
@@ -40,15 +37,6 @@ __all__ = [
     "write_summary",
 ]
 
-#: The paper's Table I (simulation, final IoU, mean ± std): 1 cloth, N = 10 cloths (SPEC §5).
-PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
-    "Random": {"training": (0.39, 0.14), "random": (0.40, 0.17)},
-    "Triangular": {"training": (0.41, 0.00), "random": (0.41, 0.02)},
-    "DDPG-Critic": {"training": (0.49, 0.09), "random": (0.48, 0.09)},
-    "AdaFold-OL": {"training": (0.53, 0.17), "random": (0.48, 0.16)},
-    "AdaFold-NL": {"training": (0.57, 0.08), "random": (0.57, 0.09)},
-    "AdaFold": {"training": (0.83, 0.09), "random": (0.78, 0.11)},
-}
 GROUP_TITLES = {
     "training": "training cloth (40, 60)",
     "random": "random cloths",
@@ -75,7 +63,7 @@ def rows(out: str | Path, agents: list[str] | None = None) -> list[dict[str, Any
         groups.setdefault((r["track"], r["agent"], r["group"]), []).append(r)
     result: list[dict[str, Any]] = []
     for (track, agent, group), recs in groups.items():
-        paper = PAPER_TABLE1.get(paper_row(recs[0]["entry"]) or "", {}).get(group)
+        ref = paper.TABLE1.get(paper_row(recs[0]["entry"]) or "", {}).get(group)
         steps = [r["steps"] for r in recs]
         plan = [r["planning_s_per_step"] for r in recs]
         result.append(
@@ -89,8 +77,8 @@ def rows(out: str | Path, agents: list[str] | None = None) -> list[dict[str, Any
                 "steps": float(np.mean(steps)),
                 "planning_s_per_step": float(np.mean(plan)),
                 "wall_s": float(sum(r["wall_s"] for r in recs)),
-                "paper_mean": paper[0] if paper else None,
-                "paper_std": paper[1] if paper else None,
+                "paper_mean": ref[0] if ref else None,
+                "paper_std": ref[1] if ref else None,
             }
         )
     known = list(agents or [])

@@ -1,14 +1,12 @@
-"""AdaFold's learned part: the dataset, the point-cloud dynamics model and its agents.
+"""AdaFold's learned part: the point-cloud dynamics model, its training and its agents. The data
+it learns from is :mod:`halffold.data`; its layers are :mod:`halffold.nn`.
 
-- :mod:`halffold.learn.dataset`: ``halffold collect``, trajectories of the constrained random
-  sampler in an HDF5 file (schema in ``docs/DATA.md``), and the windows the model trains on.
-- :mod:`halffold.learn.pointnet`: PointNet++ in plain torch (deterministic farthest point
-  sampling, nearest-first ball query, set abstraction, feature propagation).
 - :mod:`halffold.learn.model`: the forward model f_θ and the adaptation module g_ψ, sizes
   ``small`` and ``paper``; safetensors checkpoints with a JSON config.
 - :mod:`halffold.learn.train`: ``halffold train``.
 - :mod:`halffold.learn.agents`: ``AdaFold``, ``AdaFold-OL`` and ``AdaFold-NL`` on
-  :class:`halffold.agents.MppiAgent`.
+  :class:`halffold.agents.MppiAgent`; :mod:`halffold.learn.entries`: their registry entries.
+- :mod:`halffold.learn.evaluate`: the model's accuracy on a dataset.
 
 torch, h5py and safetensors are needed here (``pip install halffold[learn]``); the rest of the
 package does not import this module.
@@ -16,4 +14,4 @@ package does not import this module.
 
 from __future__ import annotations
 
-__all__ = ["dataset", "pointnet", "model", "train", "agents"]
+__all__ = ["model", "train", "agents", "entries", "evaluate"]

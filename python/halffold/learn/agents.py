@@ -32,13 +32,13 @@ from typing import Any
 import numpy as np
 
 from halffold.agents import MppiAgent, core_env
+from halffold.learn.entries import CHECKPOINTS
 
 __all__ = ["AdaFold", "AdaFoldOL", "AdaFoldNL", "SHIPPED", "shipped_checkpoint", "load_model"]
 
-_HERE = Path(__file__).resolve().parent / "checkpoints"
 #: The checkpoints shipped inside the package (``halffold train --size small`` on the default
 #: dataset; ``small-nl`` with ``--no-labels``).
-SHIPPED: dict[str, Path] = {"small": _HERE / "small.safetensors", "small-nl": _HERE / "small-nl.safetensors"}
+SHIPPED: dict[str, Path] = CHECKPOINTS
 
 
 def shipped_checkpoint(name: str = "small") -> Path:
@@ -65,7 +65,7 @@ def _resample(points: np.ndarray, n: int) -> np.ndarray:
     then farthest-point repeats when M < n (deterministic)."""
     import torch
 
-    from halffold.learn.pointnet import farthest_point_sample
+    from halffold.nn.pointnet import farthest_point_sample
 
     m = len(points)
     if m == n:
@@ -119,7 +119,7 @@ class AdaFold:
             raise ValueError(f"{type(self).__name__} needs a model trained with labels={self.labels}")
         self._env = core_env(env)
         self.obs_mode = getattr(getattr(env, "unwrapped", env), "obs_mode", None) or "particles"
-        self.history = int(self.model.config["history"])
+        self.history_length = int(self.model.config["history"])
         self.num_points = int(self.model.config.get("num_points", 0)) or None
         self.zero_z = bool(zero_z)
         self.mppi = MppiAgent(env, self._predict, seed=seed, open_loop=open_loop, **settings)
@@ -169,19 +169,25 @@ class AdaFold:
 
     # -- the model ----------------------------------------------------------------------------
 
-    def encode(self) -> Any:
-        """z from the last K + 1 frames of the real history (padded at the episode start with
-        copies of frame 0 and zero actions; the current frame's action zero)."""
-        import torch
-
+    def history(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The last K + 1 frames of the real history, ``(points (K+1, P', 3), gripper (K+1, 3),
+        actions (K+1, 3))``: padded at the episode start with copies of frame 0 and zero actions,
+        the current frame's action zero (as the training windows are cut)."""
         t = len(self._frames) - 1
-        ks = [max(0, t + k) for k in range(-self.history, 1)]
+        ks = [max(0, t + k) for k in range(-self.history_length, 1)]
         pts = np.stack([self._frames[i][0] for i in ks])
         grip = np.stack([self._frames[i][1] for i in ks])
         act = np.zeros((len(ks), 3), np.float32)
-        for j, k in enumerate(range(-self.history, 0)):
+        for j, k in enumerate(range(-self.history_length, 0)):
             if t + k >= 0:
                 act[j] = self._actions[t + k]
+        return pts, grip, act
+
+    def encode(self) -> Any:
+        """z from :meth:`history`."""
+        import torch
+
+        pts, grip, act = self.history()
         dev = self.device
         return self.model.encode(
             torch.as_tensor(pts, device=dev)[None],

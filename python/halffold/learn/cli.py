@@ -1,56 +1,12 @@
-"""The ``halffold collect`` and ``halffold train`` subcommands (registered by
-:mod:`halffold.cli`; torch, h5py and safetensors are imported only when they run)."""
+"""The ``halffold train`` subcommand (registered by :mod:`halffold.cli`; torch, h5py and
+safetensors are imported only when it runs)."""
 
 from __future__ import annotations
 
 import argparse
-import json
-import os
 from typing import Any
 
 __all__ = ["add_commands"]
-
-
-def _collect(args: argparse.Namespace) -> int:
-    if args.threads is not None:
-        os.environ["RAYON_NUM_THREADS"] = str(args.threads)
-    if args.ray is not None:
-        from halffold.bench import distributed
-
-        if not distributed.check_installed("halffold collect"):
-            return 2
-    from halffold.learn.dataset import collect
-
-    cloth: dict[str, Any] = {}
-    for key in ("elastic", "bending", "width", "height", "resolution", "mass"):
-        value = getattr(args, key)
-        if value is not None:
-            cloth[key] = value
-    config: dict[str, Any] = json.loads(args.config) if args.config else {}
-    if args.rotation is not None:
-        config.setdefault("randomize", {})["rotation"] = args.rotation
-    if args.jitter is not None:
-        config["jitter"] = {"translation": args.jitter[0], "rotation": args.jitter[1]}
-    summary = collect(
-        args.out,
-        args.trajectories,
-        steps=args.steps,
-        seed=args.seed,
-        num_envs=args.envs,
-        cloth=cloth,
-        randomize=args.randomize,
-        config=config,
-        preset=args.preset,
-        camera=args.camera,
-        progress=not args.quiet,
-        ray=args.ray,
-        chunk=args.chunk,
-    )
-    print(
-        f"{summary['trajectories']} trajectories, {summary['transitions']} transitions in "
-        f"{summary['seconds']:.1f} s -> {summary['path']} (mean final IoU {summary['mean_final_iou']:.3f})"
-    )
-    return 0
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -91,56 +47,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any) -> None:
-    """Adds ``collect`` and ``train`` to the ``halffold`` command's subparsers."""
-    from halffold.bench import distributed
-
-    c = sub.add_parser(
-        "collect",
-        help="collect AdaFold's dataset (constrained random trajectories) into an HDF5 file",
-        description="Runs the paper's constrained random sampler (T random moves, then straight to the place) "
-        "on the native vector env and writes every frame to an HDF5 file (schema: docs/DATA.md). "
-        "Trajectory i is reset with seed SEED + i: the same seed writes the same file.",
-    )
-    c.add_argument("--out", default="data/adafold.h5", help="the HDF5 file (default: %(default)s)")
-    c.add_argument("--trajectories", type=int, default=1000, help="number of trajectories (default: %(default)s)")
-    c.add_argument("--steps", type=int, default=12, help="random moves per trajectory, T (default: %(default)s)")
-    c.add_argument("--seed", type=int, default=0, help="first reset seed (default: %(default)s)")
-    c.add_argument("--envs", type=int, default=8, help="envs of the native batch (default: %(default)s)")
-    c.add_argument("--threads", type=int, default=None, help="RAYON_NUM_THREADS of the batch (default: all cores)")
-    distributed.add_argument(
-        c,
-        "spread the trajectories over Ray tasks (one CPU and a batch of --envs each), on the cluster at ADDRESS "
-        "or without it on a local Ray instance; the same file as without Ray",
-    )
-    c.add_argument("--chunk", type=int, default=50, help="trajectories per Ray task (default: %(default)s)")
-    c.add_argument(
-        "--elastic", type=float, default=None, help="cloth elastic stiffness, N/m (default: the preset's 40)"
-    )
-    c.add_argument(
-        "--bending", type=float, default=None, help="cloth bending stiffness, N/m (default: the preset's 60)"
-    )
-    c.add_argument("--width", type=float, default=None, help="cloth width, m")
-    c.add_argument("--height", type=float, default=None, help="cloth height, m")
-    c.add_argument("--resolution", type=int, default=None, help="particles along x")
-    c.add_argument("--mass", type=float, default=None, help="cloth mass, kg")
-    c.add_argument("--randomize", action="store_true", help="random cloths: elastic and bending in [20, 100] per reset")
-    c.add_argument(
-        "--rotation", type=float, default=None, help="random initial rotation within +-DEG (with --randomize)"
-    )
-    c.add_argument(
-        "--jitter",
-        type=float,
-        nargs=2,
-        metavar=("METRES", "DEG"),
-        default=None,
-        help="initial pose jitter: translation (m) and rotation (deg)",
-    )
-    c.add_argument("--config", default=None, help="any other env config, as JSON")
-    c.add_argument("--preset", default="default", choices=["default", "reference"], help="config preset")
-    c.add_argument("--camera", action="store_true", help="also store the labelled camera clouds")
-    c.add_argument("--quiet", action="store_true", help="no progress bar")
-    c.set_defaults(run=_collect)
-
+    """Adds ``train`` to the ``halffold`` command's subparsers."""
     t = sub.add_parser(
         "train",
         help="train AdaFold's model (forward model and adaptation module) on a dataset",

@@ -19,7 +19,7 @@ __all__ = ["chamfer", "accuracy"]
 def chamfer(a: Any, b: Any) -> Any:
     """Symmetric Chamfer distance (B,) between clouds ``a`` and ``b`` (B, P, 3): the mean
     squared distance to the nearest point, averaged over both directions."""
-    from halffold.learn.pointnet import _sqdist
+    from halffold.nn.pointnet import _sqdist
 
     d = _sqdist(a, b)
     return 0.5 * (d.min(2).values.mean(1) + d.min(1).values.mean(1))

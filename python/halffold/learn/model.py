@@ -30,7 +30,8 @@ from typing import Any, NamedTuple
 import torch
 from torch import Tensor, nn
 
-from halffold.learn.pointnet import (
+from halffold.nn.checkpoint import CheckpointError, load_weights, read_record, save_weights, write_record
+from halffold.nn.pointnet import (
     FeaturePropagation,
     GlobalAbstraction,
     SetAbstraction,
@@ -323,35 +324,35 @@ class AdaFoldModel(nn.Module):
 def save(model: AdaFoldModel, path: str | Path, extra: Mapping[str, Any] | None = None) -> tuple[Path, Path]:
     """Writes ``path`` (``.safetensors``, the weights) and the JSON config next to it
     (``.json``: ``{"model": config, ...extra}``). Returns both paths."""
-    from safetensors.torch import save_file
-
-    path = Path(path)
-    if path.suffix != ".safetensors":
-        path = path.with_suffix(".safetensors")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    save_file(state, str(path), metadata={"config": json.dumps(model.config, sort_keys=True)})
-    meta = {"model": model.config, **dict(extra or {})}
-    cfg_path = path.with_suffix(".json")
-    cfg_path.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+    path = Path(path).with_suffix(".safetensors")
+    save_weights(model, path, metadata={"config": json.dumps(model.config, sort_keys=True)})
+    cfg_path = write_record(path.with_suffix(".json"), {"model": model.config, **dict(extra or {})}, sort_keys=True)
     return path, cfg_path
 
 
 def load(path: str | Path, device: str | torch.device = "cpu") -> AdaFoldModel:
     """A model from a safetensors checkpoint (the config from the JSON file next to it, or from
     the file's own metadata). Never unpickles. The model is in eval mode."""
-    from safetensors import safe_open
-    from safetensors.torch import load_file
-
-    path = Path(path)
-    if path.suffix != ".safetensors":
-        path = path.with_suffix(".safetensors")
+    path = Path(path).with_suffix(".safetensors")
     cfg_path = path.with_suffix(".json")
     if cfg_path.exists():
-        cfg = json.loads(cfg_path.read_text())["model"]
+        record = read_record(cfg_path)
+        if not isinstance(record.get("model"), dict):
+            raise CheckpointError(f"{cfg_path}: not an AdaFold checkpoint record (no 'model' config)")
+        cfg = record["model"]
     else:
-        with safe_open(str(path), framework="pt") as f:
-            cfg = json.loads((f.metadata() or {})["config"])
-    model = AdaFoldModel(cfg)
-    model.load_state_dict(load_file(str(path), device="cpu"))
+        from safetensors import safe_open
+
+        if not path.is_file():
+            raise CheckpointError(f"{path}: no such checkpoint file")
+        try:
+            with safe_open(str(path), framework="pt") as f:
+                cfg = json.loads((f.metadata() or {})["config"])
+        except Exception as err:  # a truncated file, another format, no config
+            raise CheckpointError(f"{path}: not an AdaFold checkpoint ({str(err).splitlines()[0]})") from err
+    try:
+        model = AdaFoldModel(cfg)
+    except (KeyError, TypeError, ValueError) as err:
+        raise CheckpointError(f"{cfg_path}: not an AdaFold model config ({err})") from err
+    load_weights(model, path)
     return model.to(device).eval()

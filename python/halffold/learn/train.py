@@ -153,7 +153,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     """Trains a model as ``cfg`` says; returns the training record (also in ``model.json``)."""
     import torch
 
-    from halffold.learn.dataset import Trajectories, Windows
+    from halffold.data.schema import Trajectories
+    from halffold.data.windows import Windows
     from halffold.learn.model import AdaFoldModel, model_config, save
 
     threads = cfg.threads or min(2, os.cpu_count() or 1)

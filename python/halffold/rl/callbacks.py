@@ -12,6 +12,7 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from halffold.rl import checkpoint
+from halffold.stats import stats, success_rate
 
 __all__ = ["FinalIouEval", "SaveCheckpoint"]
 
@@ -48,12 +49,12 @@ class FinalIouEval(EvalCallback):
                 self._record()
 
     def _record(self) -> None:
-        ious = np.asarray(self._final_ious)
+        summary = stats(self._final_ious)
         row = {
             "timesteps": int(self.num_timesteps),
-            "mean_final_iou": float(ious.mean()),
-            "std_final_iou": float(ious.std()),
-            "success_rate": float(np.mean(ious >= 0.8)),
+            "mean_final_iou": summary["mean"],
+            "std_final_iou": summary["std"],
+            "success_rate": success_rate(self._final_ious),
         }
         self.curve.append(row)
         self.logger.record("eval/mean_final_iou", row["mean_final_iou"])

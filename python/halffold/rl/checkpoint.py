@@ -9,9 +9,10 @@ action noise with cloudpickle, and ``BasePolicy.load`` calls ``torch.load(weight
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
+
+from halffold.nn.checkpoint import CheckpointError, load_weights, read_record, save_weights, write_record
 
 __all__ = ["WEIGHTS", "CONFIG", "save", "load_config", "load_model", "load_policy"]
 
@@ -22,33 +23,23 @@ FORMAT = "halffold-rl-policy/1"
 
 def save(model: Any, directory: str | Path, config: dict[str, Any]) -> Path:
     """Writes ``model.policy``'s weights and ``config`` (JSON-serialisable) into ``directory``."""
-    from safetensors.torch import save_model
-
     d = Path(directory)
-    d.mkdir(parents=True, exist_ok=True)
-    save_model(model.policy, str(d / WEIGHTS))
-    record = dict(config, format=FORMAT, num_timesteps=int(model.num_timesteps))
-    (d / CONFIG).write_text(json.dumps(record, indent=2) + "\n")
+    save_weights(model.policy, d / WEIGHTS)
+    write_record(d / CONFIG, dict(config, format=FORMAT, num_timesteps=int(model.num_timesteps)))
     return d
 
 
 def load_config(directory: str | Path) -> dict[str, Any]:
     """The ``policy.json`` of a checkpoint."""
     d = Path(directory)
-    path = d / CONFIG
-    if not path.exists() or not (d / WEIGHTS).exists():
-        raise FileNotFoundError(f"{d} is not a halffold rl checkpoint (it needs {CONFIG} and {WEIGHTS})")
-    config: dict[str, Any] = json.loads(path.read_text())
-    if config.get("format") != FORMAT:
-        raise ValueError(f"{path}: unknown checkpoint format {config.get('format')!r}")
-    return config
+    if not (d / CONFIG).exists() or not (d / WEIGHTS).exists():
+        raise CheckpointError(f"{d}: not a halffold rl checkpoint (it needs {CONFIG} and {WEIGHTS})")
+    return read_record(d / CONFIG, FORMAT)
 
 
 def load_model(directory: str | Path, device: str = "cpu") -> tuple[Any, dict[str, Any]]:
     """The SB3 model of a checkpoint (rebuilt on a one-env batch, with a one-transition replay
     buffer: it is for acting, not for resuming training) and its config."""
-    from safetensors.torch import load_model as load_weights
-
     from halffold.rl.build import build_model
 
     config = load_config(directory)
@@ -58,7 +49,7 @@ def load_model(directory: str | Path, device: str = "cpu") -> tuple[Any, dict[st
     if config["algo"] == "ppo":  # one env: a minibatch of the whole (unused) rollout buffer
         hp["batch_size"] = hp.get("n_steps", 2048)
     model = build_model(config["algo"], hp, num_envs=1, seed=0, env_kwargs=config["env_kwargs"], device=device)
-    load_weights(model.policy, str(Path(directory) / WEIGHTS), strict=True, device=device)
+    load_weights(model.policy, Path(directory) / WEIGHTS, device=device)
     model.policy.set_training_mode(False)
     return model, config
 

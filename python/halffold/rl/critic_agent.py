@@ -18,13 +18,13 @@ nothing is unpickled)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from halffold.agents import PlannerAgent
+from halffold.nn.checkpoint import CheckpointError, load_weights, read_record, save_weights, write_record
 
 __all__ = ["CriticAgent", "SHIPPED", "save", "load", "make_agent", "check"]
 
@@ -36,27 +36,24 @@ SHIPPED = Path(__file__).resolve().parent / "checkpoints" / "ddpg-critic"
 
 def save(model: Any, directory: str | Path, config: dict[str, Any]) -> Path:
     """Writes ``model.policy``'s weights and ``config`` (the kwargs of :func:`offline.make_model`)."""
-    from safetensors.torch import save_model
-
     d = Path(directory)
-    d.mkdir(parents=True, exist_ok=True)
-    save_model(model.policy, str(d / "critic.safetensors"))
-    (d / "critic.json").write_text(json.dumps(dict(config, format=FORMAT), indent=2) + "\n")
+    save_weights(model.policy, d / "critic.safetensors")
+    write_record(d / "critic.json", dict(config, format=FORMAT))
     return d
 
 
 def load(directory: str | Path, device: str = "cpu") -> tuple[Any, dict[str, Any]]:
     """The DDPG model of a DDPG-Critic checkpoint (rebuilt, weights copied in) and its config."""
-    from safetensors.torch import load_model
-
     from halffold.rl.offline import make_model
 
     d = Path(directory)
-    config = json.loads((d / "critic.json").read_text())
-    if config.pop("format", None) != FORMAT:
-        raise ValueError(f"{d}: not a DDPG-Critic checkpoint")
-    model = make_model(buffer_size=1, device=device, **config)
-    load_model(model.policy, str(d / "critic.safetensors"), strict=True, device=device)
+    config = read_record(d / "critic.json", FORMAT)
+    config.pop("format")
+    try:
+        model = make_model(buffer_size=1, device=device, **config)
+    except TypeError as err:
+        raise CheckpointError(f"{d / 'critic.json'}: not a DDPG-Critic config ({err})") from err
+    load_weights(model.policy, d / "critic.safetensors", device=device)
     model.policy.set_training_mode(False)
     return model, config
 

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from halffold.stats import stats, success_rate
 
 __all__ = ["evaluate"]
 
@@ -27,15 +27,15 @@ def evaluate(
     start = time.perf_counter()
     ious = [rollout(env, agent, seed=seed + i).final_iou for i in range(episodes)]
     env.close()
-    ious_a = np.asarray(ious)
+    summary = stats(ious)
     return {
         "agent": agent.name,
         "checkpoint": str(checkpoint),
         "episodes": episodes,
         "seeds": [seed, seed + episodes - 1],
         "final_ious": ious,
-        "mean_final_iou": float(ious_a.mean()),
-        "std_final_iou": float(ious_a.std()),
-        "success_rate": float(np.mean(ious_a >= 0.8)),
+        "mean_final_iou": summary["mean"],
+        "std_final_iou": summary["std"],
+        "success_rate": success_rate(ious),
         "seconds": time.perf_counter() - start,
     }

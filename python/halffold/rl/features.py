@@ -9,7 +9,7 @@ Select it in a hyperparameter file or on the command line by name::
 :func:`halffold.rl.hyperparams.sb3_kwargs` resolves the name (:data:`FEATURES_EXTRACTORS`), so
 checkpoints keep the JSON form.
 
-The encoder reuses :mod:`halffold.learn.pointnet`: each point's input is its label and its offsets
+The encoder reuses :mod:`halffold.nn.pointnet`: each point's input is its label and its offsets
 to the gripper and to the place target (in decimetres); one or more set abstractions (farthest
 point sampling, nearest-first ball query, max over the ball) and a global abstraction give a
 global feature, concatenated with the gripper, the place target and the step (one-hot, as SB3
@@ -30,7 +30,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from halffold.learn.pointnet import GlobalAbstraction, SetAbstraction
+from halffold.nn.pointnet import GlobalAbstraction, SetAbstraction
 
 __all__ = ["PointNetFeatures", "FEATURES_EXTRACTORS"]
 

@@ -27,28 +27,24 @@ def _obs(points: np.ndarray, labels: np.ndarray, gripper: np.ndarray, place: np.
 
 
 def transitions(path: str | Path, max_trajectories: int | None = None) -> Iterator[Transition]:
-    """``(obs, next_obs, action, reward, done)`` of every action in the dataset, in the env's
-    ``particles`` observation format; actions in [-1, 1] (the stored metres / v), rewards the change
-    of fold IoU, ``done`` on a trajectory's last action (the env terminates there)."""
-    import h5py
+    """``(obs, next_obs, action, reward, done)`` of every action in the dataset (read through
+    :class:`halffold.data.schema.Trajectories`, which checks its format), in the env's ``particles``
+    observation format; actions in [-1, 1] (the stored metres / v), rewards the change of fold IoU,
+    ``done`` on a trajectory's last action (the env terminates there)."""
+    from halffold.data.schema import Trajectories
 
-    with h5py.File(path, "r") as f:
-        v = float(f.attrs["action_norm"])
-        start, length = f["traj/start"][:], f["traj/length"][:]
-        labels, place = f["traj/labels"][:], f["traj/place"][:]
-        n = len(start) if max_trajectories is None else min(len(start), max_trajectories)
-        for i in range(n):
-            s, k = int(start[i]), int(length[i])
-            pts = f["frames/points"][s : s + k + 1]
-            grip = f["frames/gripper"][s : s + k + 1]
-            act = f["frames/action"][s : s + k]
-            iou = f["frames/iou"][s : s + k + 1]
-            step = f["frames/step"][s : s + k + 1]
-            for t in range(k):
-                obs = _obs(pts[t], labels[i], grip[t], place[i], int(step[t]))
-                nxt = _obs(pts[t + 1], labels[i], grip[t + 1], place[i], int(step[t + 1]))
-                action = np.clip(act[t] / v, -1.0, 1.0).astype(np.float32)
-                yield obs, nxt, action, float(iou[t + 1] - iou[t]), t == k - 1
+    data = Trajectories.load(path)
+    v = data.action_norm
+    n = len(data) if max_trajectories is None else min(len(data), max_trajectories)
+    for i in range(n):
+        s, k = int(data.start[i]), int(data.length[i])
+        pts, grip = data.points[s : s + k + 1], data.gripper[s : s + k + 1]
+        act, iou, step = data.action[s : s + k], data.iou[s : s + k + 1], data.step[s : s + k + 1]
+        for t in range(k):
+            obs = _obs(pts[t], data.labels[i], grip[t], data.place[i], int(step[t]))
+            nxt = _obs(pts[t + 1], data.labels[i], grip[t + 1], data.place[i], int(step[t + 1]))
+            action = np.clip(act[t] / v, -1.0, 1.0).astype(np.float32)
+            yield obs, nxt, action, float(iou[t + 1] - iou[t]), t == k - 1
 
 
 def make_model(

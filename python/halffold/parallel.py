@@ -1,8 +1,9 @@
-"""Runs independent tasks as Ray remote tasks (``halffold bench --ray``, ``halffold collect --ray``).
+"""Runs independent tasks in parallel, for ``halffold bench`` and ``halffold collect`` alike.
 
-One job only: call ``fn(item)`` for each item on a Ray cluster, one CPU per task, and hand the
-results back to the driver, which writes them (records, HDF5) as it does without Ray. Ray does the
-scheduling; nothing here decides where a task runs. Without an address :func:`session` starts a
+One job only: call ``fn(item)`` for each item, in this process, in a process pool of one-thread
+workers (``--jobs``), or as Ray tasks, one CPU each (``--ray``), and hand the results back to the
+driver, which writes them (records, HDF5) the same way whichever ran them. :func:`imap` picks the
+way; Ray does its own scheduling and nothing here decides where a task runs. Without an address :func:`session` starts a
 local Ray instance (``ray.init()``) and shuts it down afterwards; with one it joins that cluster
 (``ray.init(address=...)``, e.g. ``auto`` or ``ray://head:10001``), whose nodes must have the same
 ``halffold`` installed. Ray is imported only here and only when used (``pip install halffold[ray]``).
@@ -10,13 +11,25 @@ local Ray instance (``ray.init()``) and shuts it down afterwards; with one it jo
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import sys
 from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
-__all__ = ["MISSING", "available", "add_argument", "check_installed", "one_thread", "session", "imap_unordered", "imap"]
+__all__ = [
+    "MISSING",
+    "available",
+    "add_argument",
+    "check_installed",
+    "one_thread",
+    "session",
+    "imap",
+    "ray_imap_unordered",
+    "ray_imap",
+]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -88,7 +101,7 @@ def _submit(fn: Callable[[T], R], items: Iterable[T]) -> list[Any]:
     return [remote.remote(fn, item) for item in items]
 
 
-def imap_unordered(fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
+def ray_imap_unordered(fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
     """``fn(item)`` for each item as Ray tasks, yielded as they finish (inside :func:`session`).
     Tasks not yet finished are cancelled when the caller stops early (an error, Ctrl-C)."""
     import ray
@@ -103,7 +116,7 @@ def imap_unordered(fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
             ray.cancel(ref, force=True)
 
 
-def imap(fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
+def ray_imap(fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
     """``fn(item)`` for each item as Ray tasks, yielded in the items' order (inside :func:`session`)."""
     import ray
 
@@ -116,3 +129,26 @@ def imap(fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
         for ref in refs:
             if ref is not None:
                 ray.cancel(ref, force=True)
+
+
+def imap(
+    fn: Callable[[T], R], items: Iterable[T], *, jobs: int = 1, ray: str | None = None, ordered: bool = True
+) -> Iterator[R]:
+    """``fn(item)`` for each item: here (``jobs`` 1), in a spawn process pool of ``jobs`` one-thread
+    workers, or as Ray tasks (``ray``: ``""`` for a local instance of ``jobs`` CPUs, all cores if
+    ``jobs`` is 1, else a cluster address). Results come in the items' order, or as they finish
+    when ``ordered`` is False. ``fn`` must be picklable (a module-level function) unless ``jobs`` is 1."""
+    items = list(items)
+    if not items:
+        return
+    if ray is not None:
+        with session(ray or None, num_cpus=jobs if jobs > 1 else None):
+            yield from (ray_imap if ordered else ray_imap_unordered)(fn, items)
+    elif jobs <= 1:
+        yield from map(fn, items)
+    else:
+        ctx = multiprocessing.get_context("spawn")  # no fork of a process holding rayon's threads
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=one_thread) as pool:
+            futures = [pool.submit(fn, item) for item in items]
+            for future in futures if ordered else as_completed(futures):
+                yield future.result()

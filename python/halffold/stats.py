@@ -1,6 +1,7 @@
-"""The statistics of the bench: over a set of folds, the mean, the sample standard deviation
+"""The one place final-IoU statistics are computed (the bench, its leaderboard, RL evaluation): over a set of folds, the mean, the sample standard deviation
 (``ddof=1``) and a 95% percentile bootstrap interval of the mean (10,000 resamples of the folds,
-numpy ``default_rng(0)``, so the same records give the same interval)."""
+numpy ``default_rng(0)``, so the same records give the same interval), and the success rate (final
+IoU >= :data:`SUCCESS_IOU`, the threshold Rust's metric defines)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,12 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BOOTSTRAP_RESAMPLES", "bootstrap_interval", "stats"]
+from halffold import _core
+
+__all__ = ["BOOTSTRAP_RESAMPLES", "SUCCESS_IOU", "bootstrap_interval", "stats", "success_rate"]
+
+#: A fold succeeds when its final IoU reaches this (``_core.SUCCESS_IOU``).
+SUCCESS_IOU: float = float(_core.SUCCESS_IOU)
 
 BOOTSTRAP_RESAMPLES = 10_000
 
@@ -38,3 +44,8 @@ def stats(values: Any) -> dict[str, float]:
         "min": float(x.min()),
         "max": float(x.max()),
     }
+
+
+def success_rate(values: Any) -> float:
+    """The fraction of ``values`` (final IoUs) at or above :data:`SUCCESS_IOU`."""
+    return float(np.mean(np.asarray(values, dtype=np.float64) >= SUCCESS_IOU))

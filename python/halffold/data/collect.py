@@ -9,8 +9,8 @@ parameters (optionally the labelled camera clouds). Trajectory i is reset with s
 depends on the seed and the options only (not on the number of envs), and the same seed writes
 the same bytes. The schema is documented in ``docs/DATA.md``.
 
-:class:`Trajectories` reads a file back; :class:`Windows` cuts it into the (history, M future
-steps) samples of training.
+:class:`halffold.data.schema.Trajectories` reads a file back; :class:`halffold.data.windows.Windows`
+cuts it into the (history, M future steps) samples of training.
 """
 
 from __future__ import annotations
@@ -18,19 +18,15 @@ from __future__ import annotations
 import functools
 import json
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["FORMAT", "VERSION", "collect", "Trajectories", "Windows", "random_action", "straight_action"]
+from halffold.data.schema import FORMAT, VERSION, group, write
 
-#: ``format`` attribute of the file.
-FORMAT = "halffold-adafold-dataset"
-#: Schema version (``version`` attribute).
-VERSION = 1
+__all__ = ["collect", "random_action", "straight_action"]
 
 
 def random_action(
@@ -67,24 +63,6 @@ def straight_action(gripper: np.ndarray, aim: np.ndarray, v: float) -> np.ndarra
     return (d if n <= v else d * (v / n)).astype(np.float32)
 
 
-def _no_times_group(parent: Any, name: str) -> Any:
-    """A group without modification times (so the file's bytes depend on its content only)."""
-    import h5py
-
-    gcpl = h5py.h5p.create(h5py.h5p.GROUP_CREATE)
-    gcpl.set_obj_track_times(False)
-    gid = h5py.h5g.create(parent.id, name.encode(), gcpl=gcpl)
-    return h5py.Group(gid)
-
-
-def _write(group: Any, name: str, data: np.ndarray, compress: bool = True) -> None:
-    kwargs: dict[str, Any] = {"track_times": False}
-    if compress and data.ndim >= 2 and data.size > 4096:
-        chunk = (min(len(data), max(1, 65536 // max(1, int(np.prod(data.shape[1:]))))),) + data.shape[1:]
-        kwargs.update(compression="gzip", compression_opts=4, shuffle=True, chunks=chunk)
-    group.create_dataset(name, data=data, **kwargs)
-
-
 def collect(
     path: str | Path,
     trajectories: int = 1000,
@@ -108,7 +86,7 @@ def collect(
     random cloths, ``config={"jitter": {...}}`` or ``{"randomize": {"rotation": 45}}`` for poses,
     ``cloth={"width": 0.3}`` for another size); ``camera=True`` also stores the labelled camera
     clouds (a second, camera-mode batch stepped in lockstep). ``ray`` spreads the trajectories over
-    Ray tasks of ``chunk`` trajectories each (:mod:`halffold.bench.distributed`; ``""``: a local Ray
+    Ray tasks of ``chunk`` trajectories each (:mod:`halffold.parallel`; ``""``: a local Ray
     instance, else the cluster at that address), gathered in order: the same file as without Ray.
     Returns a summary dict."""
     import h5py
@@ -133,16 +111,15 @@ def collect(
     if ray is None:
         env_config, v, order = sample((0, trajectories), bar=bar)
     else:
-        from halffold.bench import distributed
+        from halffold import parallel
 
         spans = [(first, min(chunk, trajectories - first)) for first in range(0, trajectories, chunk)]
         order = []
-        with distributed.session(ray or None):
-            for result in distributed.imap(sample, spans):
-                env_config, v, part = result  # the same config and norm in every chunk
-                order += part
-                if bar is not None:
-                    bar.update(len(part))
+        for result in parallel.imap(sample, spans, ray=ray):
+            env_config, v, part = result  # the same config and norm in every chunk
+            order += part
+            if bar is not None:
+                bar.update(len(part))
     if bar is not None:
         bar.close()
     elapsed = time.perf_counter() - t0
@@ -182,22 +159,22 @@ def collect(
             sort_keys=True,
         )
         f.attrs["action_norm"] = v
-        fr = _no_times_group(f, "frames")
-        _write(fr, "points", points)
-        _write(fr, "gripper", gripper)
-        _write(fr, "action", action)
-        _write(fr, "iou", iou)
-        _write(fr, "step", step)
-        tr = _no_times_group(f, "traj")
-        _write(tr, "start", starts)
-        _write(tr, "length", lengths)
-        _write(tr, "labels", np.stack([b["labels"] for b in order]).astype(np.int8))
-        _write(tr, "place", np.stack([b["place"] for b in order]).astype(np.float32))
-        _write(tr, "seed", np.array([b["reset_seed"] for b in order], np.int64))
-        _write(tr, "final_iou", np.array([b["final_iou"] for b in order], np.float32))
+        fr = group(f, "frames")
+        write(fr, "points", points)
+        write(fr, "gripper", gripper)
+        write(fr, "action", action)
+        write(fr, "iou", iou)
+        write(fr, "step", step)
+        tr = group(f, "traj")
+        write(tr, "start", starts)
+        write(tr, "length", lengths)
+        write(tr, "labels", np.stack([b["labels"] for b in order]).astype(np.int8))
+        write(tr, "place", np.stack([b["place"] for b in order]).astype(np.float32))
+        write(tr, "seed", np.array([b["reset_seed"] for b in order], np.int64))
+        write(tr, "final_iou", np.array([b["final_iou"] for b in order], np.float32))
         for key in ("elastic", "bending", "mass", "damping", "friction", "table_friction"):
             if key in cloths[0]:
-                _write(tr, key, np.array([c[key] for c in cloths], np.float32))
+                write(tr, key, np.array([c[key] for c in cloths], np.float32))
         tr.create_dataset(
             "cloth_json",
             data=np.array([json.dumps(c, sort_keys=True) for c in cloths], dtype=object),
@@ -205,11 +182,11 @@ def collect(
             track_times=False,
         )
         if camera:
-            cg = _no_times_group(f, "camera")
+            cg = group(f, "camera")
             cam = [c for b in order for c in b["cam"]]
-            _write(cg, "points", np.stack([c["points"] for c in cam]).astype(np.float32))
-            _write(cg, "labels", np.stack([c["labels"] for c in cam]).astype(np.int8))
-            _write(cg, "valid", np.stack([c["valid"] for c in cam]).astype(np.int8))
+            write(cg, "points", np.stack([c["points"] for c in cam]).astype(np.float32))
+            write(cg, "labels", np.stack([c["labels"] for c in cam]).astype(np.int8))
+            write(cg, "valid", np.stack([c["valid"] for c in cam]).astype(np.int8))
     return {
         "path": str(path),
         "trajectories": trajectories,
@@ -218,155 +195,6 @@ def collect(
         "seconds": elapsed,
         "mean_final_iou": float(np.nanmean([b["final_iou"] for b in order])),
     }
-
-
-@dataclass
-class Trajectories:
-    """A dataset file in memory: ``points`` (F, P, 3), ``gripper`` (F, 3), ``action`` (F, 3)
-    (the move out of each frame, metres; zero on a trajectory's last frame), ``iou`` (F,),
-    ``start``/``length`` (N,) (trajectory i's frames are ``start[i] .. start[i] + length[i]``),
-    ``labels`` (N, P), ``elastic``/``bending`` (N,), ``seed`` (N,), ``attrs``."""
-
-    points: np.ndarray
-    gripper: np.ndarray
-    action: np.ndarray
-    iou: np.ndarray
-    start: np.ndarray
-    length: np.ndarray
-    labels: np.ndarray
-    elastic: np.ndarray
-    bending: np.ndarray
-    seed: np.ndarray
-    final_iou: np.ndarray
-    attrs: dict[str, Any]
-
-    @classmethod
-    def load(cls, path: str | Path) -> Trajectories:
-        import h5py
-
-        with h5py.File(path, "r") as f:
-            if f.attrs.get("format") != FORMAT:
-                raise ValueError(f"{path}: not a HalfFold AdaFold dataset (format {f.attrs.get('format')!r})")
-            if int(f.attrs["version"]) > VERSION:
-                raise ValueError(f"{path}: schema version {int(f.attrs['version'])} is newer than {VERSION}")
-            fr, tr = f["frames"], f["traj"]
-            return cls(
-                points=fr["points"][()],
-                gripper=fr["gripper"][()],
-                action=fr["action"][()],
-                iou=fr["iou"][()],
-                start=tr["start"][()],
-                length=tr["length"][()],
-                labels=tr["labels"][()],
-                elastic=tr["elastic"][()],
-                bending=tr["bending"][()],
-                seed=tr["seed"][()],
-                final_iou=tr["final_iou"][()],
-                attrs={k: f.attrs[k] for k in f.attrs},
-            )
-
-    def __len__(self) -> int:
-        return len(self.start)
-
-    def subset(self, index: Sequence[int] | np.ndarray) -> Trajectories:
-        """The trajectories ``index`` (frames copied)."""
-        index = np.asarray(index, np.int64)
-        frames = np.concatenate([np.arange(self.start[i], self.start[i] + self.length[i] + 1) for i in index])
-        lengths = self.length[index]
-        starts = np.concatenate([[0], np.cumsum(lengths + 1)[:-1]]).astype(np.int64)
-        return Trajectories(
-            points=self.points[frames],
-            gripper=self.gripper[frames],
-            action=self.action[frames],
-            iou=self.iou[frames],
-            start=starts,
-            length=lengths,
-            labels=self.labels[index],
-            elastic=self.elastic[index],
-            bending=self.bending[index],
-            seed=self.seed[index],
-            final_iou=self.final_iou[index],
-            attrs=self.attrs,
-        )
-
-
-class Windows:
-    """Training samples cut from :class:`Trajectories`: for each trajectory i and step t with
-    ``t + M <= length[i]``, the K + 1 frames of history ``t - K .. t`` (the episode start padded
-    with copies of frame 0 and zero actions; frame t's action zeroed) and the M frames ahead
-    with their actions. ``labels=True`` keeps the upper half only (the labels select points);
-    ``False`` keeps the whole cloud (AdaFold-NL).
-
-    ``sample(idx)`` returns numpy arrays: ``hist_points`` (B, K+1, P', 3), ``hist_gripper``
-    (B, K+1, 3), ``hist_action`` (B, K+1, 3), ``points`` (B, P', 3) (frame t), ``gripper`` (B,
-    M+1, 3), ``action`` (B, M, 3), ``target`` (B, M, P', 3), ``traj`` (B,)."""
-
-    def __init__(self, data: Trajectories, horizon: int = 3, history: int = 3, labels: bool = True) -> None:
-        self.data, self.M, self.K, self.labels = data, int(horizon), int(history), bool(labels)
-        rows = []
-        for i, (s, n) in enumerate(zip(data.start, data.length)):
-            for t in range(0, int(n) - self.M + 1):
-                rows.append((i, int(s), t))
-        self.index = np.asarray(rows, np.int64).reshape(-1, 3)
-        if labels:
-            sel = [np.flatnonzero(data.labels[i] == 1) for i in range(len(data))]
-            sizes = {len(s) for s in sel}
-            if len(sizes) != 1:
-                raise ValueError(f"upper halves of different sizes {sorted(sizes)}: one cloth geometry per file")
-            self.select = np.stack(sel)
-        else:
-            self.select = np.tile(np.arange(data.points.shape[1]), (len(data), 1))
-
-        self.centres: tuple[np.ndarray, np.ndarray] | None = None
-
-    def precompute_centres(self, model: Any) -> None:
-        """Stores each frame's farthest-point indices for ``model`` (an ``AdaFoldModel``), so
-        that ``sample`` returns them (``hist_c1``, ``hist_c2``, ``c1``, ``c2``)."""
-        import torch
-
-        frames = self.data.points  # (F, P, 3); every trajectory has one selection per file geometry
-        sel = self.select[0]
-        if not (self.select == sel).all():
-            return
-        c1, c2 = model.frame_centres(torch.as_tensor(frames[:, sel]))
-        self.centres = (c1.numpy(), c2.numpy())
-
-    def __len__(self) -> int:
-        return len(self.index)
-
-    @property
-    def num_points(self) -> int:
-        return int(self.select.shape[1])
-
-    def sample(self, idx: Sequence[int] | np.ndarray) -> dict[str, np.ndarray]:
-        rows = self.index[np.asarray(idx, np.int64)]
-        traj, start, t = rows[:, 0], rows[:, 1], rows[:, 2]
-        d = self.data
-        sel = self.select[traj]  # (B, P')
-        k = np.arange(-self.K, 1)
-        hist_t = np.maximum(t[:, None] + k[None], 0)  # (B, K+1)
-        hist_f = start[:, None] + hist_t
-        hist_points = d.points[hist_f[:, :, None], sel[:, None, :]]
-        hist_gripper = d.gripper[hist_f]
-        hist_action = d.action[hist_f].copy()
-        hist_action[(t[:, None] + k[None]) < 0] = 0.0  # padding frames carry no action
-        hist_action[:, -1] = 0.0  # the current frame's action is not known yet
-        fut = start[:, None] + t[:, None] + np.arange(0, self.M + 1)[None]  # (B, M+1)
-        extra = {}
-        if self.centres is not None:
-            c1, c2 = self.centres
-            extra = {"hist_c1": c1[hist_f], "hist_c2": c2[hist_f], "c1": c1[fut[:, 0]], "c2": c2[fut[:, 0]]}
-        return {
-            **extra,
-            "hist_points": hist_points.astype(np.float32),
-            "hist_gripper": hist_gripper.astype(np.float32),
-            "hist_action": hist_action.astype(np.float32),
-            "points": d.points[fut[:, 0, None], sel].astype(np.float32),
-            "gripper": d.gripper[fut].astype(np.float32),
-            "action": d.action[fut[:, :-1]].astype(np.float32),
-            "target": d.points[fut[:, 1:, None], sel[:, None, :]].astype(np.float32),
-            "traj": traj,
-        }
 
 
 def _sample(

@@ -1,4 +1,4 @@
-"""The agent registry of ``halffold bench``: a name -> a factory ``factory(env, seed, **config)``
+"""The registry of agents by name, for ``halffold bench`` and ``halffold.evaluate``: a name -> a factory ``factory(env, seed, **config)``
 that returns an agent of the project's protocol (:class:`halffold.agents.Agent`: ``reset(obs,
 info)`` and ``act(obs, info)``).
 
@@ -11,6 +11,11 @@ Adding an agent:
 - from Python, :func:`register`.
 
 The factory is called once per fold, on a fresh env, with the fold's agent seed.
+
+The scripted agents and the oracle are registered here. The learned ones (AdaFold, its ablations,
+DDPG-Critic, the SB3 policies) live in packages above this one (``halffold.learn``, ``halffold.rl``)
+and come in the way any user's agent does, through the ``halffold.agents`` entry points of the
+installed package (``pyproject.toml``): an entry point names a factory or an :class:`Entry`.
 """
 
 from __future__ import annotations
@@ -19,13 +24,9 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import metadata
-from pathlib import Path
 from typing import Any
 
-__all__ = ["Entry", "AgentUnavailable", "AGENTS", "register", "get", "resolve", "TUNED_SHAPE"]
-
-#: The best fixed shape of the reference grid, tuned on the training cloth (docs/BENCHMARKS.md).
-TUNED_SHAPE = {"kind": "arc3d", "height": 0.08, "alpha": 0.7, "offset": 0.07}
+__all__ = ["Entry", "AgentUnavailable", "AGENTS", "register", "get", "resolve", "names", "lazy"]
 
 Factory = Callable[..., Any]
 
@@ -77,17 +78,34 @@ def _load_object(spec: str) -> Any:
     return obj
 
 
+def _entry_point(name: str) -> Entry | None:
+    """The installed ``halffold.agents`` entry point ``name``, registered, or None."""
+    for ep in metadata.entry_points(group="halffold.agents"):
+        if ep.name == name:
+            obj = ep.load()
+            if isinstance(obj, Entry):
+                AGENTS[name] = Entry(name, obj.factory, obj.description, obj.paper, obj.check)
+                return AGENTS[name]
+            return register(name, obj, description=f"entry point {ep.value}")
+    return None
+
+
+def names() -> list[str]:
+    """Every agent name this installation knows: registered, or an installed entry point."""
+    return sorted(set(AGENTS) | {ep.name for ep in metadata.entry_points(group="halffold.agents")})
+
+
 def resolve(spec: str) -> Entry:
     """The entry for ``spec``: a registered name, an installed ``halffold.agents`` entry point, or
     ``module:function``."""
     if spec in AGENTS:
         return AGENTS[spec]
-    for ep in metadata.entry_points(group="halffold.agents"):
-        if ep.name == spec:
-            return register(spec, ep.load(), description=f"entry point {ep.value}")
+    entry = _entry_point(spec)
+    if entry is not None:
+        return entry
     if ":" in spec:
         return register(spec, _load_object(spec), description=f"entry {spec}")
-    raise KeyError(f"unknown agent {spec!r}; registered: {', '.join(sorted(AGENTS))}, or give module:function")
+    raise KeyError(f"unknown agent {spec!r}; known: {', '.join(names())}, or give module:function")
 
 
 def get(name: str) -> Entry:
@@ -111,7 +129,7 @@ def _triangular(env: Any, seed: int, **config: Any) -> Any:
 
 
 def _fixed_shape(env: Any, seed: int, **config: Any) -> Any:
-    from halffold.baselines import FixedShape
+    from halffold.baselines import TUNED_SHAPE, FixedShape
 
     shape = dict(TUNED_SHAPE)
     shape.update(config.pop("shape", {}))
@@ -122,52 +140,6 @@ def _oracle(env: Any, seed: int, **config: Any) -> Any:
     from halffold.agents import OracleAgent
 
     return OracleAgent(env, seed=seed, **config)
-
-
-_LEARNED = {
-    "adafold": ("AdaFold", "small"),
-    "adafold-ol": ("AdaFoldOL", "small"),
-    "adafold-nl": ("AdaFoldNL", "small-nl"),
-}
-
-
-def _checkpoint(name: str, config: dict[str, Any]) -> Path | None:
-    if config.get("model") is not None:
-        return Path(config["model"])
-    from halffold.learn.agents import SHIPPED
-
-    return Path(SHIPPED[_LEARNED[name][1]])
-
-
-def _learned_check(name: str) -> Callable[[dict[str, Any]], str | None]:
-    def check(config: dict[str, Any]) -> str | None:
-        try:
-            path = _checkpoint(name, config)
-        except ImportError as err:  # torch or the learn extra is missing
-            return f"{name} needs the learn extra ({err})"
-        if path is not None and not path.exists():
-            return (
-                f"{name} needs a trained checkpoint and {path} is missing: train one with "
-                f"`halffold train` and pass it with --agents '{name},model=PATH'"
-            )
-        return None
-
-    return check
-
-
-def _learned(name: str) -> Factory:
-    def factory(env: Any, seed: int, **config: Any) -> Any:
-        reason = _learned_check(name)(config)
-        if reason:
-            raise AgentUnavailable(reason)
-        from halffold.learn import agents
-
-        # One torch thread unless told otherwise: the folds are the parallelism, and two intra-op
-        # threads made a fold ~4x costlier in CPU on the shared 2-core machine (same results).
-        config.setdefault("threads", 1)
-        return getattr(agents, _LEARNED[name][0])(env, seed=seed, **config)
-
-    return factory
 
 
 register(
@@ -184,39 +156,12 @@ register(
     "run unchanged on every cloth",
 )
 register("oracle", _oracle, description="AdaFold-Oracle: MPPI on the true simulator (settings: candidates, ...)")
-for _name, _row in (("adafold", "AdaFold"), ("adafold-ol", "AdaFold-OL"), ("adafold-nl", "AdaFold-NL")):
-    register(
-        _name,
-        _learned(_name),
-        paper=_row,
-        check=_learned_check(_name),
-        description=f"{_row}: MPPI on the learned model (settings: model=PATH, candidates, threads, ...)",
-    )
 
 
-def _lazy(target: str) -> Callable[..., Any]:
+def lazy(target: str) -> Callable[..., Any]:
     """``module:function``, imported at its first call (so listing the agents imports no torch)."""
 
     def call(*args: Any, **kwargs: Any) -> Any:
         return _load_object(target)(*args, **kwargs)
 
     return call
-
-
-register(
-    "rl",
-    _lazy("halffold.rl.agent:make_agent"),
-    check=_lazy("halffold.rl.agent:check"),
-    description="a policy of `halffold rl train` (SAC, TD3, PPO, DDPG; particle tracks; settings: checkpoint=DIR)",
-)
-
-
-register(
-    "ddpg-critic",
-    _lazy("halffold.rl.critic_agent:make_agent"),
-    paper="DDPG-Critic",
-    check=_lazy("halffold.rl.critic_agent:check"),
-    description="DDPG-Critic: a per-point critic trained offline (`halffold rl offline`) picks the best of the "
-    "sampler's candidates (settings: checkpoint=DIR, default the shipped critic; select=sequence|best|mppi; "
-    "candidates, ...)",
-)

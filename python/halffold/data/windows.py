@@ -1,0 +1,91 @@
+"""The training samples of AdaFold's model, cut from :class:`~halffold.data.schema.Trajectories`."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from halffold.data.schema import Trajectories
+
+__all__ = ["Windows"]
+
+
+class Windows:
+    """Training samples cut from :class:`Trajectories`: for each trajectory i and step t with
+    ``t + M <= length[i]``, the K + 1 frames of history ``t - K .. t`` (the episode start padded
+    with copies of frame 0 and zero actions; frame t's action zeroed) and the M frames ahead
+    with their actions. ``labels=True`` keeps the upper half only (the labels select points);
+    ``False`` keeps the whole cloud (AdaFold-NL).
+
+    ``sample(idx)`` returns numpy arrays: ``hist_points`` (B, K+1, P', 3), ``hist_gripper``
+    (B, K+1, 3), ``hist_action`` (B, K+1, 3), ``points`` (B, P', 3) (frame t), ``gripper`` (B,
+    M+1, 3), ``action`` (B, M, 3), ``target`` (B, M, P', 3), ``traj`` (B,)."""
+
+    def __init__(self, data: Trajectories, horizon: int = 3, history: int = 3, labels: bool = True) -> None:
+        self.data, self.M, self.K, self.labels = data, int(horizon), int(history), bool(labels)
+        rows = []
+        for i, (s, n) in enumerate(zip(data.start, data.length)):
+            for t in range(0, int(n) - self.M + 1):
+                rows.append((i, int(s), t))
+        self.index = np.asarray(rows, np.int64).reshape(-1, 3)
+        if labels:
+            sel = [np.flatnonzero(data.labels[i] == 1) for i in range(len(data))]
+            sizes = {len(s) for s in sel}
+            if len(sizes) != 1:
+                raise ValueError(f"upper halves of different sizes {sorted(sizes)}: one cloth geometry per file")
+            self.select = np.stack(sel)
+        else:
+            self.select = np.tile(np.arange(data.points.shape[1]), (len(data), 1))
+
+        self.centres: tuple[np.ndarray, np.ndarray] | None = None
+
+    def precompute_centres(self, model: Any) -> None:
+        """Stores each frame's farthest-point indices for ``model`` (an ``AdaFoldModel``), so
+        that ``sample`` returns them (``hist_c1``, ``hist_c2``, ``c1``, ``c2``)."""
+        import torch
+
+        frames = self.data.points  # (F, P, 3); every trajectory has one selection per file geometry
+        sel = self.select[0]
+        if not (self.select == sel).all():
+            return
+        c1, c2 = model.frame_centres(torch.as_tensor(frames[:, sel]))
+        self.centres = (c1.numpy(), c2.numpy())
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    @property
+    def num_points(self) -> int:
+        return int(self.select.shape[1])
+
+    def sample(self, idx: Sequence[int] | np.ndarray) -> dict[str, np.ndarray]:
+        rows = self.index[np.asarray(idx, np.int64)]
+        traj, start, t = rows[:, 0], rows[:, 1], rows[:, 2]
+        d = self.data
+        sel = self.select[traj]  # (B, P')
+        k = np.arange(-self.K, 1)
+        hist_t = np.maximum(t[:, None] + k[None], 0)  # (B, K+1)
+        hist_f = start[:, None] + hist_t
+        hist_points = d.points[hist_f[:, :, None], sel[:, None, :]]
+        hist_gripper = d.gripper[hist_f]
+        hist_action = d.action[hist_f].copy()
+        hist_action[(t[:, None] + k[None]) < 0] = 0.0  # padding frames carry no action
+        hist_action[:, -1] = 0.0  # the current frame's action is not known yet
+        fut = start[:, None] + t[:, None] + np.arange(0, self.M + 1)[None]  # (B, M+1)
+        extra = {}
+        if self.centres is not None:
+            c1, c2 = self.centres
+            extra = {"hist_c1": c1[hist_f], "hist_c2": c2[hist_f], "c1": c1[fut[:, 0]], "c2": c2[fut[:, 0]]}
+        return {
+            **extra,
+            "hist_points": hist_points.astype(np.float32),
+            "hist_gripper": hist_gripper.astype(np.float32),
+            "hist_action": hist_action.astype(np.float32),
+            "points": d.points[fut[:, 0, None], sel].astype(np.float32),
+            "gripper": d.gripper[fut].astype(np.float32),
+            "action": d.action[fut[:, :-1]].astype(np.float32),
+            "target": d.points[fut[:, 1:, None], sel[:, None, :]].astype(np.float32),
+            "traj": traj,
+        }

@@ -1,0 +1,72 @@
+"""AdaFold's agents as registry entries (``halffold.agents`` entry points in ``pyproject.toml``).
+
+Importing this module imports no torch: each factory loads :mod:`halffold.learn.agents` at its
+first call, and each check only looks for the checkpoint file.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from halffold.agents.registry import AgentUnavailable, Entry
+
+__all__ = ["CHECKPOINTS", "ADAFOLD", "ADAFOLD_OL", "ADAFOLD_NL"]
+
+#: The checkpoints shipped inside the package (``halffold train --size small`` on the default
+#: dataset; ``small-nl`` with ``--no-labels``).
+CHECKPOINTS: dict[str, Path] = {
+    name: Path(__file__).resolve().parent / "checkpoints" / f"{name}.safetensors" for name in ("small", "small-nl")
+}
+
+
+def _checkpoint(config: dict[str, Any], default: str) -> Path:
+    return Path(config["model"]) if config.get("model") is not None else CHECKPOINTS[default]
+
+
+def _check(name: str, default: str) -> Callable[[dict[str, Any]], str | None]:
+    def check(config: dict[str, Any]) -> str | None:
+        try:
+            import torch  # noqa: F401
+        except ImportError as err:
+            return f"{name} needs the learn extra: pip install halffold[learn] ({err})"
+        path = _checkpoint(config, default)
+        if not path.exists():
+            return (
+                f"{name} needs a trained checkpoint and {path} is missing: train one with "
+                f"`halffold train` and pass it with --agents '{name},model=PATH'"
+            )
+        return None
+
+    return check
+
+
+def _factory(name: str, cls: str, default: str) -> Callable[..., Any]:
+    def factory(env: Any, seed: int, **config: Any) -> Any:
+        reason = _check(name, default)(config)
+        if reason:
+            raise AgentUnavailable(reason)
+        from halffold.learn import agents
+
+        # One torch thread unless told otherwise: the folds are the parallelism, and two intra-op
+        # threads made a fold ~4x costlier in CPU on the shared 2-core machine (same results).
+        config.setdefault("threads", 1)
+        return getattr(agents, cls)(env, seed=seed, **config)
+
+    return factory
+
+
+def _entry(name: str, cls: str, default: str, row: str) -> Entry:
+    return Entry(
+        name,
+        _factory(name, cls, default),
+        description=f"{row}: MPPI on the learned model (settings: model=PATH, candidates, threads, ...)",
+        paper=row,
+        check=_check(name, default),
+    )
+
+
+ADAFOLD = _entry("adafold", "AdaFold", "small", "AdaFold")
+ADAFOLD_OL = _entry("adafold-ol", "AdaFoldOL", "small", "AdaFold-OL")
+ADAFOLD_NL = _entry("adafold-nl", "AdaFoldNL", "small-nl", "AdaFold-NL")

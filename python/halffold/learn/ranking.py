@@ -1,0 +1,282 @@
+"""The ranking benchmark: does a model rank the candidates MPPI chooses between as the simulator does?
+
+MPPI asks nothing else of its model. At each control step of the agent's own fold (on a frozen list
+of held-out folds, :data:`FOLDS`: the training cloth and four unseen cloths, reset seeds disjoint from
+the suite's), the planner's N candidates are scored twice: by the model through the paper's cost,
+and by rolling each one out on a clone of the true state (:meth:`halffold._core.Mppi.simulate`).
+Per step:
+
+- ``spearman``: rank correlation of the model's cost with the simulated cost;
+- ``top10``: whether the model's pick (its lowest cost) is in the simulator's best 10%;
+- ``regret``: the best true final IoU among the candidates minus that of the model's pick;
+- ``rmse_mm``: RMS distance between the predicted and the simulated upper half at the end of each
+  candidate (after place reaching, the state the cost weighs most), millimetres;
+- ``iou_bias``: the predicted end state's fold IoU minus the simulated one.
+
+Each is reported over the steps at t = 0 and over the warm-started steps t > 0 (where MPPI refines
+its plan with small perturbations). :func:`record` keeps the steps' inputs and the simulator's
+verdicts, so :func:`score` can re-rank the same candidates with another model without simulating:
+the cheap form used as a validation metric during training.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FOLDS", "Step", "record", "score", "summarize", "ranking", "markdown"]
+
+#: The held-out folds: (id, cloth, reset seed). The suite's reset seeds are 0-19 and 1000-1019 and
+#: its unseen cloths are drawn with seed 2024; these are neither.
+FOLDS: list[tuple[str, dict[str, float], int]] = [
+    ("train-a", {"elastic": 40.0, "bending": 60.0}, 9000),
+    ("train-b", {"elastic": 40.0, "bending": 60.0}, 9001),
+    ("train-c", {"elastic": 40.0, "bending": 60.0}, 9002),
+    ("unseen-a", {"elastic": 25.0, "bending": 85.0}, 9100),
+    ("unseen-b", {"elastic": 90.0, "bending": 30.0}, 9101),
+    ("unseen-c", {"elastic": 60.0, "bending": 45.0}, 9102),
+]
+#: The initial jitter of every fold (as the suite's).
+JITTER = {"translation": 0.003, "rotation": 3.0}
+
+
+@dataclass
+class Step:
+    """One control step: what the model needs to score its candidates, and the simulator's verdict."""
+
+    fold: str
+    t: int
+    horizon: int
+    #: The model's inputs: K + 1 frames of history (points, gripper, actions) and the current frame.
+    hist_points: np.ndarray
+    hist_gripper: np.ndarray
+    hist_action: np.ndarray
+    actions: np.ndarray  # (N, L, 3) metres
+    paths: np.ndarray  # (N, L, 3)
+    lengths: np.ndarray  # (N,)
+    bottom: np.ndarray  # (B, 3)
+    hull: np.ndarray  # (V, 2)
+    cost: dict[str, float]
+    #: The simulator's verdict on each candidate.
+    sim_cost: np.ndarray  # (N,)
+    sim_final_iou: np.ndarray  # (N,)
+    sim_end_upper: np.ndarray | None = None  # (N, P', 3), kept by ``record(keep_states=True)``
+    #: The model that drove the fold, on the same candidates (None until scored).
+    model_cost: np.ndarray | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _spearman(a: np.ndarray, b: np.ndarray) -> float:
+    ra = np.argsort(np.argsort(a, kind="stable"), kind="stable").astype(np.float64)
+    rb = np.argsort(np.argsort(b, kind="stable"), kind="stable").astype(np.float64)
+    ra -= ra.mean()
+    rb -= rb.mean()
+    denom = float(np.sqrt((ra * ra).sum() * (rb * rb).sum()))
+    return float((ra * rb).sum() / denom) if denom > 0 else 0.0
+
+
+def _predict(model: Any, step: Step, device: str = "cpu") -> Any:
+    """The model's predicted upper halves (N, L, P', 3) for the step's candidates (a torch tensor)."""
+    import torch
+
+    with torch.no_grad():
+        dev = torch.device(device)
+        z = None
+        if model.adaptation is not None:
+            z = model.encode(
+                torch.as_tensor(step.hist_points, device=dev)[None],
+                torch.as_tensor(step.hist_gripper, device=dev)[None],
+                torch.as_tensor(step.hist_action, device=dev)[None],
+            )
+        return model.predict_candidates(
+            torch.as_tensor(step.hist_points[-1], device=dev),
+            torch.as_tensor(step.hist_gripper[-1], device=dev),
+            torch.as_tensor(step.actions, device=dev),
+            torch.as_tensor(step.paths, device=dev),
+            torch.as_tensor(step.lengths, device=dev),
+            z,
+        )
+
+
+def _model_cost(upper: np.ndarray, step: Step) -> np.ndarray:
+    from halffold.agents import batch_cost
+
+    return batch_cost(upper, step.paths, step.lengths, step.horizon, step.bottom, step.hull, **step.cost)
+
+
+def _end_metrics(upper: np.ndarray, step: Step) -> dict[str, float]:
+    """End-state RMSE (mm) and IoU bias of the predicted upper halves against the simulated ones."""
+    from halffold import _core
+
+    n = len(step.lengths)
+    end = upper[np.arange(n), np.asarray(step.lengths) - 1]  # (N, P', 3)
+    out: dict[str, float] = {}
+    if step.sim_end_upper is not None and step.sim_end_upper.shape == end.shape:
+        out["rmse_mm"] = 1000.0 * float(np.sqrt(((end - step.sim_end_upper) ** 2).sum(-1).mean()))
+    predicted_iou = np.asarray(_core.fold_ious(np.ascontiguousarray(end, np.float32), step.bottom))
+    out["iou_bias"] = float((predicted_iou - step.sim_final_iou).mean())
+    return out
+
+
+def step_metrics(model_cost: np.ndarray, step: Step) -> dict[str, float]:
+    """Spearman, top-10% hit and regret of ``model_cost`` against the step's simulated verdict."""
+    pick = int(np.argmin(model_cost))
+    k = max(1, int(np.ceil(0.1 * len(model_cost))))
+    best = set(np.argsort(step.sim_cost, kind="stable")[:k].tolist())
+    return {
+        "spearman": _spearman(model_cost, step.sim_cost),
+        "top10": float(pick in best),
+        "regret": float(step.sim_final_iou.max() - step.sim_final_iou[pick]),
+    }
+
+
+class _Recorder:
+    """Stands in for the agent's model: predicts with it, then records the step with the
+    simulator's verdict on the same candidates."""
+
+    def __init__(self, fold: str, agent: Any, core: Any, steps: list[Step], keep_states: bool) -> None:
+        self.fold, self.agent, self.core, self.steps, self.keep_states = fold, agent, core, steps, keep_states
+        self.predict = agent.mppi.model
+        self.labels = np.zeros(0, np.int8)
+        agent.mppi.model = self
+
+    def __call__(self, obs: Any, info: dict[str, Any], actions: np.ndarray, paths: np.ndarray) -> np.ndarray:
+        upper = np.ascontiguousarray(self.predict(obs, info, actions, paths), np.float32)
+        mppi = self.agent.mppi
+        p = mppi.planner
+        sim_cost, sim_iou, positions = p.simulate(self.core)
+        hp, hg, ha = self.agent.history()
+        keep = self.keep_states and self.agent.labels
+        step = Step(
+            fold=self.fold,
+            t=int(p.step_index),
+            horizon=int(p.horizon),
+            hist_points=hp,
+            hist_gripper=hg,
+            hist_action=ha,
+            actions=np.asarray(actions, np.float32),
+            paths=np.asarray(paths, np.float32),
+            lengths=np.count_nonzero(np.any(actions != 0.0, axis=2), axis=1),
+            bottom=mppi.bottom,
+            hull=mppi.hull,
+            cost=dict(mppi.config["cost"]),
+            sim_cost=np.asarray(sim_cost),
+            sim_final_iou=np.asarray(sim_iou),
+            sim_end_upper=np.asarray(positions)[:, self.labels == 1] if keep else None,
+        )
+        step.model_cost = np.asarray(p.cost(upper, step.bottom, step.hull))
+        step.extra.update(_end_metrics(upper, step))
+        self.steps.append(step)
+        return upper
+
+
+def record(
+    model: Any,
+    folds: list[tuple[str, dict[str, float], int]] | None = None,
+    *,
+    candidates: int = 100,
+    seed: int = 0,
+    keep_states: bool = True,
+    progress: bool = False,
+    obs_mode: str = "particles",
+    **settings: Any,
+) -> tuple[list[Step], list[dict[str, Any]]]:
+    """Runs AdaFold with ``model`` (an ``AdaFoldModel`` or a checkpoint path) on ``folds`` (default
+    :data:`FOLDS`) and records every control step: the candidates, the model's costs and the
+    simulator's verdict. Returns the steps and one row per fold (``final_iou``, ``seconds``)."""
+    import gymnasium as gym
+
+    import halffold  # noqa: F401  (registers HalfFold-v0)
+    from halffold.agents import core_env
+    from halffold.learn.agents import AdaFold
+
+    steps: list[Step] = []
+    rows: list[dict[str, Any]] = []
+    todo = FOLDS if folds is None else folds
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), unit="fold", desc="ranking")
+    for fold_id, cloth, reset_seed in todo:
+        env = gym.make("HalfFold-v0", obs_mode=obs_mode, config={"jitter": JITTER})
+        agent = AdaFold(env, model, seed=seed, candidates=candidates, **settings)
+        recorder = _Recorder(fold_id, agent, core_env(env), steps, keep_states)
+        start = time.perf_counter()
+        obs, info = env.reset(seed=reset_seed, options={"cloth": dict(cloth)})
+        recorder.labels = np.asarray(obs["labels"])
+        agent.reset(obs, info)
+        done = False
+        while not done:
+            obs, _r, terminated, truncated, info = env.step(agent.act(obs, info))
+            done = terminated or truncated
+        rows.append({"fold": fold_id, "final_iou": float(info["final_iou"]), "seconds": time.perf_counter() - start})
+        env.close()
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{fold_id} IoU {rows[-1]['final_iou']:.3f}")
+    if bar is not None:
+        bar.close()
+    return steps, rows
+
+
+def score(model: Any, steps: list[Step], *, device: str = "cpu") -> list[dict[str, float]]:
+    """Re-scores the recorded candidates with ``model`` (no simulation): one metrics row per step."""
+    out = []
+    for step in steps:
+        upper = _predict(model, step, device).cpu().numpy()
+        cost = _model_cost(upper, step)
+        out.append({"t": step.t, **step_metrics(cost, step), **_end_metrics(upper, step)})
+    return out
+
+
+def summarize(rows: list[dict[str, float]]) -> dict[str, dict[str, float]]:
+    """Mean of each metric over the steps at t = 0 (``"t = 0"``), t > 0 (``"t > 0"``) and all."""
+    parts = {"t = 0": [r for r in rows if r["t"] == 0], "t > 0": [r for r in rows if r["t"] > 0], "all": rows}
+    keys = ("spearman", "top10", "regret", "rmse_mm", "iou_bias")
+    out: dict[str, dict[str, float]] = {}
+    for name, part in parts.items():
+        out[name] = {"steps": float(len(part))}
+        for key in keys:
+            values = [r[key] for r in part if key in r]
+            out[name][key] = float(np.mean(values)) if values else float("nan")
+    return out
+
+
+def ranking(
+    model: Any,
+    folds: list[tuple[str, dict[str, float], int]] | None = None,
+    *,
+    candidates: int = 100,
+    progress: bool = False,
+    **settings: Any,
+) -> dict[str, Any]:
+    """The ranking benchmark of ``model`` on its own folds: ``{"summary": summarize(...), "folds":
+    [...], "steps": [...]}``."""
+    steps, folds_rows = record(model, folds, candidates=candidates, progress=progress, **settings)
+    rows = [
+        {"fold": s.fold, "t": s.t, **step_metrics(s.model_cost, s), **s.extra}
+        for s in steps
+        if s.model_cost is not None
+    ]
+    return {"summary": summarize(rows), "folds": folds_rows, "steps": rows}
+
+
+def markdown(result: dict[str, Any], title: str) -> str:
+    """The benchmark's table for docs/BENCHMARKS.md."""
+    lines = [
+        f"| {title} | steps | Spearman | top-10% hit | regret (IoU) | end RMSE (mm) | end IoU bias |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for part, m in result["summary"].items():
+        lines.append(
+            f"| {part} | {int(m['steps'])} | {m['spearman']:.2f} | {100 * m['top10']:.0f}% | {m['regret']:.3f} | "
+            f"{m['rmse_mm']:.1f} | {m['iou_bias']:+.3f} |"
+        )
+    ious = [f["final_iou"] for f in result["folds"]]
+    lines.append("")
+    lines.append(f"Final IoU of the folds: {np.mean(ious):.3f} ({', '.join(f'{x:.2f}' for x in ious)}).")
+    return "\n".join(lines)
