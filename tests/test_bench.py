@@ -141,7 +141,7 @@ def test_agent_entry_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert spec.entry == "halffold.agents.registry:_triangular"
     (record,) = runner.run(tmp_path, runner.tasks([spec], ["sim"], ["train-00"]), quiet=True)
     assert record["agent"] == "mine" and record["entry"] == "halffold.agents.registry:_triangular"
-    with pytest.raises(KeyError, match="unknown agent"):
+    with pytest.raises(runner.SpecError, match="unknown agent 'no-such-agent'; known: adafold, "):
         runner.parse_agent("no-such-agent")
     # Without Ray installed, --ray says how to get it (tests/test_bench_ray.py runs it when it is).
     with pytest.MonkeyPatch.context() as mp:

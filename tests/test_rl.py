@@ -167,9 +167,9 @@ def test_flat_policy_takes_dict_observations(tmp_path: Path) -> None:
 
 
 def test_bench_entry(tmp_path: Path) -> None:
-    from halffold.agents.registry import resolve
+    from halffold.agents.registry import load
 
-    entry = resolve("halffold.rl.agent:make_agent")
+    entry = load("halffold.rl.agent:make_agent")
     assert entry.factory is make_agent
     assert "checkpoint=DIR" in (check({}) or "")
     assert "not a" in (check({"checkpoint": str(tmp_path)}) or "")

@@ -5,12 +5,18 @@ info)`` and ``act(obs, info)``).
 Adding an agent:
 
 - from the command line, ``halffold bench --agent-entry mypkg.agents:make_agent`` (or
-  ``NAME=mypkg.agents:make_agent``), where ``make_agent(env, seed, **config)`` returns the agent;
+  ``NAME=mypkg.agents:make_agent``), where ``make_agent(env, seed, **config)`` returns the agent
+  (imported with :func:`load`);
 - from an installed package, an entry point in the group ``halffold.agents``
   (``[project.entry-points."halffold.agents"] my-agent = "mypkg.agents:make_agent"``);
 - from Python, :func:`register`.
 
 The factory is called once per fold, on a fresh env, with the fold's agent seed.
+
+:func:`resolve` never imports a module named in its argument: it knows the registered names and
+the installed entry points only. Reading a results directory resolves its records' ``entry`` with
+it, so a record cannot make HalfFold import code. ``module:function`` is imported only by
+:func:`load`, which ``halffold bench`` calls for ``--agent-entry`` and Python code may call itself.
 
 The scripted agents and the oracle are registered here. The learned ones (AdaFold, its ablations,
 DDPG-Critic, the SB3 policies) live in packages above this one (``halffold.learn``, ``halffold.rl``)
@@ -26,13 +32,20 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Any
 
-__all__ = ["Entry", "AgentUnavailable", "AGENTS", "register", "get", "resolve", "names", "lazy"]
+__all__ = ["Entry", "AgentUnavailable", "UnknownAgent", "AGENTS", "register", "get", "resolve", "load", "names", "lazy"]
 
 Factory = Callable[..., Any]
 
 
 class AgentUnavailable(RuntimeError):
     """An agent cannot run on this installation (e.g. its checkpoint is missing)."""
+
+
+class UnknownAgent(KeyError):
+    """A name that is neither registered nor an installed entry point."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
 
 
 @dataclass(frozen=True)
@@ -96,16 +109,25 @@ def names() -> list[str]:
 
 
 def resolve(spec: str) -> Entry:
-    """The entry for ``spec``: a registered name, an installed ``halffold.agents`` entry point, or
-    ``module:function``."""
+    """The entry for ``spec``: a registered name or an installed ``halffold.agents`` entry point.
+    Never imports a ``module:function`` it is given (:func:`load` does)."""
     if spec in AGENTS:
         return AGENTS[spec]
     entry = _entry_point(spec)
     if entry is not None:
         return entry
-    if ":" in spec:
-        return register(spec, _load_object(spec), description=f"entry {spec}")
-    raise KeyError(f"unknown agent {spec!r}; known: {', '.join(names())}, or give module:function")
+    hint = " (a module:function is imported only when given with --agent-entry)" if ":" in spec else ""
+    known = ", ".join(n for n in names() if ":" not in n)
+    raise UnknownAgent(f"unknown agent {spec!r}{hint}; known: {known}")
+
+
+def load(spec: str) -> Entry:
+    """:func:`resolve`, and for ``module:function`` the function imported and registered under
+    that string: for a target the user names (``--agent-entry``, Python), never for one read from
+    a file."""
+    if spec in AGENTS or ":" not in spec:
+        return resolve(spec)
+    return register(spec, _load_object(spec), description=f"entry {spec}")
 
 
 def get(name: str) -> Entry:

@@ -6,9 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from halffold.agents.registry import resolve
 from halffold.bench import records, suite
-from halffold.bench.runner import AgentSpec
+from halffold.bench.runner import AgentSpec, make
 
 __all__ = ["write_gif", "write_gifs"]
 
@@ -23,7 +22,7 @@ def write_gif(out: str | Path, agent: AgentSpec, track: str, fold: dict[str, Any
     env = gym.make("HalfFold-v0", **suite.env_kwargs(track, fold))
     try:
         recorder = FrameRecorder(env, f"{agent.label}  {track}/{fold['id']}")
-        policy = resolve(agent.entry).factory(env, fold["agent_seed"], **agent.config)
+        policy = make(agent, env, fold["agent_seed"])
         result = rollout(recorder, policy, seed=fold["reset_seed"], options=suite.reset_options(fold))
         fps = env.metadata.get("render_fps", 8)
     finally:

@@ -17,28 +17,25 @@ from typing import Any
 import numpy as np
 
 from halffold import _core
-from halffold.bench import check, paper, records, suite
-from halffold.bench.summary import GROUP_TITLES, paper_row
+from halffold.bench import check, paper, records, runner, suite
+from halffold.bench.summary import GROUP_TITLES
 from halffold.stats import stats
 
 __all__ = ["collect", "write_leaderboard"]
 
-#: Display names of the agents the paper has no row for.
-_NAMES = {"oracle": "AdaFold-Oracle", "tuned-shape": "best fixed shape (tuned on the training cloth)"}
-
 
 def _name(record: dict[str, Any]) -> str:
-    entry = record["entry"]
-    if entry == "rl":
-        policy = json.loads(_policy_json(record["agent_config"].get("checkpoint", "")))
-        steps = f", {policy['num_timesteps']:,} env steps" if "num_timesteps" in policy else ""
-        return f"{str(policy.get('algo', 'RL')).upper()}{steps} (online RL)"
-    return paper_row(entry) or _NAMES.get(entry, entry)
+    """The row's display name, from the record itself (nothing it names is read or imported)."""
+    return str(runner.about(record)["name"])
 
 
-def _policy_json(checkpoint: str) -> str:
-    path = Path(checkpoint) / "policy.json"
-    return path.read_text() if path.exists() else "{}"
+def _paper_key(record: dict[str, Any]) -> str | None:
+    """The name the paper's Table I and its ordering know the row by: the paper's row, or the
+    oracle's name; None for every other agent and variant (``ddpg-critic,select=best``)."""
+    about = runner.about(record)
+    if about["paper"]:
+        return str(about["paper"])
+    return str(about["name"]) if record["entry"] in runner.NAMES and about["name"] in runner.NAMES.values() else None
 
 
 def collect(dirs: list[str | Path]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
@@ -105,10 +102,12 @@ def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str
     by_name: dict[str, dict[str, Any]] = {}
     for rank, (label, rs) in enumerate(ranked, 1):
         name = _name(rs[0])
-        cells = paper.TABLE1.get(name, {})
+        key = _paper_key(rs[0])
+        cells = paper.TABLE1.get(key or "", {})
         groups = {g: [r["final_iou"] for r in rs if r["group"] == g] for g in ("training", "random")}
         every = [r["final_iou"] for r in rs]
-        by_name.setdefault(name, stats(every))
+        if key is not None:
+            by_name.setdefault(key, stats(every))
         cells = [
             str(rank),
             name,

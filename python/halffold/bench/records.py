@@ -5,27 +5,53 @@ file and renamed, so a killed run leaves no half record and a resumed run skips 
 that finished.
 
 Schema history: 1, the first; 2 adds ``perception`` to the records of the camera tracks (the IoU
-estimate's error, :func:`halffold.bench.perception.episode_errors`). Records of schema 1 are still
-read (they have no ``perception``).
+estimate's error, :func:`halffold.bench.perception.episode_errors`); 3 adds what a leaderboard row
+needs without reading anything else: ``name`` (the agent's display name), ``paper`` (the row of the
+paper's Table I it stands for, or null), ``checkpoint`` (the files a learned agent loaded, each
+with its sha256 and size, or null) and ``git_commit`` (of the source tree that ran it, null outside
+a git checkout); ``env_version``, ``halffold`` (the package version) and ``machine`` (the CPU)
+were there from 1. Records of schemas 1 and 2 are still read; the published ones in
+``bench/results`` carry the fields of 3, filled in after the run (their ``backfilled`` says which).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import platform
 import re
+import subprocess
 from collections.abc import Iterator
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SCHEMA", "READABLE", "record_path", "write", "read", "iter_records", "machine", "slug"]
+__all__ = [
+    "SCHEMA",
+    "READABLE",
+    "RecordError",
+    "record_path",
+    "write",
+    "read",
+    "iter_records",
+    "machine",
+    "git_commit",
+    "file_digest",
+    "checkpoint_files",
+    "slug",
+]
 
 #: The record format's version (the one written).
-SCHEMA = 2
+SCHEMA = 3
 #: The versions read.
-READABLE = (1, 2)
+READABLE = (1, 2, 3)
+#: Fields every record has (a record without one is damaged).
+REQUIRED = ("agent", "entry", "agent_config", "track", "fold", "group", "final_iou", "env_version")
+
+
+class RecordError(ValueError):
+    """A record file that cannot be read (damaged, truncated, another format); names the file."""
 
 
 def slug(label: str) -> str:
@@ -48,9 +74,20 @@ def write(out: str | Path, record: dict[str, Any]) -> Path:
 
 
 def read(path: str | Path) -> dict[str, Any]:
-    record: dict[str, Any] = json.loads(Path(path).read_text())
+    """The record in ``path``; raises :class:`RecordError` naming the file when it is not one."""
+    try:
+        record = json.loads(Path(path).read_text())
+    except OSError as err:
+        raise RecordError(f"{path}: cannot read the record ({err.strerror or err})") from err
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise RecordError(f"{path}: not a JSON record, damaged or truncated ({err})") from err
+    if not isinstance(record, dict):
+        raise RecordError(f"{path}: a record is a JSON object, got {type(record).__name__}")
     if record.get("schema") not in READABLE:
-        raise ValueError(f"{path}: record schema {record.get('schema')!r}, expected one of {READABLE}")
+        raise RecordError(f"{path}: record schema {record.get('schema')!r}, expected one of {READABLE}")
+    missing = [key for key in REQUIRED if key not in record]
+    if missing:
+        raise RecordError(f"{path}: a record without {', '.join(missing)}")
     return record
 
 
@@ -58,6 +95,57 @@ def iter_records(out: str | Path) -> Iterator[dict[str, Any]]:
     """Every record under ``out``, in a fixed order."""
     for path in sorted((Path(out) / "records").glob("*/*/*.json")):
         yield read(path)
+
+
+def file_digest(path: str | Path) -> dict[str, Any]:
+    """``{"sha256", "bytes"}`` of a file."""
+    digest = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+            size += len(block)
+    return {"sha256": digest.hexdigest(), "bytes": size}
+
+
+def checkpoint_files(path: str | Path) -> list[dict[str, Any]]:
+    """The files of a checkpoint, each ``{"file", "sha256", "bytes"}``: for a file, itself and the
+    JSON of the same name beside it; for a folder, its ``*.safetensors`` and the JSON of the same
+    name beside each (the files a loader reads, not the training logs). Empty when none exist."""
+    p = Path(path)
+    weights = [p] if p.is_file() else sorted(p.glob("*.safetensors")) if p.is_dir() else []
+    files: list[Path] = []
+    for w in weights:
+        files += [w] + ([w.with_suffix(".json")] if w.suffix != ".json" and w.with_suffix(".json").is_file() else [])
+    return [{"file": f.name, **file_digest(f)} for f in files]
+
+
+@lru_cache(maxsize=1)
+def git_commit() -> str | None:
+    """The commit of the source tree HalfFold runs from (``+dirty`` when it has changes), or None
+    when it is not a git checkout."""
+    here = Path(__file__).resolve().parent
+    try:
+        top, head = subprocess.run(
+            ["git", "rev-parse", "--show-toplevel", "HEAD"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.split()
+        if Path(top).resolve() / "python" / "halffold" / "bench" != here:
+            return None  # an installed package inside some other repository
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=top,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
+    except (OSError, ValueError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "") if head else None
 
 
 def _cpu_model() -> str:

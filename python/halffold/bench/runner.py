@@ -4,6 +4,11 @@ An agent is given as a spec string ``NAME[,key=value,...]``: ``NAME`` is a regis
 (:mod:`halffold.agents.registry`) and the settings go to its factory (values are read as JSON
 where they parse, e.g. ``oracle,candidates=10``). The spec string is the agent's label in the
 records, so two settings of one agent never mix.
+
+Each record also carries what its leaderboard row needs (:func:`describe`): the agent's display
+name, the row of the paper's Table I it stands for (only the paper's own variant of an agent:
+``ddpg-critic,select=best`` is not the paper's DDPG-Critic), the files of its checkpoint with their
+sha256 and size, and the git commit of the source that ran it.
 """
 
 from __future__ import annotations
@@ -16,13 +21,30 @@ from pathlib import Path
 from typing import Any
 
 from halffold import parallel
-from halffold.agents.registry import AgentUnavailable, resolve
+from halffold.agents.registry import AgentUnavailable, load, resolve
 from halffold.bench import records, suite
 from halffold.bench.perception import episode_errors
 from halffold.protocol import EnvTap
 from halffold.stats import SUCCESS_IOU
 
-__all__ = ["AgentSpec", "parse_agent", "Task", "tasks", "pending", "run_fold", "run", "PRESETS"]
+__all__ = [
+    "AgentSpec",
+    "SpecError",
+    "parse_agent",
+    "describe",
+    "about",
+    "Task",
+    "tasks",
+    "pending",
+    "run_fold",
+    "run",
+    "PRESETS",
+]
+
+
+class SpecError(ValueError):
+    """An agent spec, a fold id or a track that cannot run: says which and what is allowed."""
+
 
 #: The quick preset's folds: 6 of the training cloth and one of each of 6 random cloths.
 QUICK_FOLDS = [f"train-{i:02d}" for i in range(6)] + [f"cloth-{k:02d}-0" for k in range(6)]
@@ -123,17 +145,90 @@ def _value(text: str) -> Any:
 
 def parse_agent(spec: str, entries: dict[str, str] | None = None) -> AgentSpec:
     """``NAME[,key=value,...]`` -> :class:`AgentSpec`; ``entries`` maps names given by
-    ``--agent-entry NAME=module:function`` to their target."""
+    ``--agent-entry NAME=module:function`` to their target (imported here, and only those)."""
     name, *pairs = [p.strip() for p in spec.split(",")]
     config = {}
     for pair in pairs:
         key, eq, value = pair.partition("=")
         if not eq or not key:
-            raise ValueError(f"agent setting {pair!r} of {spec!r} is not key=value")
+            raise SpecError(f"agent spec {spec!r}: setting {pair!r} is not key=value (e.g. oracle,candidates=10)")
         config[key] = _value(value)
-    entry = (entries or {}).get(name, name)
-    resolve(entry)  # fails early on an unknown name
+    given = entries or {}
+    entry = given.get(name, name)
+    try:
+        load(entry) if name in given else resolve(entry)  # fails early on an unknown name
+    except KeyError as err:
+        raise SpecError(f"agent spec {spec!r}: {err}") from err
+    except (ImportError, AttributeError, ValueError) as err:
+        raise SpecError(f"--agent-entry {name}={entry}: cannot import it ({err})") from err
     return AgentSpec(label=spec, entry=entry, config=config)
+
+
+def _settings_of(label: str) -> dict[str, Any]:
+    """The ``key=value`` settings of an agent label (as :func:`parse_agent` reads them)."""
+    out = {}
+    for pair in label.split(",")[1:]:
+        key, _, value = pair.strip().partition("=")
+        out[key] = _value(value)
+    return out
+
+
+#: Display names of the agents the paper has no row for.
+NAMES = {"oracle": "AdaFold-Oracle", "tuned-shape": "best fixed shape (tuned on the training cloth)"}
+#: Settings that make an agent another variant than the paper's (setting, the paper's value).
+NOT_THE_PAPERS = {"ddpg-critic": ("select", "sequence")}
+#: The shipped checkpoint each learned agent loads when its config names none.
+_SHIPPED = {"adafold": "small", "adafold-ol": "small", "adafold-nl": "small-nl"}
+
+
+def _checkpoint_path(entry: str, config: dict[str, Any]) -> tuple[str, Path] | None:
+    """(how the record names it, the path) of the checkpoint an agent loads, or None."""
+    for key in ("checkpoint", "model"):
+        if isinstance(config.get(key), str):
+            return config[key], Path(config[key])
+    root = Path(__file__).resolve().parent.parent  # the halffold package
+    if entry in _SHIPPED:
+        from halffold.learn.entries import CHECKPOINTS
+
+        path = CHECKPOINTS[_SHIPPED[entry]]
+    elif entry == "ddpg-critic":
+        from halffold.rl.critic_agent import SHIPPED
+
+        path = SHIPPED
+    else:
+        return None
+    return "halffold/" + path.relative_to(root).as_posix(), path
+
+
+def describe(spec: AgentSpec, *, files: bool = True) -> dict[str, Any]:
+    """What a record says of its agent beyond its spec: ``name``, ``paper`` (the Table I row it
+    stands for, or None) and ``checkpoint`` (``{"path", "files": [{"file", "sha256", "bytes"}]}``,
+    or None for an agent that loads none). Imports nothing the spec names (its entry resolves
+    through the registry only); ``files=False`` reads no file either (``files`` is then None and
+    an RL policy's name has no algorithm): what is known of a record that predates these fields."""
+    try:
+        entry = resolve(spec.entry)
+    except KeyError:
+        entry = None
+    paper = entry.paper if entry is not None else None
+    name = paper or NAMES.get(spec.entry) or spec.label.split(",")[0]
+    if spec.entry in NOT_THE_PAPERS:
+        key, papers = NOT_THE_PAPERS[spec.entry]
+        value = spec.config.get(key, papers)
+        if value != papers:
+            paper, name = None, f"{name} ({key}={value})"
+    where = _checkpoint_path(spec.entry, spec.config)
+    checkpoint = None
+    if where is not None:
+        checkpoint = {"path": where[0], "files": records.checkpoint_files(where[1]) if files else None}
+    if spec.entry == "rl":
+        name = "RL (online RL)"
+    if spec.entry == "rl" and where is not None and files:
+        policy = where[1] / "policy.json"
+        info = json.loads(policy.read_text()) if policy.is_file() else {}
+        steps = f", {info['num_timesteps']:,} env steps" if "num_timesteps" in info else ""
+        name = f"{str(info.get('algo', 'RL')).upper()}{steps} (online RL)"
+    return {"name": name, "paper": paper, "checkpoint": checkpoint}
 
 
 @dataclass(frozen=True)
@@ -146,7 +241,26 @@ class Task:
 def tasks(agents: Iterable[AgentSpec], tracks: Iterable[str], fold_ids: list[str] | None) -> list[Task]:
     """Every (agent, track, fold), agents outermost."""
     tracks = list(tracks)
-    return [Task(a, t, f) for a in agents for t in tracks for f in suite.folds(t, fold_ids)]
+    by_track = {}
+    for t in tracks:
+        try:
+            by_track[t] = suite.folds(t, fold_ids)
+        except KeyError as err:
+            ids = [f["id"] for f in suite.folds(t)]
+            raise SpecError(f"{err.args[0]}; its folds: {_id_ranges(ids)}") from err
+    return [Task(a, t, f) for a in agents for t in tracks for f in by_track[t]]
+
+
+def _id_ranges(ids: list[str]) -> str:
+    """Fold ids, runs of one prefix shortened to ``first .. last``."""
+    runs: list[list[str]] = []
+    for i in ids:
+        prefix = i.rsplit("-", 1)[0].rstrip("0123456789")
+        if runs and runs[-1][0].rsplit("-", 1)[0].rstrip("0123456789") == prefix:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    return ", ".join(r[0] if len(r) == 1 else f"{r[0]} .. {r[-1]}" for r in runs)
 
 
 def pending(out: str | Path, todo: list[Task]) -> list[Task]:
@@ -198,6 +312,32 @@ class _InfoLog(EnvTap):
         self.infos.append(info)
 
 
+def about(record: dict[str, Any]) -> dict[str, Any]:
+    """``name``, ``paper`` and ``checkpoint`` of a record: its own fields (schema 3), or for an older
+    record what :func:`describe` knows without reading any file or importing anything."""
+    if all(key in record for key in ("name", "paper", "checkpoint")):
+        return {key: record[key] for key in ("name", "paper", "checkpoint")}
+    spec = AgentSpec(record["agent"], record["entry"], dict(record.get("agent_config") or {}))
+    return {**describe(spec, files=False), **{k: record[k] for k in ("name", "paper", "checkpoint") if k in record}}
+
+
+def make(spec: AgentSpec, env: Any, seed: int) -> Any:
+    """The agent of ``spec`` on ``env``; a setting its factory refuses is a :class:`SpecError`
+    naming the agent (with the settings MPPI knows, for the planners)."""
+    from halffold.exceptions import ConfigError
+
+    try:
+        return load(spec.entry).factory(env, seed, **spec.config)
+    except (TypeError, ConfigError) as err:
+        hint = ""
+        if "MPPI settings" in str(err):
+            from halffold.agents import MPPI_DEFAULTS
+
+            known = sorted({*MPPI_DEFAULTS, *MPPI_DEFAULTS["cost"]} - {"cost"})
+            hint = f"; MPPI's settings: {', '.join(known)}"
+        raise SpecError(f"agent {spec.label!r}: {str(err).splitlines()[0]}{hint}") from err
+
+
 def run_fold(task: Task) -> dict[str, Any]:
     """Runs one fold and returns its record (does not write it)."""
     import gymnasium as gym
@@ -210,7 +350,7 @@ def run_fold(task: Task) -> dict[str, Any]:
     start = time.perf_counter()
     env = gym.make("HalfFold-v0", **suite.env_kwargs(task.track, fold))
     try:
-        agent = _Timed(resolve(task.agent.entry).factory(env, fold["agent_seed"], **task.agent.config))
+        agent = _Timed(make(task.agent, env, fold["agent_seed"]))
         logged = _InfoLog(env)
         result = rollout(logged, agent, seed=fold["reset_seed"], options=suite.reset_options(fold))
     finally:
@@ -225,6 +365,7 @@ def run_fold(task: Task) -> dict[str, Any]:
         "agent": task.agent.label,
         "entry": task.agent.entry,
         "agent_config": dict(task.agent.config),
+        **describe(task.agent),
         "track": task.track,
         "env": suite.env_kwargs(task.track, fold),
         "fold": fold["id"],
@@ -248,6 +389,7 @@ def run_fold(task: Task) -> dict[str, Any]:
         "simulator": halffold.SIMULATOR_VERSION,
         "suite_version": suite.SUITE_VERSION,
         "machine": records.machine(),
+        "git_commit": records.git_commit(),
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
 
@@ -287,7 +429,7 @@ def check_agents(agents: list[AgentSpec]) -> dict[str, str]:
     """Label -> why it cannot run here, for the agents that cannot."""
     out = {}
     for spec in agents:
-        reason = resolve(spec.entry).unavailable(spec.config)
+        reason = load(spec.entry).unavailable(spec.config)
         if reason:
             out[spec.label] = reason
     return out

@@ -21,8 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from halffold.agents.registry import resolve
-from halffold.bench import paper, perception, plots, records
+from halffold.bench import paper, perception, plots, records, runner
 from halffold.bench.perception import cells as perception_cells
 from halffold.bench.suite import GROUPS, TABLE1_TRACKS
 from halffold.stats import bootstrap_interval, stats
@@ -48,13 +47,6 @@ GROUP_TITLES = {
 }
 
 
-def paper_row(entry: str) -> str | None:
-    try:
-        return resolve(entry).paper
-    except (KeyError, ImportError, ValueError, AttributeError):
-        return None
-
-
 def rows(out: str | Path, agents: list[str] | None = None) -> list[dict[str, Any]]:
     """One row per (track, agent, group) with its statistics and the paper's numbers; agents in the
     order of ``agents``, then the others by name."""
@@ -63,7 +55,7 @@ def rows(out: str | Path, agents: list[str] | None = None) -> list[dict[str, Any
         groups.setdefault((r["track"], r["agent"], r["group"]), []).append(r)
     result: list[dict[str, Any]] = []
     for (track, agent, group), recs in groups.items():
-        ref = paper.TABLE1.get(paper_row(recs[0]["entry"]) or "", {}).get(group)
+        ref = paper.TABLE1.get(runner.about(recs[0])["paper"] or "", {}).get(group)
         steps = [r["steps"] for r in recs]
         plan = [r["planning_s_per_step"] for r in recs]
         result.append(
