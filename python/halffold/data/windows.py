@@ -19,15 +19,24 @@ class Windows:
     with their actions. ``labels=True`` keeps the upper half only (the labels select points);
     ``False`` keeps the whole cloud (AdaFold-NL).
 
+    ``to_end=True`` trains as the planner uses the model: every step t of a trajectory starts a
+    window, and the M steps ahead run to the trajectory's end (place reaching included); steps
+    past the end repeat the last frame with a zero action and are masked out (``mask``).
+
     ``sample(idx)`` returns numpy arrays: ``hist_points`` (B, K+1, P', 3), ``hist_gripper``
     (B, K+1, 3), ``hist_action`` (B, K+1, 3), ``points`` (B, P', 3) (frame t), ``gripper`` (B,
-    M+1, 3), ``action`` (B, M, 3), ``target`` (B, M, P', 3), ``traj`` (B,)."""
+    M+1, 3), ``action`` (B, M, 3), ``target`` (B, M, P', 3), ``mask`` (B, M) (1 where the
+    target is a real frame), ``traj`` (B,)."""
 
-    def __init__(self, data: Trajectories, horizon: int = 3, history: int = 3, labels: bool = True) -> None:
+    def __init__(
+        self, data: Trajectories, horizon: int = 3, history: int = 3, labels: bool = True, to_end: bool = False
+    ) -> None:
         self.data, self.M, self.K, self.labels = data, int(horizon), int(history), bool(labels)
+        self.to_end = bool(to_end)
         rows = []
         for i, (s, n) in enumerate(zip(data.start, data.length)):
-            for t in range(0, int(n) - self.M + 1):
+            last = int(n) - 1 if self.to_end else int(n) - self.M
+            for t in range(0, last + 1):
                 rows.append((i, int(s), t))
         self.index = np.asarray(rows, np.int64).reshape(-1, 3)
         if labels:
@@ -73,7 +82,10 @@ class Windows:
         hist_action = d.action[hist_f].copy()
         hist_action[(t[:, None] + k[None]) < 0] = 0.0  # padding frames carry no action
         hist_action[:, -1] = 0.0  # the current frame's action is not known yet
-        fut = start[:, None] + t[:, None] + np.arange(0, self.M + 1)[None]  # (B, M+1)
+        ahead = t[:, None] + np.arange(0, self.M + 1)[None]  # (B, M+1) steps of the trajectory
+        length = d.length[traj][:, None]
+        fut = start[:, None] + np.minimum(ahead, length)  # past the end: the last frame (zero action)
+        mask = (ahead[:, 1:] <= length).astype(np.float32)
         extra = {}
         if self.centres is not None:
             c1, c2 = self.centres
@@ -87,5 +99,6 @@ class Windows:
             "gripper": d.gripper[fut].astype(np.float32),
             "action": d.action[fut[:, :-1]].astype(np.float32),
             "target": d.points[fut[:, 1:, None], sel[:, None, :]].astype(np.float32),
+            "mask": mask,
             "traj": traj,
         }

@@ -1,4 +1,4 @@
-"""The ``halffold train`` subcommand (registered by :mod:`halffold.cli`; torch, h5py and
+"""The ``halffold train`` and ``halffold rank`` subcommands (registered by :mod:`halffold.cli`; torch, h5py and
 safetensors are imported only when it runs)."""
 
 from __future__ import annotations
@@ -36,6 +36,12 @@ def _train(args: argparse.Namespace) -> int:
         threads=args.threads,
         progress=not args.quiet,
         augment=aug,
+        to_end=args.to_end,
+        init=args.init,
+        resume=args.resume,
+        rank_every=args.rank_every,
+        rank_steps=args.rank_steps,
+        model={"graph_refresh": args.graph_refresh} if args.graph_refresh is not None else {},
     )
     record = train(cfg)
     best = record.get("best", {})
@@ -46,8 +52,37 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rank(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    import torch
+
+    from halffold.learn import ranking
+    from halffold.learn.agents import load_model
+
+    torch.set_num_threads(args.threads)
+    model = load_model(args.model)
+    title = args.title or (args.model or "shipped small")
+    if args.rescore:
+        rows = ranking.score(model, ranking.load_steps(args.rescore))
+        result = {"summary": ranking.summarize(rows), "folds": [], "steps": rows}
+    else:
+        folds = ranking.FOLDS[: args.folds] if args.folds else None
+        steps, fold_rows = ranking.record(model, folds, candidates=args.candidates, progress=True, threads=args.threads)
+        rows = ranking.rows_of(steps)
+        result = {"summary": ranking.summarize(rows), "folds": fold_rows, "steps": rows}
+        if args.record:
+            ranking.save_steps(steps, args.record)
+    print(ranking.markdown(result, title))
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps({"model": args.model, "candidates": args.candidates, **result}, indent=1))
+    return 0
+
+
 def add_commands(sub: Any) -> None:
-    """Adds ``train`` to the ``halffold`` command's subparsers."""
+    """Adds ``train`` and ``rank`` to the ``halffold`` command's subparsers."""
     t = sub.add_parser(
         "train",
         help="train AdaFold's model (forward model and adaptation module) on a dataset",
@@ -84,4 +119,40 @@ def add_commands(sub: Any) -> None:
     t.add_argument("--device", default="cpu", help="cpu or cuda (default: %(default)s)")
     t.add_argument("--threads", type=int, default=None, help="torch threads (default: min(2, cores))")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.add_argument(
+        "--to-end",
+        action="store_true",
+        help="every window runs to its trajectory's end (place reaching included), as the planner uses the model; "
+        "--horizon is then the longest rollout trained on (e.g. 18)",
+    )
+    t.add_argument(
+        "--graph-refresh",
+        type=int,
+        default=None,
+        metavar="R",
+        help="recompute the neighbour graph from the predicted cloud every R steps of a rollout (0: never)",
+    )
+    t.add_argument("--init", default=None, metavar="CKPT", help="start from this checkpoint's weights and config")
+    t.add_argument("--resume", action="store_true", help="continue the run in --out from its last epoch")
+    t.add_argument("--rank-steps", default=None, metavar="FILE", help="recorded steps of `halffold rank --record`")
+    t.add_argument(
+        "--rank-every", type=int, default=0, metavar="E", help="the cheap ranking metric every E epochs (0: never)"
+    )
     t.set_defaults(run=_train)
+
+    r = sub.add_parser(
+        "rank",
+        help="the ranking benchmark: does a model rank MPPI's candidates as the simulator does",
+        description="Runs AdaFold with MODEL on the frozen held-out folds of halffold.learn.ranking and, at each "
+        "control step, scores the planner's candidates with the model and with the simulator (from the true "
+        "state): Spearman, top-10%% hit rate, regret, end-state RMSE and IoU bias, at t = 0 and t > 0.",
+    )
+    r.add_argument("--model", default=None, help="checkpoint (default: the shipped small)")
+    r.add_argument("--candidates", type=int, default=100, help="N (default: %(default)s)")
+    r.add_argument("--folds", type=int, default=None, help="only the first FOLDS of the frozen list")
+    r.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s)")
+    r.add_argument("--out", default=None, help="write the result as JSON here")
+    r.add_argument("--record", default=None, metavar="FILE", help="also save the steps (.npz) for --rank-steps")
+    r.add_argument("--rescore", default=None, metavar="FILE", help="score MODEL on these recorded steps instead")
+    r.add_argument("--title", default=None, help="the table's first header cell (default: the model's path)")
+    r.set_defaults(run=_rank)

@@ -80,6 +80,9 @@ _COMMON: dict[str, Any] = {
     "action_norm": 0.03,
     "labels": True,
     "adaptation": True,
+    # Recompute the neighbour graph from the predicted cloud every this many steps of a rollout
+    # (0: the observed frame's graph for the whole rollout, as the first shipped models did).
+    "graph_refresh": 0,
 }
 
 
@@ -271,14 +274,22 @@ class AdaFoldModel(nn.Module):
     ) -> Tensor:
         """M autoregressive steps: ``pos`` (B, P, 3), ``gripper`` (B, M+1, 3) (before each
         action, then after the last), ``action`` (B, M, 3) -> (B, M, P, 3). The graph of the
-        first frame is reused by every step (the points are tracked)."""
+        first frame is reused (the points are tracked), or recomputed from the prediction every
+        ``graph_refresh`` steps of the config."""
         graph = self.forward_model.graph(pos, centres)
+        refresh = self.graph_refresh
         out = []
         x = pos
         for m in range(action.shape[1]):
+            if refresh and m > 0 and m % refresh == 0:
+                graph = self.forward_model.graph(x.detach())
             x = self.step(x, gripper[:, m], action[:, m], z, graph)
             out.append(x)
         return torch.stack(out, dim=1)
+
+    @property
+    def graph_refresh(self) -> int:
+        return int(self.config.get("graph_refresh", 0))
 
     def forward(
         self,
@@ -303,17 +314,22 @@ class AdaFoldModel(nn.Module):
         """All N candidates of a plan from one observation: ``pos`` (P, 3), ``gripper`` (3,),
         ``actions``/``paths`` (N, L, 3), ``lengths`` (N,), ``z`` (1, Z) or None ->
         (N, L, P, 3). Horizon step l runs one batch of the candidates still moving; padded
-        steps repeat the last prediction. The observation's graph is computed once."""
+        steps repeat the last prediction. The observation's graph is computed once (and every
+        ``graph_refresh`` steps from the predictions, per candidate)."""
         n, steps = actions.shape[0], actions.shape[1]
         graph = self.forward_model.graph(pos.unsqueeze(0))
         out = pos.new_empty(n, steps, pos.shape[0], 3)
         x = pos.unsqueeze(0).expand(n, -1, -1).contiguous()
         g = gripper.unsqueeze(0).expand(n, -1)
         zz = z.expand(n, -1) if z is not None else None
+        refresh, per_candidate = self.graph_refresh, False
         for k in range(steps):
             active = torch.nonzero(lengths > k).flatten()
+            if refresh and k > 0 and k % refresh == 0:
+                graph, per_candidate = self.forward_model.graph(x), True  # one graph per candidate
             if active.numel() > 0:
-                xa = self.step(x[active], g[active], actions[active, k], zz[active] if zz is not None else None, graph)
+                g_k = Graph(*(t[active] for t in graph)) if per_candidate else graph
+                xa = self.step(x[active], g[active], actions[active, k], zz[active] if zz is not None else None, g_k)
                 x = x.clone()
                 x[active] = xa
             out[:, k] = x

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["FOLDS", "Step", "record", "score", "summarize", "ranking", "markdown"]
+__all__ = ["FOLDS", "Step", "record", "score", "summarize", "ranking", "markdown", "save_steps", "load_steps"]
 
 #: The held-out folds: (id, cloth, reset seed). The suite's reset seeds are 0-19 and 1000-1019 and
 #: its unseen cloths are drawn with seed 2024; these are neither.
@@ -223,11 +224,27 @@ def record(
     return steps, rows
 
 
+def rows_of(steps: list[Step]) -> list[dict[str, Any]]:
+    """One metrics row per recorded step, from the costs of the model that drove the folds."""
+    return [
+        {"fold": s.fold, "t": s.t, **step_metrics(s.model_cost, s), **s.extra}
+        for s in steps
+        if s.model_cost is not None
+    ]
+
+
 def score(model: Any, steps: list[Step], *, device: str = "cpu") -> list[dict[str, float]]:
-    """Re-scores the recorded candidates with ``model`` (no simulation): one metrics row per step."""
+    """Re-scores the recorded candidates with ``model`` (no simulation): one metrics row per step.
+    ``model=None`` scores them with the cloth left where it is (``unchanged``): what the cost's
+    terms that need no model (the gripper's path, the hull) rank by themselves, the floor a model
+    must rise above."""
     out = []
     for step in steps:
-        upper = _predict(model, step, device).cpu().numpy()
+        if model is None:
+            n, steps_ = step.actions.shape[:2]
+            upper = np.broadcast_to(step.hist_points[-1], (n, steps_, *step.hist_points.shape[1:])).copy()
+        else:
+            upper = _predict(model, step, device).cpu().numpy()
         cost = _model_cost(upper, step)
         out.append({"t": step.t, **step_metrics(cost, step), **_end_metrics(upper, step)})
     return out
@@ -257,11 +274,7 @@ def ranking(
     """The ranking benchmark of ``model`` on its own folds: ``{"summary": summarize(...), "folds":
     [...], "steps": [...]}``."""
     steps, folds_rows = record(model, folds, candidates=candidates, progress=progress, **settings)
-    rows = [
-        {"fold": s.fold, "t": s.t, **step_metrics(s.model_cost, s), **s.extra}
-        for s in steps
-        if s.model_cost is not None
-    ]
+    rows = rows_of(steps)
     return {"summary": summarize(rows), "folds": folds_rows, "steps": rows}
 
 
@@ -280,3 +293,44 @@ def markdown(result: dict[str, Any], title: str) -> str:
     lines.append("")
     lines.append(f"Final IoU of the folds: {np.mean(ious):.3f} ({', '.join(f'{x:.2f}' for x in ious)}).")
     return "\n".join(lines)
+
+
+_ARRAYS = ("hist_points", "hist_gripper", "hist_action", "actions", "paths", "lengths", "bottom", "hull")
+
+
+def save_steps(steps: list[Step], path: str | Path) -> Path:
+    """Writes recorded steps (without the simulated end states) to an ``.npz`` file: the cheap
+    ranking metric's input (:func:`load_steps`, :func:`score`)."""
+    import json
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays: dict[str, np.ndarray] = {}
+    meta = []
+    for i, s in enumerate(steps):
+        for key in (*_ARRAYS, "sim_cost", "sim_final_iou"):
+            arrays[f"{i}.{key}"] = np.asarray(getattr(s, key))
+        meta.append({"fold": s.fold, "t": s.t, "horizon": s.horizon, "cost": s.cost})
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+def load_steps(path: str | Path) -> list[Step]:
+    """The steps of :func:`save_steps`."""
+    import json
+
+    with np.load(path, allow_pickle=False) as f:
+        meta = json.loads(str(f["meta"]))
+        return [
+            Step(
+                fold=m["fold"],
+                t=m["t"],
+                horizon=m["horizon"],
+                cost=m["cost"],
+                sim_cost=f[f"{i}.sim_cost"],
+                sim_final_iou=f[f"{i}.sim_final_iou"],
+                **{key: f[f"{i}.{key}"] for key in _ARRAYS},
+            )
+            for i, m in enumerate(meta)
+        ]

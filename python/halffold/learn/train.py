@@ -66,6 +66,16 @@ class TrainConfig:
     augment: Augment = field(default_factory=Augment)
     #: Model settings on top of the size's (e.g. narrower widths for a test).
     model: dict[str, Any] = field(default_factory=dict)
+    #: Windows run to the trajectory's end (``horizon`` is then the longest rollout trained on).
+    to_end: bool = False
+    #: Start from this checkpoint's weights (and its model config) instead of a fresh model.
+    init: str | None = None
+    #: Continue the run in ``out`` from its last epoch (weights, optimiser, RNG, history).
+    resume: bool = False
+    #: Every this many epochs, the ranking benchmark's cheap form on recorded steps (0: never).
+    rank_every: int = 0
+    #: The recorded steps of the cheap ranking metric (``halffold rank --record FILE``).
+    rank_steps: str | None = None
 
 
 def split_by_seed(data: Any, fraction: float) -> tuple[np.ndarray, np.ndarray]:
@@ -125,7 +135,12 @@ def _loss(model: Any, t: dict[str, Any]) -> tuple[Any, Any]:
     pred = model(
         t["hist_points"], t["hist_gripper"], t["hist_action"], t["points"], t["gripper"], t["action"], hist_c, cur_c
     )
-    per_step = ((pred - t["target"]) ** 2).mean(dim=(0, 2, 3))  # (M,)
+    err = ((pred - t["target"]) ** 2).mean(dim=(2, 3))  # (B, M)
+    if "mask" in t:  # windows run to the trajectory's end: steps past it do not count
+        mask = t["mask"]
+        per_step = (err * mask).sum(0) / mask.sum(0).clamp(min=1.0)
+    else:
+        per_step = err.mean(0)
     return per_step.sum(), per_step
 
 
@@ -155,7 +170,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
 
     from halffold.data.schema import Trajectories
     from halffold.data.windows import Windows
-    from halffold.learn.model import AdaFoldModel, model_config, save
+    from halffold.learn.model import AdaFoldModel, load, model_config, save
 
     threads = cfg.threads or min(2, os.cpu_count() or 1)
     torch.set_num_threads(threads)
@@ -172,23 +187,28 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     else:
         tr, va = split_by_seed(data, cfg.val_fraction)
         train_data, val_data = data.subset(tr), data.subset(va)
-    wtrain = Windows(train_data, cfg.horizon, cfg.history, labels=cfg.labels)
-    wval = Windows(val_data, cfg.horizon, cfg.history, labels=cfg.labels)
-    mcfg = model_config(
-        cfg.size,
-        history=cfg.history,
-        labels=cfg.labels,
-        adaptation=cfg.adaptation,
-        action_norm=float(data.attrs.get("action_norm", 0.03)),
-        **cfg.model,
-    )
-    mcfg["num_points"] = wtrain.num_points
-    model = AdaFoldModel(mcfg).to(device)
+    wtrain = Windows(train_data, cfg.horizon, cfg.history, labels=cfg.labels, to_end=cfg.to_end)
+    wval = Windows(val_data, cfg.horizon, cfg.history, labels=cfg.labels, to_end=cfg.to_end)
+    out = Path(cfg.out)
+    if cfg.init:
+        model = load(cfg.init, device=device)
+        model.config.update(cfg.model)
+    else:
+        mcfg = model_config(
+            cfg.size,
+            history=cfg.history,
+            labels=cfg.labels,
+            adaptation=cfg.adaptation,
+            action_norm=float(data.attrs.get("action_norm", 0.03)),
+            **cfg.model,
+        )
+        mcfg["num_points"] = wtrain.num_points
+        model = AdaFoldModel(mcfg).to(device)
     wtrain.precompute_centres(model)  # farthest point sampling once per frame, not per batch
     wval.precompute_centres(model)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
+    rank_steps = _load_rank_steps(cfg) if cfg.rank_every else None
     writer = None
     try:
         from torch.utils.tensorboard import SummaryWriter
@@ -211,9 +231,20 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         },
         "history": [],
     }
-    best, bad = math.inf, 0
-    start = time.perf_counter()
+    best, bad, first_epoch, elapsed = math.inf, 0, 0, 0.0
     step = 0
+    if cfg.resume:
+        state = resume_state(out, model, opt)
+        record, rng = state["record"], state["rng"]
+        best, bad, first_epoch, step, elapsed = (
+            state["best"],
+            state["bad"],
+            state["epoch"] + 1,
+            state["step"],
+            state["elapsed"],
+        )
+        print(f"resuming {out} at epoch {first_epoch} ({elapsed / 60:.1f} min trained)", flush=True)
+    start = time.perf_counter() - elapsed
     per_epoch = len(wtrain) if cfg.samples_per_epoch is None else min(cfg.samples_per_epoch, len(wtrain))
     bar_cls = None
     if cfg.progress:
@@ -221,7 +252,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
 
         bar_cls = tqdm
     stopped = "epochs"
-    for epoch in range(cfg.epochs):
+    for epoch in range(first_epoch, cfg.epochs):
         model.train()
         perm = rng.permutation(len(wtrain))[:per_epoch]
         t0, seen, run = time.perf_counter(), 0, 0.0
@@ -253,6 +284,16 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             "samples_per_s": seen / train_time,
             "minutes": (time.perf_counter() - start) / 60,
         }
+        if rank_steps is not None and (epoch + 1) % cfg.rank_every == 0:
+            from halffold.learn import ranking
+
+            model.eval()
+            entry["ranking"] = ranking.summarize(ranking.score(model, rank_steps, device=cfg.device))
+            warm = entry["ranking"]["t > 0"]
+            print(f"  ranking t > 0: Spearman {warm['spearman']:.2f}, top-10% {warm['top10']:.0%}", flush=True)
+            if writer is not None:
+                writer.add_scalar("ranking/spearman_warm", warm["spearman"], epoch)
+                writer.add_scalar("ranking/top10_warm", warm["top10"], epoch)
         record["history"].append(entry)
         if writer is not None:
             writer.add_scalar("loss/train", entry["train_loss"], epoch)
@@ -269,9 +310,21 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             save(model, out / "model.safetensors", extra=record)
         else:
             bad += 1
-            if bad >= cfg.patience:
-                stopped = "early stopping"
-                break
+        save_state(
+            out,
+            model,
+            opt,
+            rng,
+            record,
+            epoch=epoch,
+            step=step,
+            best=best,
+            bad=bad,
+            elapsed=time.perf_counter() - start,
+        )
+        if bad >= cfg.patience:
+            stopped = "early stopping"
+            break
         if cfg.max_minutes is not None and (time.perf_counter() - start) / 60 >= cfg.max_minutes:
             stopped = "time budget"
             break
@@ -285,3 +338,64 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     if writer is not None:
         writer.close()
     return record
+
+
+def _load_rank_steps(cfg: TrainConfig) -> Any:
+    if not cfg.rank_steps:
+        raise ValueError("rank_every needs rank_steps: a file of `halffold rank --record FILE`")
+    from halffold.learn import ranking
+
+    return ranking.load_steps(cfg.rank_steps)
+
+
+# -- resumable runs ----------------------------------------------------------------------------
+# The last epoch's state beside the best weights: OUT/last.safetensors (model), OUT/last-optim.safetensors
+# (Adam's moments, by parameter index) and OUT/last-state.json (counters, RNG state, the record so far).
+
+
+def save_state(
+    out: Path, model: Any, opt: Any, rng: np.random.Generator, record: dict[str, Any], **counters: Any
+) -> None:
+    """Writes what :func:`resume_state` needs to continue after epoch ``counters["epoch"]``."""
+    from halffold.learn.model import save
+    from halffold.nn.checkpoint import write_record
+
+    save(model, out / "last.safetensors")
+    tensors = {
+        f"{key}.{name}": t.detach().cpu().contiguous()
+        for key, value in opt.state_dict()["state"].items()
+        for name, t in value.items()
+        if hasattr(t, "shape")
+    }
+    from safetensors.torch import save_file
+
+    save_file(tensors, str(out / "last-optim.safetensors"))
+    write_record(
+        out / "last-state.json",
+        {"counters": counters, "rng": rng.bit_generator.state, "record": record, "lr": opt.param_groups[0]["lr"]},
+    )
+
+
+def resume_state(out: Path, model: Any, opt: Any) -> dict[str, Any]:
+    """Loads the last epoch's state of the run in ``out`` into ``model`` and ``opt``; returns the
+    counters, the RNG and the record."""
+    import torch
+    from safetensors.torch import load_file
+
+    from halffold.nn.checkpoint import CheckpointError, load_weights, read_record
+
+    if not (out / "last-state.json").exists():
+        raise CheckpointError(f"{out}: nothing to resume (no last-state.json: the run never finished an epoch)")
+    meta = read_record(out / "last-state.json")
+    load_weights(model, out / "last.safetensors")
+    moments = load_file(str(out / "last-optim.safetensors"))
+    state = opt.state_dict()
+    for i in state["param_groups"][0]["params"]:
+        entry = {name.split(".", 1)[1]: t for name, t in moments.items() if name.split(".", 1)[0] == str(i)}
+        if entry:
+            entry["step"] = entry.get("step", torch.tensor(float(meta["counters"]["step"])))
+            state["state"][i] = entry
+    opt.load_state_dict(state)
+    rng = np.random.default_rng()
+    rng.bit_generator.state = meta["rng"]
+    return {"record": meta["record"], "rng": rng, **meta["counters"]}

@@ -1,0 +1,151 @@
+"""The ranking benchmark, horizon-long training windows, resumable training, and the planner's
+t = 0 references read from the observation (never the simulator's particles in camera modes)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("h5py")
+pytest.importorskip("safetensors")
+
+from halffold.agents import t0_reference  # noqa: E402
+from halffold.data.collect import collect  # noqa: E402
+from halffold.data.schema import Trajectories  # noqa: E402
+from halffold.data.windows import Windows  # noqa: E402
+from halffold.learn import ranking  # noqa: E402
+from halffold.learn.agents import AdaFold, load_model  # noqa: E402
+from halffold.learn.model import load  # noqa: E402
+from halffold.learn.train import Augment, TrainConfig, train  # noqa: E402
+
+CLOTH = {"resolution": 9}
+TINY = {"sa1": [8, 8], "sa2": [8, 8], "global": [16], "fp3": [8], "fp2": [8], "fp1": [8], "head": [8]}
+TINY.update({"rnn": 8, "z_mlp": 8, "z_dim": 4})
+
+
+@pytest.fixture(scope="module")
+def shipped_steps() -> tuple[list[ranking.Step], list[dict[str, float]]]:
+    torch.set_num_threads(1)
+    return ranking.record(load_model(None), ranking.FOLDS[:1], candidates=30, threads=1)
+
+
+def test_the_metrics_reward_the_simulators_own_ranking(shipped_steps: tuple[list[ranking.Step], list]) -> None:
+    step = shipped_steps[0][1]
+    same = ranking.step_metrics(step.sim_cost, step)
+    assert same["spearman"] == pytest.approx(1.0) and same["top10"] == 1.0
+    assert same["regret"] == pytest.approx(step.sim_final_iou.max() - step.sim_final_iou[np.argmin(step.sim_cost)])
+    reversed_ = ranking.step_metrics(-step.sim_cost, step)
+    assert reversed_["spearman"] == pytest.approx(-1.0) and reversed_["top10"] == 0.0
+    assert reversed_["regret"] > same["regret"]
+
+
+def test_the_shipped_model_ranks_the_first_plan(shipped_steps: tuple[list[ranking.Step], list]) -> None:
+    steps, folds = shipped_steps
+    rows = ranking.rows_of(steps)
+    summary = ranking.summarize(rows)
+    assert [s.t for s in steps] == list(range(len(steps))) and summary["t = 0"]["steps"] == 1
+    assert summary["t = 0"]["spearman"] > 0.4  # an untrained model ranks at chance (~0)
+    assert 0.0 < summary["all"]["rmse_mm"] < 100.0 and summary["all"]["regret"] >= 0.0
+    assert 0.5 < folds[0]["final_iou"] <= 1.0
+
+
+def test_recorded_steps_rescore_as_they_were_scored(
+    shipped_steps: tuple[list[ranking.Step], list], tmp_path: Path
+) -> None:
+    steps = shipped_steps[0][:3]
+    back = ranking.load_steps(ranking.save_steps(steps, tmp_path / "steps.npz"))
+    rescored = ranking.score(load_model(None), back)
+    for s, r in zip(steps, rescored):
+        assert r["spearman"] == pytest.approx(ranking.step_metrics(s.model_cost, s)["spearman"], abs=1e-6)
+    unchanged = ranking.summarize(ranking.score(None, back))  # the cost's model-free part alone
+    assert unchanged["all"]["steps"] == 3 and -1.0 <= unchanged["all"]["spearman"] <= 1.0
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("rank")
+    collect(d / "train.h5", 6, seed=0, num_envs=3, cloth=CLOTH, progress=False)
+    collect(d / "val.h5", 2, seed=1000, num_envs=2, cloth=CLOTH, progress=False)
+    return {"train": d / "train.h5", "val": d / "val.h5", "dir": d}
+
+
+def test_windows_to_the_end_mask_the_steps_past_it(tiny_data: dict[str, Path]) -> None:
+    data = Trajectories.load(tiny_data["train"])
+    w = Windows(data, horizon=18, history=3, to_end=True)
+    assert len(w) == int(data.length.sum())  # every step of every trajectory starts a window
+    last = np.flatnonzero(w.index[:, 0] == 0)[-1]  # trajectory 0's last step
+    b = w.sample([last])
+    assert b["mask"][0].tolist() == [1.0] + [0.0] * 17
+    assert np.array_equal(b["target"][0, 0], b["target"][0, -1])  # past the end: the last frame
+    assert not b["action"][0, 1:].any()
+
+
+def _config(tiny_data: dict[str, Path], out: Path, epochs: int, **kw: object) -> TrainConfig:
+    return TrainConfig(
+        data=str(tiny_data["train"]),
+        val_data=str(tiny_data["val"]),
+        out=str(out),
+        epochs=epochs,
+        samples_per_epoch=32,
+        batch=16,
+        lr=3e-3,
+        horizon=12,
+        to_end=True,
+        threads=1,
+        progress=False,
+        augment=Augment(noise=0.001),
+        model={**TINY, "graph_refresh": 4},
+        patience=100,
+        **kw,  # type: ignore[arg-type]
+    )
+
+
+def test_a_resumed_run_ends_where_an_unbroken_one_does(tiny_data: dict[str, Path]) -> None:
+    torch.set_num_threads(1)
+    d = tiny_data["dir"]
+    train(_config(tiny_data, d / "whole", 3))
+    train(_config(tiny_data, d / "broken", 1))
+    record = train(_config(tiny_data, d / "broken", 3, resume=True))
+    assert [h["epoch"] for h in record["history"]] == [0, 1, 2]
+    a, b = load(d / "whole" / "last.safetensors"), load(d / "broken" / "last.safetensors")
+    assert a.config["graph_refresh"] == 4
+    for (name, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items()):
+        assert torch.equal(x, y), name
+    meta = json.loads((d / "broken" / "model.json").read_text())
+    assert len(meta["history"]) == 3
+
+
+def test_resume_without_a_run_says_so(tiny_data: dict[str, Path]) -> None:
+    from halffold.nn.checkpoint import CheckpointError
+
+    with pytest.raises(CheckpointError, match="nothing to resume"):
+        train(_config(tiny_data, tiny_data["dir"] / "never", 1, resume=True))
+
+
+class _NoSimulatorState:
+    """An env core that refuses to hand out the simulator's particles."""
+
+    @property
+    def hull(self) -> object:
+        raise AssertionError("a camera-mode agent read the simulator's hull")
+
+    def bottom_reference(self) -> object:
+        raise AssertionError("a camera-mode agent read the simulator's bottom particles")
+
+
+def test_camera_agents_take_their_references_from_the_camera_cloud() -> None:
+    env = gym.make("HalfFold-v0", obs_mode="camera")
+    obs, info = env.reset(seed=3)
+    bottom, hull = t0_reference(obs, info, _NoSimulatorState())
+    valid = obs["valid"].astype(bool)
+    assert np.array_equal(bottom, obs["points"][valid & (obs["labels"] == 0)])
+    assert hull.shape[1] == 2 and len(hull) >= 3
+    agent = AdaFold(env, seed=0, candidates=8, threads=1)
+    agent.reset(obs, info)
+    assert np.array_equal(agent.mppi.bottom, bottom)  # not the simulator's bottom half
+    env.close()
