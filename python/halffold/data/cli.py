@@ -45,6 +45,10 @@ def _collect(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         ray=args.ray,
         chunk=args.chunk,
+        policy=args.policy,
+        noise=args.noise,
+        policy_config=json.loads(args.policy_config) if args.policy_config else None,
+        jobs=args.jobs,
     )
     print(
         f"{summary['trajectories']} trajectories, {summary['transitions']} transitions in "
@@ -101,5 +105,16 @@ def add_commands(sub: Any) -> None:
     c.add_argument("--config", default=None, help="any other env config, as JSON")
     c.add_argument("--preset", default="default", choices=["default", "reference"], help="config preset")
     c.add_argument("--camera", action="store_true", help="also store the labelled camera clouds")
+    c.add_argument(
+        "--policy",
+        default="random",
+        help="who acts: random (the paper's constrained sampler, default) or any agent of `halffold bench` "
+        "(oracle, tuned-shape, adafold, ...): on-policy data for the model",
+    )
+    c.add_argument(
+        "--noise", type=float, default=0.0, help="exploration noise std added to the policy's actions, [-1, 1] units"
+    )
+    c.add_argument("--policy-config", default=None, help="the policy's settings as JSON, e.g. '{\"candidates\": 30}'")
+    c.add_argument("--jobs", type=int, default=1, help="on-policy trajectories in parallel processes (default: 1)")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(run=_collect)

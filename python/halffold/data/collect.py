@@ -79,6 +79,10 @@ def collect(
     progress: bool = True,
     ray: str | None = None,
     chunk: int = 50,
+    policy: str = "random",
+    noise: float = 0.0,
+    policy_config: Mapping[str, Any] | None = None,
+    jobs: int = 1,
 ) -> dict[str, Any]:
     """Collects ``trajectories`` episodes of the constrained random sampler (``steps`` random
     moves, then straight to the place) into the HDF5 file ``path``. ``cloth``, ``randomize``,
@@ -88,7 +92,12 @@ def collect(
     clouds (a second, camera-mode batch stepped in lockstep). ``ray`` spreads the trajectories over
     Ray tasks of ``chunk`` trajectories each (:mod:`halffold.parallel`; ``""``: a local Ray
     instance, else the cluster at that address), gathered in order: the same file as without Ray.
-    Returns a summary dict."""
+
+    ``policy`` other than ``"random"`` collects on-policy data instead (data aggregation for the
+    model): any agent of the registry (``"oracle"``, ``"tuned-shape"``, ``"adafold"``, ...; its
+    settings in ``policy_config``) acts on one env per trajectory, with Gaussian exploration noise
+    of std ``noise`` (in [-1, 1] action units, clipped) added to every action it takes, drawn from
+    ``default_rng([seed, i])``; ``jobs`` runs trajectories in a process pool. Returns a summary dict."""
     import h5py
 
     if trajectories < 1:
@@ -98,9 +107,26 @@ def collect(
     kwargs: dict[str, Any] = dict(
         cloth=dict(cloth or {}), randomize=randomize, config=dict(config or {}), preset=preset
     )
-    sample = functools.partial(
-        _sample, steps=steps, seed=seed, num_envs=num_envs, kwargs=kwargs, camera=camera, perception=perception
-    )
+    if policy == "random":
+        sample: Any = functools.partial(
+            _sample, steps=steps, seed=seed, num_envs=num_envs, kwargs=kwargs, camera=camera, perception=perception
+        )
+    else:
+        if camera:
+            raise ValueError("camera=True is for the random sampler only; on-policy data stores the particles")
+        if not (np.isfinite(noise) and noise >= 0.0):
+            raise ValueError(f"noise must be a finite number >= 0, got {noise}")
+        from halffold.agents.registry import resolve
+
+        resolve(policy)  # an unknown policy fails here, naming the known ones
+        sample = functools.partial(
+            _sample_policy,
+            seed=seed,
+            kwargs=kwargs,
+            policy=policy,
+            noise=float(noise),
+            config=dict(policy_config or {}),
+        )
     bar = None
     if progress:
         from tqdm import tqdm
@@ -108,14 +134,14 @@ def collect(
         bar = tqdm(total=trajectories, unit="traj", desc="collect")
     t0 = time.perf_counter()
     order: list[dict[str, Any]]
-    if ray is None:
+    if ray is None and (policy == "random" or jobs <= 1):
         env_config, v, order = sample((0, trajectories), bar=bar)
     else:
         from halffold import parallel
 
         spans = [(first, min(chunk, trajectories - first)) for first in range(0, trajectories, chunk)]
         order = []
-        for result in parallel.imap(sample, spans, ray=ray):
+        for result in parallel.imap(sample, spans, ray=ray, jobs=jobs):
             env_config, v, part = result  # the same config and norm in every chunk
             order += part
             if bar is not None:
@@ -155,6 +181,11 @@ def collect(
                 "preset": preset,
                 "camera": camera,
                 "perception": dict(perception or {}),
+                **(
+                    {"policy": policy, "noise": noise, "policy_config": dict(policy_config or {})}
+                    if policy != "random"
+                    else {}
+                ),
             },
             sort_keys=True,
         )
@@ -320,6 +351,65 @@ def _sample(
     order = [done_traj[k] for k in range(first, end)]
     for b in order:  # the sampler's state, not data
         del b["rng"], b["direction"], b["aim"]
+    return env_config, v, order
+
+
+def _sample_policy(
+    span: tuple[int, int],
+    *,
+    seed: int,
+    kwargs: dict[str, Any],
+    policy: str,
+    noise: float,
+    config: dict[str, Any],
+    bar: Any = None,
+) -> tuple[dict[str, Any], float, list[dict[str, Any]]]:
+    """Trajectories ``first .. first + count`` of an on-policy :func:`collect`: the registry's
+    ``policy`` on one env, trajectory k reset with ``seed + k``, its noise drawn from
+    ``default_rng([seed, k])``; the same buffers as :func:`_sample`."""
+    import gymnasium as gym
+
+    import halffold  # noqa: F401  (registers HalfFold-v0)
+    from halffold.agents.registry import resolve
+
+    first, count = span
+    env = gym.make("HalfFold-v0", **kwargs)
+    v = float(env.unwrapped.action_norm)
+    order = []
+    for k in range(first, first + count):
+        agent = resolve(policy).factory(env, k, **dict(config))
+        rng = np.random.default_rng([seed, k])
+        obs, info = env.reset(seed=seed + k)
+        agent.reset(obs, info)
+        buf: dict[str, Any] = {
+            "points": [obs["points"].copy()],
+            "gripper": [obs["gripper"].copy()],
+            "iou": [float(info["iou"])],
+            "actions": [],
+            "labels": obs["labels"].copy(),
+            "place": obs["place"].copy(),
+            "cloth": json.dumps({k_: v_ for k_, v_ in info["cloth"].items() if not k_.startswith("_")}),
+            "reset_seed": seed + k,
+            "final_iou": float("nan"),
+        }
+        terminated = truncated = False
+        while not (terminated or truncated):
+            a = np.asarray(agent.act(obs, info), np.float32)
+            if noise > 0.0:
+                a = np.clip(a + rng.normal(0.0, noise, 3), -1.0, 1.0).astype(np.float32)
+            before = np.asarray(obs["gripper"], np.float64)
+            obs, _r, terminated, truncated, info = env.step(a)
+            # The move the gripper made, in metres (the env caps the norm at v).
+            buf["actions"].append((np.asarray(obs["gripper"], np.float64) - before).astype(np.float32))
+            buf["points"].append(obs["points"].copy())
+            buf["gripper"].append(obs["gripper"].copy())
+            buf["iou"].append(float(info["final_iou"]) if terminated else float(info["iou"]))
+        buf["final_iou"] = float(info["final_iou"]) if terminated else float("nan")
+        order.append(buf)
+        if bar is not None:
+            bar.update(1)
+    env_config = dict(env.unwrapped._config)
+    env.close()
     return env_config, v, order
 
 
