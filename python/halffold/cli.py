@@ -1,4 +1,10 @@
-"""The ``halffold`` command line (also ``python -m halffold``)."""
+"""The ``halffold`` command line (also ``python -m halffold``).
+
+A bad input (an unknown agent or fold, a damaged record, a missing or damaged dataset or
+checkpoint, an invalid env setting) ends the command with one line on stderr that names the input
+and what is wrong, and exit status 2; whatever the command had already written stays. ``--debug``
+(anywhere on the command line) shows the traceback instead.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +16,24 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["main"]
+__all__ = ["main", "USER_ERRORS"]
+
+#: The exceptions that report a bad input (by module and class name, so that none of these
+#: modules is imported to catch them): the command prints their message in one line, exit 2.
+USER_ERRORS = frozenset(
+    {
+        ("halffold.bench.records", "RecordError"),
+        ("halffold.bench.runner", "SpecError"),
+        ("halffold.data.schema", "DatasetError"),
+        ("halffold.nn.checkpoint", "CheckpointError"),
+        ("halffold.agents.registry", "UnknownAgent"),
+        ("halffold.agents.registry", "AgentUnavailable"),
+        ("halffold.rl.cli", "UsageError"),
+        ("halffold", "ConfigError"),
+        ("halffold._core", "ConfigError"),
+        ("halffold.exceptions", "ConfigError"),
+    }
+)
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -56,6 +79,9 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="halffold", description="HalfFold: a fast, reproducible cloth-folding benchmark."
     )
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an error (also accepted after the command)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     demo = sub.add_parser(
@@ -95,10 +121,32 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _user_error(err: BaseException) -> str | None:
+    """The one line a bad input prints, or None for an error that is not one."""
+    if any((c.__module__, c.__qualname__) in USER_ERRORS for c in type(err).__mro__):
+        text = str(err.args[0]) if isinstance(err, KeyError) and err.args else str(err)
+    elif isinstance(err, (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError)):
+        text = f"{err.filename}: {err.strerror}" if err.filename else str(err)
+    else:
+        return None
+    return " ".join(text.split()) or type(err).__name__
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``halffold`` command."""
-    args = _parser().parse_args(argv)
-    code: int = args.run(args)
+    words = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in words
+    words = [w for w in words if w != "--debug"]
+    args = _parser().parse_args(words)
+    try:
+        code: int = args.run(args)
+    except Exception as err:
+        line = None if debug else _user_error(err)
+        if line is None:
+            raise
+        command = " ".join(w for w in (args.command, getattr(args, "rl_command", None)) if w)
+        print(f"halffold {command}: {line}", file=sys.stderr)
+        return 2
     return code
 
 

@@ -39,19 +39,58 @@ def _command(args: argparse.Namespace) -> str:
     return shlex.join(words)
 
 
+def _manifest(
+    out: Path,
+    args: argparse.Namespace,
+    agents: list[Any],
+    tracks: list[str],
+    fold_ids: list[str] | None,
+    unavailable: dict[str, str],
+    wall: float,
+) -> None:
+    """Adds this run (which wrote records) to ``OUT/bench.json``: a results directory can grow over
+    several runs, so every command and agent is kept."""
+    from halffold import _core
+    from halffold.bench import suite
+
+    path = out / "bench.json"
+    manifest: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
+    command = _command(args)
+    commands = [c for c in manifest.get("commands", [manifest.get("command")]) if c and c != command]
+    known = {a["label"]: a for a in manifest.get("agents", [])}
+    known.update({a.label: a.as_dict() for a in agents})
+    manifest.update(
+        {
+            "command": command,
+            "commands": [*commands, command],
+            "preset": args.preset,
+            "tracks": tracks,
+            "folds": fold_ids,
+            "agents": list(known.values()),
+            "skipped": unavailable,
+            "jobs": args.jobs,
+            "ray": args.ray,
+            "env_version": _core.ENV_VERSION,
+            "suite_version": suite.SUITE_VERSION,
+            "wall_s_last_run": wall,
+        }
+    )
+    path.write_text(json.dumps(manifest, indent=1) + "\n")
+
+
 def _bench(args: argparse.Namespace) -> int:
-    from halffold import _core, parallel
+    from halffold import parallel
     from halffold.bench import check, runner, suite, summary
 
     if args.ray is not None and args.check is None and not parallel.check_installed("halffold bench"):
         return 2
     out = Path(args.out)
+    entries = _entries(args.agent_entry)
     if args.check is not None:
-        ok, lines = check.check(args.check)
+        ok, lines = check.check(args.check, rerun=args.rerun, entries=entries)
         print("\n".join(lines))
         return 0 if ok else 1
     preset = runner.PRESETS[args.preset]
-    entries = _entries(args.agent_entry)
     specs = list(args.agents) if args.agents else list(preset["agents"])
     specs += [name for name in entries if name not in {s.split(",")[0] for s in specs}]
     agents = [runner.parse_agent(s, entries) for s in specs]
@@ -75,35 +114,26 @@ def _bench(args: argparse.Namespace) -> int:
         f"done, {len(left)} to run -> {out}",
         file=sys.stderr,
     )
+    if not out.exists():
+        print(f"{out} does not exist: creating it (and its missing parents)", file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
-    manifest_path = out / "bench.json"
-    manifest: dict[str, Any] = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
-    # A results directory can grow over several runs: keep every command and agent.
-    command = _command(args)
-    commands = [c for c in manifest.get("commands", [manifest.get("command")]) if c and c != command]
-    known = {a["label"]: a for a in manifest.get("agents", [])}
-    known.update({a.label: a.as_dict() for a in agents})
-    manifest.update(
-        {
-            "command": command,
-            "commands": [*commands, command],
-            "preset": args.preset,
-            "tracks": tracks,
-            "folds": fold_ids,
-            "agents": list(known.values()),
-            "skipped": unavailable,
-            "jobs": args.jobs,
-            "ray": args.ray,
-            "env_version": _core.ENV_VERSION,
-            "suite_version": suite.SUITE_VERSION,
-        }
-    )
-    manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
+    wrote: list[dict[str, Any]] = []
     start = time.perf_counter()
-    runner.run(out, todo, jobs=args.jobs, ray=args.ray, quiet=args.quiet)
+    try:
+        runner.run(out, todo, jobs=args.jobs, ray=args.ray, quiet=args.quiet, written=wrote)
+    finally:
+        # bench.json lists the runs that wrote records (a run that fails before its first record is not one).
+        if wrote:
+            _manifest(
+                out,
+                args,
+                [a for a in agents if a.label in {r["agent"] for r in wrote}],
+                tracks,
+                fold_ids,
+                unavailable,
+                time.perf_counter() - start,
+            )
     wall = time.perf_counter() - start
-    manifest["wall_s_last_run"] = wall
-    manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
     if args.gif is not None:
         from halffold.bench.gifs import write_gifs
 
@@ -117,11 +147,11 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _leaderboard(args: argparse.Namespace) -> int:
-    from halffold.bench.leaderboard import write_leaderboard
+    from halffold.bench.leaderboard import SuiteMismatch, write_leaderboard
 
     try:
         path = write_leaderboard(args.results, args.out)
-    except (ValueError, FileNotFoundError) as err:
+    except SuiteMismatch as err:  # checked and refused (a damaged record or a missing DIR: exit 2, halffold.cli)
         print(f"halffold leaderboard: {err}", file=sys.stderr)
         return 1
     print(f"wrote {path}", file=sys.stderr)
@@ -169,6 +199,14 @@ def add_commands(sub: Any) -> None:
         "local Ray instance of --jobs CPUs (default: all cores)",
     )
     b.add_argument("--check", default=None, metavar="DIR", help="only check that DIR's records match the frozen suite")
+    b.add_argument(
+        "--rerun",
+        type=int,
+        default=0,
+        metavar="N",
+        help="with --check: run the first N folds of every agent again and compare bit for bit (a learned agent "
+        "measured on another CPU is reported as not reproducible on this CPU, not as wrong)",
+    )
     b.add_argument("--no-plot", action="store_true", help="skip the PNG (no matplotlib needed)")
     b.add_argument(
         "--gif",

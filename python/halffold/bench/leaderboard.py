@@ -21,7 +21,11 @@ from halffold.bench import check, paper, records, runner, suite
 from halffold.bench.summary import GROUP_TITLES
 from halffold.stats import stats
 
-__all__ = ["collect", "write_leaderboard"]
+__all__ = ["SuiteMismatch", "collect", "write_leaderboard"]
+
+
+class SuiteMismatch(ValueError):
+    """A results directory with a record that does not match the frozen suite."""
 
 
 def _name(record: dict[str, Any]) -> str:
@@ -40,14 +44,15 @@ def _paper_key(record: dict[str, Any]) -> str | None:
 
 def collect(dirs: list[str | Path]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """The records of ``dirs`` (each checked against the suite) and their manifests; raises
-    ``ValueError`` naming the first directory that does not match."""
+    :class:`SuiteMismatch` naming the first directory that does not match (and
+    :class:`~halffold.bench.records.RecordError` naming a damaged record)."""
     recs: list[dict[str, Any]] = []
     manifests = []
     for d in dirs:
         ok, lines = check.check(d)
         if not ok:
             bad = [line for line in lines if line.startswith("MISMATCH")][:3]
-            raise ValueError(f"{d} does not match the frozen suite: " + "; ".join(bad or lines[-1:]))
+            raise SuiteMismatch(f"{d} does not match the frozen suite: " + "; ".join(bad or lines[-1:]))
         recs.extend(records.iter_records(d))
         manifest = Path(d) / "bench.json"
         manifests.append(json.loads(manifest.read_text()) if manifest.exists() else {"command": f"(records in {d})"})
@@ -139,7 +144,11 @@ def _by_group(recs: list[dict[str, Any]], track: str) -> list[str]:
 
 
 def write_leaderboard(dirs: list[str | Path], path: str | Path = "LEADERBOARD.md") -> Path:
-    """Writes the leaderboard of the records in ``dirs`` to ``path``."""
+    """Writes the leaderboard of the records in ``dirs`` to ``path`` (whose folder must exist: it
+    is not created)."""
+    out = Path(path)
+    if not out.parent.is_dir():
+        raise FileNotFoundError(2, "the folder of --out does not exist (it is not created)", str(out.parent))
     recs, manifests = collect(dirs)
     machines = sorted({json.dumps(r["machine"], sort_keys=True) for r in recs if "machine" in r})
     lines = [
@@ -191,6 +200,5 @@ def write_leaderboard(dirs: list[str | Path], path: str | Path = "LEADERBOARD.md
         "and be named by that entry's name. See `halffold.agents.registry`.",
         "",
     ]
-    out = Path(path)
     out.write_text("\n".join(lines))
     return out

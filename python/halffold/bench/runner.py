@@ -272,7 +272,10 @@ def pending(out: str | Path, todo: list[Task]) -> list[Task]:
         if not path.exists():
             left.append(task)
             continue
-        done = records.read(path)
+        try:
+            done = records.read(path)
+        except records.RecordError as err:
+            raise records.RecordError(f"{err}; delete it to run that fold again") from err
         if done["entry"] != task.agent.entry or done["agent_config"] != task.agent.config:
             raise ValueError(
                 f"{path} was run with {done['entry']} {done['agent_config']}, not "
@@ -406,14 +409,21 @@ def _note(bar: Any, record: dict[str, Any]) -> None:
 
 
 def run(
-    out: str | Path, todo: list[Task], *, jobs: int = 1, ray: str | None = None, quiet: bool = False
+    out: str | Path,
+    todo: list[Task],
+    *,
+    jobs: int = 1,
+    ray: str | None = None,
+    quiet: bool = False,
+    written: list[dict[str, Any]] | None = None,
 ) -> list[dict[str, Any]]:
     """Runs the tasks without a record under ``out`` and writes their records; returns the new ones.
     ``jobs > 1`` runs folds in a process pool, one rayon thread each. ``ray`` runs them as Ray tasks
     instead (:mod:`halffold.parallel`): ``""`` on a local Ray instance of ``jobs`` CPUs (all
-    cores if ``jobs`` is 1), otherwise on the cluster at that address; the driver writes the records."""
+    cores if ``jobs`` is 1), otherwise on the cluster at that address; the driver writes the records.
+    ``written``, when given, receives each record as it is written (what a failed run did write)."""
     left = pending(out, todo)
-    new: list[dict[str, Any]] = []
+    new: list[dict[str, Any]] = [] if written is None else written
     bar = _progress(len(left), quiet)
     try:
         for record in parallel.imap(run_fold, left, jobs=jobs, ray=ray, ordered=False):

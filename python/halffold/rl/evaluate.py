@@ -20,9 +20,15 @@ def evaluate(
 
     import halffold  # noqa: F401  (registers HalfFold-v0)
     from halffold.agents import rollout
+    from halffold.nn.checkpoint import CheckpointError
     from halffold.rl.agent import PolicyAgent
 
-    agent = PolicyAgent.load(checkpoint, device=device, deterministic=deterministic)
+    try:
+        agent = PolicyAgent.load(checkpoint, device=device, deterministic=deterministic)
+    except (KeyError, TypeError, AttributeError) as err:  # a policy.json that parses but rebuilds no policy
+        raise CheckpointError(
+            f"{Path(checkpoint) / 'policy.json'}: not a policy of `halffold rl train` ({err!r})"
+        ) from err
     env = gym.make("HalfFold-v0", **agent.config["env_kwargs"])
     start = time.perf_counter()
     ious = [rollout(env, agent, seed=seed + i).final_iou for i in range(episodes)]
