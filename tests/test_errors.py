@@ -1,8 +1,11 @@
-"""The exception hierarchy: one root, ValueError/RuntimeError where Python users expect them."""
+"""The exception hierarchy: one root, ValueError/RuntimeError where Python users expect them; and
+the command line's errors: each bad input prints one line naming it (with the allowed values where
+there is a list), exits with status 2 and leaves what was written (``--debug``: the traceback)."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import halffold
 import numpy as np
@@ -67,3 +70,170 @@ def test_a_panic_becomes_an_internal_error() -> None:
         _core._panic_for_tests("boom")
     assert isinstance(excinfo.value, RuntimeError)
     assert isinstance(excinfo.value, Exception)  # pyo3's PanicException is a BaseException only
+
+
+# -- the command line: a bad input is one line naming it, exit status 2, nothing written is lost ----
+
+
+def _cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str]:
+    from halffold.cli import main
+
+    code = main(list(argv))
+    err = capsys.readouterr().err.strip().splitlines()
+    return code, err[-1] if err else ""
+
+
+_BENCH = ("bench", "--folds", "train-00", "--quiet", "--no-plot")
+
+
+@pytest.mark.parametrize(
+    ("argv", "line"),
+    [
+        (
+            ("--agents", "nope"),
+            "halffold bench: agent spec 'nope': unknown agent 'nope'; known: adafold, adafold-nl, adafold-ol, "
+            "ddpg-critic, oracle, random, rl, triangular, tuned-shape",
+        ),
+        (
+            ("--agents", "random", "--folds", "train-99"),
+            "halffold bench: unknown fold id(s) ['train-99'] in track 'sim'; its folds: train-00 .. train-19, "
+            "cloth-00-0 .. cloth-09-1",
+        ),
+        (
+            ("--agents", "oracle,candidates"),
+            "halffold bench: agent spec 'oracle,candidates': setting 'candidates' is not key=value "
+            "(e.g. oracle,candidates=10)",
+        ),
+        (
+            ("--agents", "oracle,nonsense=3"),
+            "halffold bench: agent 'oracle,nonsense=3': unknown MPPI settings: ['nonsense']; MPPI's settings: beta, "
+            "candidates, cell, covariance, horizon, hull_margin, init, max_tries, open_loop, planned_steps, "
+            "reach_tolerance, temperature, w1, w2",
+        ),
+        (
+            ("--agents", "this:s"),
+            "halffold bench: agent spec 'this:s': unknown agent 'this:s' (a module:function is imported only when "
+            "given with --agent-entry); known: adafold, adafold-nl, adafold-ol, ddpg-critic, oracle, random, rl, "
+            "triangular, tuned-shape",
+        ),
+    ],
+)
+def test_bench_bad_agent_or_fold(
+    argv: tuple[str, ...], line: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, last = _cli(capsys, *_BENCH, "--out", str(tmp_path / "out"), *argv)
+    assert (code, last) == (2, line)
+    assert not (tmp_path / "out" / "bench.json").exists()
+
+
+def _two_records(tmp_path: Path) -> Path:
+    """A results directory with the Triangular records of train-00 and train-01, the second truncated."""
+    from halffold.bench import runner
+
+    out = tmp_path / "res"
+    runner.run(out, runner.tasks([runner.parse_agent("triangular")], ["sim"], ["train-00", "train-01"]), quiet=True)
+    bad = out / "records" / "sim" / "triangular" / "train-01.json"
+    bad.write_text(bad.read_text()[:150])
+    return out
+
+
+def _snapshot(out: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def test_a_truncated_record_is_named_by_its_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = _two_records(tmp_path)
+    before = _snapshot(out)
+    bad = out / "records" / "sim" / "triangular" / "train-01.json"
+    code, last = _cli(capsys, "bench", "--agents", "triangular", "--folds", "train-00", "train-01", "--out", str(out))
+    assert code == 2 and last.startswith(f"halffold bench: {bad}: not a JSON record, damaged or truncated (")
+    assert last.endswith("; delete it to run that fold again")
+    code, last = _cli(capsys, "bench", "--check", str(out))
+    assert code == 2 and last.startswith(f"halffold bench: {bad}: not a JSON record, damaged or truncated (")
+    code, last = _cli(capsys, "leaderboard", str(out), "--out", str(tmp_path / "LB.md"))
+    assert code == 2 and last.startswith(f"halffold leaderboard: {bad}: not a JSON record")
+    assert _snapshot(out) == before and not (tmp_path / "LB.md").exists()
+
+
+def test_debug_gives_the_traceback(tmp_path: Path) -> None:
+    from halffold.bench.records import RecordError
+    from halffold.cli import main
+
+    out = _two_records(tmp_path)
+    with pytest.raises(RecordError, match="train-01.json"):
+        main(["bench", "--check", str(out), "--debug"])
+    with pytest.raises(RecordError, match="train-01.json"):
+        main(["--debug", "bench", "--check", str(out)])
+
+
+def test_leaderboard_missing_dir_and_out_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, last = _cli(capsys, "leaderboard", str(tmp_path / "nowhere"), "--out", str(tmp_path / "LB.md"))
+    assert (code, last) == (2, f"halffold leaderboard: {tmp_path / 'nowhere'}: no such results directory")
+    out = _two_records(tmp_path)
+    (out / "records" / "sim" / "triangular" / "train-01.json").unlink()
+    target = tmp_path / "no" / "such" / "LB.md"
+    code, last = _cli(capsys, "leaderboard", str(out), "--out", str(target))
+    assert (code, last) == (
+        2,
+        f"halffold leaderboard: {target.parent}: the folder of --out does not exist (it is not created)",
+    )
+    assert not target.parent.exists()
+
+
+def test_bench_says_it_creates_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from halffold.cli import main
+
+    out = tmp_path / "a" / "b"
+    assert main([*_BENCH, "--agents", "triangular", "--out", str(out)]) == 0
+    assert f"{out} does not exist: creating it (and its missing parents)" in capsys.readouterr().err
+    assert (out / "bench.json").exists()
+
+
+def _bad_files(tmp_path: Path) -> dict[str, Path]:
+    (tmp_path / "text.h5").write_text("not an HDF5 file\n")
+    (tmp_path / "noise.h5").write_bytes(bytes(range(256)) * 4)
+    return {"missing": tmp_path / "missing.h5", "text": tmp_path / "text.h5", "noise": tmp_path / "noise.h5"}
+
+
+@pytest.mark.parametrize("kind", ["missing", "text", "noise"])
+@pytest.mark.parametrize("command", [("train",), ("rl", "offline")])
+def test_training_on_a_bad_dataset(
+    command: tuple[str, ...], kind: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("torch")
+    pytest.importorskip("h5py")
+    if command[0] == "rl":
+        pytest.importorskip("stable_baselines3")
+    path = _bad_files(tmp_path)[kind]
+    out = tmp_path / "out"
+    code, last = _cli(capsys, *command, "--data", str(path), "--out", str(out))
+    what = "no such dataset file" if kind == "missing" else "not an HDF5 file ("
+    assert code == 2 and last.startswith(f"halffold {' '.join(command)}: {path}: {what}"), last
+    assert not out.exists()
+
+
+def test_rl_eval_bad_checkpoints(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("safetensors")
+    missing = tmp_path / "missing"
+    code, last = _cli(capsys, "rl", "eval", "--checkpoint", str(missing))
+    assert (code, last) == (
+        2,
+        f"halffold rl eval: {missing}: not a halffold rl checkpoint (it needs policy.json and policy.safetensors)",
+    )
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "policy.json").write_text('{"format": "halffold-rl-policy/1", "algo": ')
+    (broken / "policy.safetensors").write_bytes(b"")
+    code, last = _cli(capsys, "rl", "eval", "--checkpoint", str(broken))
+    assert code == 2 and last.startswith(f"halffold rl eval: {broken / 'policy.json'}: not a JSON checkpoint record")
+    (broken / "policy.json").write_text('{"format": "halffold-rl-policy/1"}')
+    code, last = _cli(capsys, "rl", "eval", "--checkpoint", str(broken))
+    assert code == 2 and last.startswith(
+        f"halffold rl eval: {broken / 'policy.json'}: not a policy of `halffold rl train`"
+    )
+
+
+def test_rl_env_that_is_not_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, last = _cli(capsys, "rl", "offline", "--data", str(tmp_path / "x.h5"), "--env", "{cloth")
+    assert code == 2 and last.startswith("halffold rl offline: --env '{cloth': not JSON (")
