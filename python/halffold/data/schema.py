@@ -111,6 +111,36 @@ class Trajectories:
     def __len__(self) -> int:
         return len(self.start)
 
+    @classmethod
+    def concat(cls, parts: Sequence[Trajectories]) -> Trajectories:
+        """One dataset of several files' trajectories (one cloth geometry: the same points per
+        frame), in order; the first file's attributes, with every file's ``collect`` attribute."""
+        if not parts:
+            raise DatasetError("no datasets to join")
+        shapes = {p.points.shape[1:] for p in parts}
+        if len(shapes) != 1:
+            raise DatasetError(f"datasets of different cloth geometries (points per frame {sorted(shapes)})")
+        offsets = np.cumsum([0] + [len(p.points) for p in parts[:-1]])
+        cat = np.concatenate
+        attrs = dict(parts[0].attrs)
+        attrs["collect"] = "[" + ", ".join(str(p.attrs.get("collect", "{}")) for p in parts) + "]"
+        return cls(
+            points=cat([p.points for p in parts]),
+            gripper=cat([p.gripper for p in parts]),
+            action=cat([p.action for p in parts]),
+            iou=cat([p.iou for p in parts]),
+            step=cat([p.step for p in parts]),
+            start=cat([p.start + o for p, o in zip(parts, offsets)]),
+            length=cat([p.length for p in parts]),
+            labels=cat([p.labels for p in parts]),
+            place=cat([p.place for p in parts]),
+            elastic=cat([p.elastic for p in parts]),
+            bending=cat([p.bending for p in parts]),
+            seed=cat([p.seed for p in parts]),
+            final_iou=cat([p.final_iou for p in parts]),
+            attrs=attrs,
+        )
+
     def subset(self, index: Sequence[int] | np.ndarray) -> Trajectories:
         """The trajectories ``index`` (frames copied)."""
         index = np.asarray(index, np.int64)

@@ -81,6 +81,20 @@ def _rank(args: argparse.Namespace) -> int:
     return 0
 
 
+def _probe(args: argparse.Namespace) -> int:
+    import json
+
+    import torch
+
+    from halffold.learn import probe
+    from halffold.learn.agents import load_model
+
+    torch.set_num_threads(args.threads)
+    result = probe.report(load_model(args.model), trajectories=args.trajectories)
+    print(json.dumps(result, indent=1))
+    return 0
+
+
 def add_commands(sub: Any) -> None:
     """Adds ``train`` and ``rank`` to the ``halffold`` command's subparsers."""
     t = sub.add_parser(
@@ -90,7 +104,12 @@ def add_commands(sub: Any) -> None:
         "history, augmentation, Adam; validation on a separate seed range with early stopping. Writes "
         "OUT/model.safetensors, OUT/model.json and TensorBoard logs in OUT/tb.",
     )
-    t.add_argument("--data", default="data/adafold.h5", help="dataset of halffold collect (default: %(default)s)")
+    t.add_argument(
+        "--data",
+        nargs="+",
+        default=["data/adafold.h5"],
+        help="dataset(s) of halffold collect, joined (default: %(default)s)",
+    )
     t.add_argument(
         "--val-data",
         default=None,
@@ -156,3 +175,15 @@ def add_commands(sub: Any) -> None:
     r.add_argument("--rescore", default=None, metavar="FILE", help="score MODEL on these recorded steps instead")
     r.add_argument("--title", default=None, help="the table's first header cell (default: the model's path)")
     r.set_defaults(run=_rank)
+
+    z = sub.add_parser(
+        "probe",
+        help="what z holds: the identical-action z swap across and within cloths, and a linear probe of the cloth",
+        description="Collects held-out data (5 cloths with identical action histories; random cloths) and reports "
+        "the model's error with its own z, another cloth's and another window's (halffold.learn.probe), and the "
+        "R^2 of a ridge regression from z to (elastic, bending) on held-out cloths.",
+    )
+    z.add_argument("--model", default=None, help="checkpoint (default: the shipped small)")
+    z.add_argument("--trajectories", type=int, default=16, help="per cloth for the swap (default: %(default)s)")
+    z.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s)")
+    z.set_defaults(run=_probe)

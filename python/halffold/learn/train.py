@@ -44,7 +44,8 @@ class Augment:
 class TrainConfig:
     """Settings of :func:`train` (the CLI's flags)."""
 
-    data: str = "data/adafold.h5"
+    #: The dataset file, or several (joined: e.g. the paper's random data and on-policy data).
+    data: str | list[str] = "data/adafold.h5"
     out: str = "runs/small"
     size: str = "small"
     val_data: str | None = None
@@ -178,7 +179,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     rng = np.random.default_rng(cfg.seed)
     device = torch.device(cfg.device)
 
-    data = Trajectories.load(cfg.data)
+    files = [cfg.data] if isinstance(cfg.data, str) else list(cfg.data)
+    data = Trajectories.concat([Trajectories.load(f) for f in files])
     if cfg.val_data:
         train_data, val_data = data, Trajectories.load(cfg.val_data)
         overlap = set(train_data.seed.tolist()) & set(val_data.seed.tolist())

@@ -1,0 +1,152 @@
+"""What z holds: two tests of AdaFold's adaptation module g_ψ.
+
+- :func:`z_swap`: on windows with identical action histories on several cloths (the random sampler
+  with one seed draws the same moves whatever the cloth), predict each window with its own z, with
+  the z of the same window on another cloth, and with the z of another window of its own cloth.
+  A z that encodes the cloth costs more when swapped across cloths than within one
+  (``across / within`` > 1); a z that encodes the fold's state costs more within.
+- :func:`linear_probe`: a ridge regression from z to (elastic, bending), fitted on some cloths and
+  scored (R²) on held-out ones.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["SWAP_CLOTHS", "encode_all", "z_swap", "linear_probe", "report"]
+
+
+def encode_all(model: Any, windows: Any, batch: int = 64) -> Any:
+    """z (W, Z) of every window (a torch tensor)."""
+    import torch
+
+    from halffold.learn.train import to_tensors
+
+    zs = []
+    with torch.no_grad():
+        for i in range(0, len(windows), batch):
+            t = to_tensors(windows.sample(np.arange(i, min(len(windows), i + batch))), "cpu")
+            hist_c = (t["hist_c1"], t["hist_c2"]) if "hist_c1" in t else None
+            zs.append(model.encode(t["hist_points"], t["hist_gripper"], t["hist_action"], hist_c))
+    return torch.cat(zs)
+
+
+def _errors(model: Any, windows: Any, z: Any, batch: int = 64) -> float:
+    """Mean M-step MSE (m²) of ``windows`` predicted with the given z (W, Z)."""
+    import torch
+
+    from halffold.learn.train import to_tensors
+
+    total = 0.0
+    with torch.no_grad():
+        for i in range(0, len(windows), batch):
+            idx = np.arange(i, min(len(windows), i + batch))
+            t = to_tensors(windows.sample(idx), "cpu")
+            cur_c = (t["c1"], t["c2"]) if "c1" in t else None
+            pred = model.unroll(t["points"], t["gripper"], t["action"], z[idx], cur_c)
+            err = ((pred - t["target"]) ** 2).mean(dim=(2, 3))
+            if "mask" in t:
+                err = (err * t["mask"]).sum(1) / t["mask"].sum(1).clamp(min=1.0)
+            else:
+                err = err.mean(1)
+            total += float(err.sum())
+    return total / len(windows)
+
+
+def z_swap(model: Any, windows_by_cloth: list[Any], seed: int = 0) -> dict[str, float]:
+    """The identical-action z swap over ``windows_by_cloth`` (one :class:`~halffold.data.windows.Windows`
+    per cloth, the same seeds and actions in each): mean MSE with the own z, the z of another cloth
+    (same window) and the z of another window of the same cloth, and the ratios to the own."""
+    if len(windows_by_cloth) < 2:
+        raise ValueError("the z swap needs windows of at least two cloths")
+    n = {len(w) for w in windows_by_cloth}
+    if len(n) != 1:
+        raise ValueError(f"the cloths' windows differ in number {sorted(n)}: collect them with one seed")
+    for w in windows_by_cloth[1:]:
+        if not np.allclose(w.data.action, windows_by_cloth[0].data.action, atol=1e-6):
+            raise ValueError("the cloths' action histories differ: collect them with one seed and the random sampler")
+    zs = [encode_all(model, w) for w in windows_by_cloth]
+    perm = np.random.default_rng(seed).permutation(len(windows_by_cloth[0]))
+    own = across = within = 0.0
+    for c, w in enumerate(windows_by_cloth):
+        own += _errors(model, w, zs[c])
+        across += _errors(model, w, zs[(c + 1) % len(zs)])
+        within += _errors(model, w, zs[c][perm])
+    k = len(windows_by_cloth)
+    own, across, within = own / k, across / k, within / k
+    return {
+        "own": own,
+        "across": across,
+        "within": within,
+        "across_ratio": across / own,
+        "within_ratio": within / own,
+        "across_over_within": (across - own) / max(within - own, 1e-12),
+    }
+
+
+def linear_probe(
+    model: Any, windows: Any, *, held_out: float = 0.3, ridge: float = 1e-3, seed: int = 0
+) -> dict[str, float]:
+    """R² of a ridge regression from z to (elastic, bending) on the held-out cloths (a fraction
+    ``held_out`` of the distinct cloths of ``windows``, by trajectory), and on the fitted ones."""
+    d = windows.data
+    z = encode_all(model, windows).numpy().astype(np.float64)
+    traj = windows.index[:, 0]
+    y = np.stack([d.elastic[traj], d.bending[traj]], axis=1).astype(np.float64)
+    cloths = np.unique(np.stack([d.elastic, d.bending], 1), axis=0)
+    if len(cloths) < 4:
+        raise ValueError(f"the probe needs windows of several cloths, got {len(cloths)}")
+    rng = np.random.default_rng(seed)
+    test_cloths = cloths[rng.permutation(len(cloths))[: max(1, int(round(held_out * len(cloths))))]]
+    test = np.zeros(len(y), bool)
+    for c in test_cloths:
+        test |= np.all(np.isclose(y, c), axis=1)
+    x = np.concatenate([z, np.ones((len(z), 1))], axis=1)
+    mu, sd = x[~test].mean(0), x[~test].std(0) + 1e-9
+    mu[-1], sd[-1] = 0.0, 1.0
+    xs = (x - mu) / sd
+    a = xs[~test]
+    w = np.linalg.solve(a.T @ a + ridge * len(a) * np.eye(a.shape[1]), a.T @ y[~test])
+
+    def r2(mask: np.ndarray) -> float:
+        resid = ((xs[mask] @ w - y[mask]) ** 2).sum(0)
+        total = ((y[mask] - y[mask].mean(0)) ** 2).sum(0)
+        return float(np.mean(1.0 - resid / np.maximum(total, 1e-12)))
+
+    return {"r2_held_out": r2(test), "r2_fit": r2(~test), "cloths": float(len(cloths))}
+
+
+#: The z swap's cloths (elastic, bending), none of them the training cloth.
+SWAP_CLOTHS = [(25.0, 30.0), (35.0, 90.0), (60.0, 60.0), (85.0, 40.0), (95.0, 95.0)]
+
+
+def report(
+    model: Any, *, trajectories: int = 16, probe_trajectories: int = 60, seed: int = 3_000_000
+) -> dict[str, Any]:
+    """Both tests on freshly collected held-out data (seeds from ``seed``, disjoint from the
+    training sets): :data:`SWAP_CLOTHS` with ``trajectories`` each for the swap, and
+    ``probe_trajectories`` random cloths for the probe."""
+    import tempfile
+    from pathlib import Path
+
+    from halffold.data.collect import collect
+    from halffold.data.schema import Trajectories
+    from halffold.data.windows import Windows
+
+    k = int(model.config["history"])
+    labels = bool(model.config.get("labels", True))
+    with tempfile.TemporaryDirectory() as tmp:
+        per_cloth = []
+        for elastic, bending in SWAP_CLOTHS:
+            path = Path(tmp) / f"swap-{elastic}-{bending}.h5"
+            collect(path, trajectories, seed=seed, cloth={"elastic": elastic, "bending": bending}, progress=False)
+            w = Windows(Trajectories.load(path), 3, k, labels=labels)
+            w.precompute_centres(model)
+            per_cloth.append(w)
+        probe_path = Path(tmp) / "probe.h5"
+        collect(probe_path, probe_trajectories, seed=seed + 100_000, randomize=True, progress=False)
+        pw = Windows(Trajectories.load(probe_path), 3, k, labels=labels)
+        pw.precompute_centres(model)
+        return {"swap": z_swap(model, per_cloth), "probe": linear_probe(model, pw)}
