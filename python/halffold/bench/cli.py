@@ -155,6 +155,10 @@ def _leaderboard(args: argparse.Namespace) -> int:
         print(f"halffold leaderboard: {err}", file=sys.stderr)
         return 1
     print(f"wrote {path}", file=sys.stderr)
+    if args.html:
+        from halffold.bench.site import write_site
+
+        print(f"wrote {write_site(args.results, args.html)}", file=sys.stderr)
     return 0
 
 
@@ -227,4 +231,10 @@ def add_commands(sub: Any) -> None:
     )
     lb.add_argument("results", nargs="+", metavar="DIR", help="results directories (OUT of `halffold bench`)")
     lb.add_argument("--out", default="LEADERBOARD.md", help="the file to write (default: %(default)s)")
+    lb.add_argument(
+        "--html",
+        default=None,
+        metavar="DIR",
+        help="also write a static site of the same tables to DIR (DIR/index.html; opens from disk, offline)",
+    )
     lb.set_defaults(run=_leaderboard)
