@@ -149,3 +149,33 @@ def test_camera_agents_take_their_references_from_the_camera_cloud() -> None:
     agent.reset(obs, info)
     assert np.array_equal(agent.mppi.bottom, bottom)  # not the simulator's bottom half
     env.close()
+
+
+def test_z_swap_and_probe_measure_what_z_holds(tiny_data: dict[str, Path]) -> None:
+    from halffold.learn import probe
+    from halffold.learn.model import AdaFoldModel, model_config
+
+    torch.manual_seed(0)
+    model = AdaFoldModel(model_config("small", **TINY)).eval()
+    d = tiny_data["dir"]
+    per_cloth = []
+    for elastic in (25.0, 90.0):
+        path = collect(d / f"swap-{elastic}.h5", 2, seed=77, cloth={**CLOTH, "elastic": elastic}, progress=False)
+        per_cloth.append(Windows(Trajectories.load(path["path"]), 3, 3))
+    swap = probe.z_swap(model, per_cloth)
+    assert swap["own"] > 0 and swap["across_ratio"] == pytest.approx(swap["across"] / swap["own"])
+    other_seed = collect(d / "other.h5", 2, seed=78, cloth=CLOTH, progress=False)
+    with pytest.raises(ValueError, match="collect them with one seed"):
+        probe.z_swap(model, [per_cloth[0], Windows(Trajectories.load(other_seed["path"]), 3, 3)])
+    rand = collect(d / "rand.h5", 8, seed=5, cloth=CLOTH, randomize=True, progress=False)
+    result = probe.linear_probe(model, Windows(Trajectories.load(rand["path"]), 3, 3))
+    assert result["cloths"] == 8 and result["r2_fit"] <= 1.0
+
+
+def test_datasets_join_into_one(tiny_data: dict[str, Path]) -> None:
+    a, b = Trajectories.load(tiny_data["train"]), Trajectories.load(tiny_data["val"])
+    both = Trajectories.concat([a, b])
+    assert len(both) == len(a) + len(b) and both.seed.tolist() == a.seed.tolist() + b.seed.tolist()
+    last = len(a)  # the first trajectory of the second file
+    frames = both.points[both.start[last] : both.start[last] + both.length[last] + 1]
+    assert np.array_equal(frames, b.points[: b.length[0] + 1])
