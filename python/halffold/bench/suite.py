@@ -70,7 +70,7 @@ __all__ = [
 SUITE_VERSION = 1
 #: The paper's training cloth (N/m).
 TRAINING_CLOTH = {"elastic": 40.0, "bending": 60.0}
-#: The seed of the 10 random cloths (the cloths of ``bench/adafold_eval.py``).
+#: The seed of the 10 random cloths (numpy ``default_rng``; the cloths of round 2's AdaFold evaluation).
 CLOTH_SEED = 2024
 #: The initial jitter of every fold: metres and degrees, drawn from the reset seed.
 JITTER = {"translation": 0.003, "rotation": 3.0}
