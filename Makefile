@@ -4,10 +4,12 @@
 #   make bench  # the main job: every agent of the paper's Table I on the quick preset of the frozen suite
 #   make demo   # creates .venv, installs what it needs, builds the package, folds two cloths
 #   make test   # the same set-up, then lint, cargo test --workspace, pytest tests/ and the stub check
+#   make wheel  # the wheel that installs without Rust (abi3, manylinux2014 on Linux) and the sdist, in dist/
 #
 # Variables: PYTHON (the interpreter that makes .venv, default python3), VENV (default .venv),
 # TORCH_PIP_ARGS (extra pip arguments for torch when it must be installed, e.g.
-# "--index-url https://download.pytorch.org/whl/cpu" for the small CPU build).
+# "--index-url https://download.pytorch.org/whl/cpu" for the small CPU build), WHEEL_ARGS (maturin's
+# arguments for `make wheel`), SDIST (empty: the wheel only, no sdist).
 
 PYTHON ?= python3
 VENV ?= .venv
@@ -15,13 +17,25 @@ TORCH_PIP_ARGS ?=
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 DEPS_STAMP := $(VENV)/.halffold-deps
-DEPS := numpy gymnasium stable-baselines3 pytest maturin tqdm imageio pillow mypy ruff h5py safetensors tensorboard matplotlib ray
+# What `make wheel` needs (no torch): the release workflow installs only these.
+WHEEL_DEPS := maturin ziglang twine
+DEPS := numpy gymnasium stable-baselines3 pytest maturin tqdm imageio pillow mypy ruff h5py safetensors tensorboard matplotlib ray \
+	selenium $(WHEEL_DEPS)
+WHEEL_STAMP := $(VENV)/.halffold-wheel-deps
+# One wheel per platform for every CPython >= 3.10 (the crate builds for the stable ABI, abi3-py310).
+# On Linux zig links against glibc 2.17, so the wheel carries the portable manylinux2014 tag.
+ifeq ($(shell uname -s),Linux)
+WHEEL_ARGS ?= --release --strip --compatibility manylinux2014 --zig
+else
+WHEEL_ARGS ?= --release --strip
+endif
+SDIST ?= yes
 
 # pyo3 builds against the venv's interpreter, in `cargo test` and in maturin alike.
 export PYO3_PYTHON := $(abspath $(PY))
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: help demo test develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
+.PHONY: help demo test wheel develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
 
 help:
 	@echo "make demo      set up .venv, build, run 'halffold demo' (GIFs in out/)"
@@ -30,6 +44,7 @@ help:
 	@echo "make bench     the benchmark's quick preset: every agent on 12 folds (out/bench/summary.md, GIFs)"
 	@echo "make bench-env the Python env speed benchmark (bench/bench_env.py)"
 	@echo "make develop   (re)build the package into .venv (maturin develop --release)"
+	@echo "make wheel     the portable abi3 wheel and the sdist in dist/ (no Rust needed to install them)"
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -39,6 +54,17 @@ $(DEPS_STAMP): $(PY) Makefile pyproject.toml
 	@$(PY) -c "import torch" 2>/dev/null || $(PIP) install -q torch $(TORCH_PIP_ARGS)
 	$(PIP) install -q $(DEPS)
 	@touch $@
+
+$(WHEEL_STAMP): $(PY) Makefile
+	$(PIP) install -q $(WHEEL_DEPS)
+	@touch $@
+
+# Replaces dist/'s halffold files; the metadata must pass `twine check --strict`.
+wheel: $(WHEEL_STAMP)
+	rm -f dist/halffold-*
+	PATH="$(abspath $(VENV))/bin:$$PATH" maturin build $(WHEEL_ARGS) --out dist
+	$(if $(SDIST),$(VENV)/bin/maturin sdist --out dist)
+	$(VENV)/bin/twine check --strict dist/halffold-*
 
 develop: $(DEPS_STAMP)
 	$(VENV)/bin/maturin develop --release -q

@@ -317,14 +317,14 @@ def _table_html(table: dict[str, Any], gifs: dict[str, str]) -> str:
         gif = gifs.get(row["label"])
         gif_td = (
             f'<td class="gif"><a href="{_e(gif)}"><img src="{_e(gif)}" alt="{_e(row["label"])}: one fold" '
-            f'width="112"></a></td>'
+            f'width="120" height="63"></a></td>'
             if gif
             else '<td class="gif none">—</td>'
         )
         cells = [
             f'<td class="num" data-v="{row["rank"]}">{row["rank"]}</td>',
-            f'<td data-v="{_e(row["name"])}">{_e(row["name"])}</td>',
-            f'<td data-v="{_e(row["label"])}"><code>{_e(row["label"])}</code></td>',
+            f'<td class="name" data-v="{_e(row["name"])}">{_e(row["name"])}</td>',
+            f'<td class="spec" data-v="{_e(row["label"])}"><code>{_e(row["label"])}</code></td>',
             gif_td,
         ]
         for g, _ in table["groups"]:
@@ -369,7 +369,7 @@ section { margin: 28px 0; }
 h2 { font-size: 20px; margin: 0 0 8px; }
 .scroll { overflow-x: auto; border: 1px solid var(--line); border-radius: 6px; }
 table { border-collapse: collapse; width: 100%; font-size: 13px; }
-th, td { padding: 6px 9px; border-bottom: 1px solid var(--line); text-align: left; vertical-align: middle; }
+th, td { padding: 5px 7px; border-bottom: 1px solid var(--line); text-align: left; vertical-align: middle; }
 thead th { position: sticky; top: 0; background: var(--panel); white-space: nowrap; font-weight: 600; }
 th[data-sort] { cursor: pointer; user-select: none; }
 th[data-sort]:hover, th[data-sort]:focus { color: var(--blue); outline: none; }
@@ -381,12 +381,14 @@ td.num { font-variant-numeric: tabular-nums; white-space: nowrap; }
 td.iou .m { font-weight: 700; }
 td.iou .sd, td.iou .ci { color: var(--muted); font-size: 12px; }
 .paper-cell { color: var(--muted); font-style: italic; }
-.bar { position: relative; display: block; height: 6px; width: 120px; margin-top: 3px; background: var(--line);
+.bar { position: relative; display: block; height: 7px; width: 96px; margin-top: 3px; background: var(--line);
   border-radius: 3px; }
-.bar .band { position: absolute; top: 0; height: 6px; background: var(--blue); opacity: .55; border-radius: 3px; }
-.bar .mean { position: absolute; top: -2px; width: 2px; height: 10px; margin-left: -1px; background: var(--fg); }
+.bar .band { position: absolute; top: 0; height: 7px; background: var(--blue); border-radius: 3px; }
+.bar .mean { position: absolute; top: -2px; width: 2px; height: 11px; margin-left: -1px; background: var(--fg); }
 .bar .paper { position: absolute; top: -1px; width: 8px; height: 8px; margin-left: -4px; background: var(--accent);
   transform: rotate(45deg); }
+td.spec code { display: inline-block; max-width: 150px; overflow-wrap: anywhere; }
+td.name { min-width: 110px; }
 td.gif img { display: block; border-radius: 4px; border: 1px solid var(--line); }
 td.gif.none { color: var(--muted); }
 td.cmd summary { cursor: pointer; color: var(--blue); white-space: nowrap; }
@@ -396,7 +398,7 @@ ul.checks { list-style: none; padding-left: 0; }
 ul.checks li::before { content: "✔ "; color: var(--ok); font-weight: 700; }
 ul.checks li.bad::before { content: "✘ "; color: var(--bad); }
 .legend { color: var(--muted); font-size: 13px; }
-.legend .sw { display: inline-block; width: 14px; height: 6px; vertical-align: middle; background: var(--blue); opacity: .55; }
+.legend .sw { display: inline-block; width: 14px; height: 7px; vertical-align: middle; background: var(--blue); }
 .legend .dm { display: inline-block; width: 8px; height: 8px; vertical-align: middle; background: var(--accent);
   transform: rotate(45deg); margin: 0 2px; }
 figure { margin: 16px 0; }
@@ -424,7 +426,7 @@ _JS = """
     rows.sort(function (a, b) {
       var x = key(a.cells[index]), y = key(b.cells[index]);
       if (x === "" || y === "") { return (x === "") - (y === "") || a.dataset.pos - b.dataset.pos; }
-      var c = type === "num" ? parseFloat(x) - parseFloat(y) : x.localeCompare(y);
+      var c = type === "num" ? parseFloat(x) - parseFloat(y) : (x < y ? -1 : x > y ? 1 : 0);
       return sign * c || a.dataset.pos - b.dataset.pos;
     });
     rows.forEach(function (row) { body.appendChild(row); });
@@ -543,6 +545,14 @@ Measured on: {_e("; ".join(machines))}.</p>
 """
 
 
+def _machine(m: dict[str, Any]) -> str:
+    """``cpu (N cores, arch), os, Python x.y.z`` of a record's machine."""
+    known = {"cpu", "cores", "arch", "os", "python"}
+    extra = ", ".join(f"{k} {v}" for k, v in sorted(m.items()) if k not in known)
+    head = f"{m.get('cpu', '?')} ({m.get('cores', '?')} cores, {m.get('arch', '?')}), {m.get('os', '?')}, Python {m.get('python', '?')}"
+    return head + (f", {extra}" if extra else "")
+
+
 def write_site(dirs: list[str | Path], out: str | Path, *, assets: list[str | Path] | None = None) -> Path:
     """Writes ``out/index.html`` (with ``out/figures/`` and ``out/gifs/``) from the records of
     ``dirs``; ``assets``: folders searched for GIFs and figures after the results directories
@@ -555,9 +565,7 @@ def write_site(dirs: list[str | Path], out: str | Path, *, assets: list[str | Pa
     asset_dirs = [Path(a) for a in (DEFAULT_ASSETS if assets is None else assets) if Path(a).is_dir()]
     gifs = _copy_gifs(tables, paths, asset_dirs, site)
     figures = _figures(paths, asset_dirs, site)
-    machines = sorted(
-        {json.dumps(r["machine"], sort_keys=True) for _, recs, _ in collected for r in recs if "machine" in r}
-    )
+    machines = sorted({_machine(r["machine"]) for _, recs, _ in collected for r in recs if "machine" in r})
     manifests = [m for _, _, m in collected]
     page = site / "index.html"
     page.write_text(_page(tables, [str(d) for d in dirs], manifests, machines, gifs, figures), encoding="utf-8")
