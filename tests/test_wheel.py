@@ -67,7 +67,9 @@ def _no_rust_env(venv: Path) -> dict[str, str]:
     """The environment of a user without Rust: the venv first, then the PATH entries that hold
     neither cargo nor rustc; nothing that points back at the source tree."""
     keep = [
-        p for p in os.environ.get("PATH", "").split(os.pathsep) if p and not any((Path(p) / t).exists() for t in ("cargo", "rustc"))
+        p
+        for p in os.environ.get("PATH", "").split(os.pathsep)
+        if p and not any((Path(p) / t).exists() for t in ("cargo", "rustc"))
     ]
     path = os.pathsep.join([str(venv / "bin"), *keep])
     assert shutil.which("cargo", path=path) is None and shutil.which("rustc", path=path) is None
@@ -80,16 +82,23 @@ def test_the_wheel_installs_and_runs_without_rust(built: dict[str, Path], tmp_pa
     _run([sys.executable, "-m", "venv", str(venv)])
     env = _no_rust_env(venv)
     python = str(venv / "bin" / "python")
-    _run([python, "-m", "pip", "install", "-q", "--disable-pip-version-check", str(built["wheel"])], env=env, cwd=tmp_path)
+    _run(
+        [python, "-m", "pip", "install", "-q", "--disable-pip-version-check", str(built["wheel"])],
+        env=env,
+        cwd=tmp_path,
+    )
     where = _run([python, "-c", "import halffold; print(halffold.__file__)"], env=env, cwd=tmp_path).stdout
     assert where.startswith(str(venv)), where  # the installed copy, not the source tree
 
     demo = _run([python, "-m", "halffold", "demo", "--out", "gifs"], env=env, cwd=tmp_path).stdout
     print(demo)
     assert "Triangular" in demo and "final IoU" in demo
-    assert sorted(p.name for p in (tmp_path / "gifs").glob("*.gif")) == ["halffold_random.gif", "halffold_triangular.gif"]
+    assert sorted(p.name for p in (tmp_path / "gifs").glob("*.gif")) == [
+        "halffold_random.gif",
+        "halffold_triangular.gif",
+    ]
 
-    cmd = ["halffold", "bench", "--agents", "triangular", "--folds", "train-00", "--out", "smoke", "--no-plot", "--quiet"]
+    cmd = "halffold bench --agents triangular --folds train-00 --out smoke --no-plot --quiet".split()
     bench = _run(cmd, env=env, cwd=tmp_path)
     print(bench.stdout, bench.stderr)
     assert "triangular" in bench.stdout
