@@ -153,10 +153,29 @@ def test_offline_command_writes_a_critic_the_bench_agent_runs(
     assert entry.unavailable({"checkpoint": str(out)}) is None
     env = gym.make("HalfFold-v0", **SMALL)
     agent = entry.factory(env, 0, checkpoint=str(out), candidates=8)
+    agent.planner = _Recording(agent.planner)
     result = rollout(env, agent, seed=0)
-    assert 0.0 <= result.final_iou <= 1.0 and len(result.actions) >= 1
     assert np.all(np.abs(result.actions) <= 1.0)
+    # The bench's agent executes the candidate that the written critic, called directly, values most.
+    from halffold.rl.critic_agent import load
+
+    written, _ = load(out)
+    v = float(env.unwrapped._core.action_norm)
+    first_actions, _ = agent.planner.asked[0]
+    best = int(np.argmax(_critic_q(written.critic, env, first_actions[:, 0] / v)))
+    np.testing.assert_allclose(result.actions[0] * v, first_actions[best, 0], atol=1e-6)
     env.close()
+
+
+def _critic_q(critic: object, env: object, first: np.ndarray) -> np.ndarray:
+    """Q of each first action (in [-1, 1] units) at the reset of seed 0, from the critic network
+    itself (its ``forward``; not the agent's scoring)."""
+    obs, _ = env.reset(seed=0)
+    n = len(first)
+    batch = {k: torch.as_tensor(np.repeat(np.asarray(obs[k])[None], n, axis=0)) for k in critic.observation_space}
+    with torch.no_grad():
+        (q,) = critic(batch, torch.as_tensor(np.clip(first, -1, 1), dtype=torch.float32))
+    return q.numpy().reshape(n)
 
 
 class _Recording:
@@ -189,9 +208,7 @@ def test_critic_agent_executes_the_highest_q(select: str) -> None:
     v = float(env.unwrapped._core.action_norm)
     executed = np.asarray(result.actions) * v
     first_actions, lengths = agent.planner.asked[0]
-    obs, _ = env.reset(seed=0)
-    q = agent._q(obs, np.clip(first_actions[:, 0] / v, -1, 1))
-    best = int(np.argmax(q))
+    best = int(np.argmax(_critic_q(model.critic, env, first_actions[:, 0] / v)))
     np.testing.assert_allclose(executed[0], first_actions[best, 0], atol=1e-6)
     if select == "sequence":  # planned once, then the chosen candidate whole
         assert len(agent.planner.asked) == 1
