@@ -40,6 +40,7 @@ def _train(args: argparse.Namespace) -> int:
         init=args.init,
         resume=args.resume,
         rank_every=args.rank_every,
+        val_samples=args.val_samples,
         rank_steps=args.rank_steps,
         model={"graph_refresh": args.graph_refresh} if args.graph_refresh is not None else {},
     )
@@ -62,8 +63,10 @@ def _rank(args: argparse.Namespace) -> int:
     from halffold.learn.agents import load_model
 
     torch.set_num_threads(args.threads)
-    model = load_model(args.model)
-    title = args.title or (args.model or "shipped small")
+    if args.floor and not args.rescore:
+        raise ValueError("--floor scores recorded steps: give them with --rescore FILE")
+    model = None if args.floor else load_model(args.model)
+    title = args.title or ("the cloth left unchanged (no model)" if args.floor else args.model or "shipped small")
     if args.rescore:
         rows = ranking.score(model, ranking.load_steps(args.rescore))
         result = {"summary": ranking.summarize(rows), "folds": [], "steps": rows}
@@ -151,6 +154,7 @@ def add_commands(sub: Any) -> None:
         metavar="R",
         help="recompute the neighbour graph from the predicted cloud every R steps of a rollout (0: never)",
     )
+    t.add_argument("--val-samples", type=int, default=None, help="validate on at most this many windows")
     t.add_argument("--init", default=None, metavar="CKPT", help="start from this checkpoint's weights and config")
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last epoch")
     t.add_argument("--rank-steps", default=None, metavar="FILE", help="recorded steps of `halffold rank --record`")
@@ -173,6 +177,11 @@ def add_commands(sub: Any) -> None:
     r.add_argument("--out", default=None, help="write the result as JSON here")
     r.add_argument("--record", default=None, metavar="FILE", help="also save the steps (.npz) for --rank-steps")
     r.add_argument("--rescore", default=None, metavar="FILE", help="score MODEL on these recorded steps instead")
+    r.add_argument(
+        "--floor",
+        action="store_true",
+        help="with --rescore: score the steps with the cloth left where it is (the cost's model-free part alone)",
+    )
     r.add_argument("--title", default=None, help="the table's first header cell (default: the model's path)")
     r.set_defaults(run=_rank)
 

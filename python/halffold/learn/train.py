@@ -73,6 +73,8 @@ class TrainConfig:
     init: str | None = None
     #: Continue the run in ``out`` from its last epoch (weights, optimiser, RNG, history).
     resume: bool = False
+    #: Validate on at most this many windows (spread evenly over the set; None: all).
+    val_samples: int | None = None
     #: Every this many epochs, the ranking benchmark's cheap form on recorded steps (0: never).
     rank_every: int = 0
     #: The recorded steps of the cheap ranking metric (``halffold rank --record FILE``).
@@ -131,6 +133,10 @@ def to_tensors(batch: dict[str, np.ndarray], device: Any) -> dict[str, Any]:
 
 
 def _loss(model: Any, t: dict[str, Any]) -> tuple[Any, Any]:
+    if "mask" in t:  # roll out only as far as the batch's longest window
+        m = max(1, int(t["mask"].sum(1).max()))
+        t = {**t, "gripper": t["gripper"][:, : m + 1], "action": t["action"][:, :m], "target": t["target"][:, :m]}
+        t["mask"] = t["mask"][:, :m]
     hist_c = (t["hist_c1"], t["hist_c2"]) if "hist_c1" in t else None
     cur_c = (t["c1"], t["c2"]) if "c1" in t else None
     pred = model(
@@ -277,7 +283,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         if bar is not None:
             bar.close()
         train_time = time.perf_counter() - t0
-        val, val_steps = evaluate_loss(model, wval, 64, device)
+        val, val_steps = evaluate_loss(model, wval, 64, device, limit=cfg.val_samples)
         entry = {
             "epoch": epoch,
             "train_loss": run / max(1, seen),
