@@ -107,7 +107,18 @@ def test_train_writes_a_checkpoint_that_eval_loads(tmp_path: Path, capsys: pytes
     summary = json.loads((out / "summary.json").read_text())
     assert summary["env_steps"] == 240 and summary["env_steps_per_s"] > 0 and summary["wall_s"] > 0
     assert [r["timesteps"] for r in summary["curve"]] == [0, 120, 240]
-    assert 0.0 <= summary["final_iou"] <= 1.0
+    assert summary["final_iou"] == summary["curve"][-1]["mean_final_iou"]  # the saved policy's evaluation
+    # The curve's reference lines: Random and Triangular on the curve's own evaluation episodes.
+    from halffold.agents import rollout
+    from halffold.baselines import Triangular
+
+    ref_env = gym.make("HalfFold-v0", **SMALL)
+    triangular = rollout(ref_env, Triangular(ref_env), seed=1_000_000).final_iou
+    ref_env.close()
+    (tri_label,) = [k for k in summary["references"] if k.startswith("Triangular")]
+    assert summary["references"][tri_label] == pytest.approx(triangular, abs=1e-6)
+    assert tri_label == f"Triangular ({triangular:.3f}, the same 2 eval episodes)"
+    assert any(k.startswith("Random (") for k in summary["references"])
     config = checkpoint.load_config(out)
     assert config["algo"] == "sac" and config["env_kwargs"] == dict(SMALL, obs_mode="particles")
 
@@ -176,7 +187,9 @@ def test_bench_entry(tmp_path: Path) -> None:
 
 
 def test_not_a_checkpoint(tmp_path: Path) -> None:
-    with pytest.raises(FileNotFoundError, match="not a halffold rl checkpoint"):
+    from halffold.nn.checkpoint import CheckpointError
+
+    with pytest.raises(CheckpointError, match="not a halffold rl checkpoint"):
         checkpoint.load_config(tmp_path)
 
 
@@ -188,12 +201,23 @@ def test_registered_in_the_bench(tmp_path: Path) -> None:
     env_kwargs = dict(SMALL, obs_mode="particles")
     hp = _tiny("sac")
     model = build_model("sac", hp, num_envs=1, seed=0, env_kwargs=env_kwargs)
+    import torch
+
+    gen = torch.Generator().manual_seed(1)
+    with torch.no_grad():  # weights of its own (not the seed's init), so that loading them is what is checked
+        for p in model.policy.parameters():
+            p.add_(0.3 * torch.randn(p.shape, generator=gen))
     checkpoint.save(model, tmp_path, {"algo": "sac", "env_kwargs": env_kwargs, "hyperparams": hp})
-    model.env.close()
+    model.env.close()  # the policy still predicts
     assert entry.unavailable({"checkpoint": str(tmp_path)}) is None
     from halffold.agents import rollout
 
     env = gym.make("HalfFold-v0", **SMALL)
     result = rollout(env, entry.factory(env, 0, checkpoint=str(tmp_path)), seed=0)
-    assert 0.0 <= result.final_iou <= 1.0
+    # The bench's agent acts as the trained SB3 model does, step for step.
+    obs, _ = env.reset(seed=0)
+    for action in result.actions:
+        expected, _ = model.predict({k: np.asarray(v)[None] for k, v in obs.items()}, deterministic=True)
+        np.testing.assert_allclose(action, np.clip(np.asarray(expected).reshape(3), -1, 1), atol=1e-6)
+        obs, *_ = env.step(action)
     env.close()

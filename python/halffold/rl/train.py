@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["TrainConfig", "train"]
+__all__ = ["TrainConfig", "train", "references"]
 
 
 @dataclass
@@ -43,14 +43,31 @@ class TrainConfig:
     verbose: int = 0
 
 
-#: Final IoUs drawn on the curve for comparison (docs/BENCHMARKS.md, Planning: the training cloth,
-#: no jitter, as the default env that rl train runs on).
-REFERENCES = {"Random (0.380, 20 seeds)": 0.380, "Triangular (0.379)": 0.379}
+def references(env_kwargs: dict[str, Any], seed: int, episodes: int) -> dict[str, float]:
+    """The final IoUs drawn on the learning curve beside the policy's: Random (seeded like each
+    episode) and Triangular, mean over the curve's own evaluation episodes (episode i reset with
+    ``seed + i`` on the same env), labelled with their value."""
+    import gymnasium as gym
+
+    from halffold.agents import rollout
+    from halffold.baselines import Random, Triangular
+
+    env = gym.make("HalfFold-v0", **env_kwargs)
+    out = {}
+    try:
+        for name, make in (("Random", lambda s: Random(env, seed=s)), ("Triangular", lambda s: Triangular(env))):
+            ious = [rollout(env, make(seed + i), seed=seed + i).final_iou for i in range(episodes)]
+            mean = float(sum(ious) / len(ious))
+            out[f"{name} ({mean:.3f}, the same {episodes} eval episodes)"] = mean
+    finally:
+        env.close()
+    return out
 
 
 def train(cfg: TrainConfig) -> dict[str, Any]:
     """Trains, writes ``cfg.out`` (``policy.{safetensors,json}``, ``checkpoints/``, ``tb/``,
-    ``curve.png``, ``summary.json``) and returns the summary."""
+    ``curve.png``, ``summary.json``) and returns the summary. The curve's reference lines are
+    Random and Triangular on the curve's own evaluation episodes (:func:`references`)."""
     import stable_baselines3
     import torch
     from stable_baselines3.common.callbacks import CallbackList, EveryNTimesteps
@@ -137,12 +154,13 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             "torch": torch.__version__,
         },
     }
+    summary["references"] = references(env_kwargs, cfg.eval_seed, cfg.eval_episodes)
     plot_curve(
         evaluation.curve,
         out / "curve.png",
         f"{cfg.algo.upper()} on HalfFold-v0 ({cfg.obs}, {envs} envs, seed {cfg.seed})",
-        REFERENCES if not cfg.env else None,
-    )  # the references hold for the default env only
+        summary["references"],
+    )
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     model.env.close()
     eval_env.close()
