@@ -35,8 +35,32 @@ def test_leaderboard_ranks_complete_agents_beside_the_paper(results: Path, tmp_p
     assert f"`{first}`" in lines[0] and f"`{second}`" in lines[1]
     assert f"{means['random']:.3f} ± {np.std(ious['random'], ddof=1):.3f}" in md
     assert "0.39 ± 0.14" in md and "0.41 ± 0.02" in md  # the paper's Random and Triangular
-    assert "Triangular ≈ Random" in md
+    # The paper's "Triangular ≈ Random" holds when the two 95% intervals overlap; the line says which.
+    from halffold.stats import stats
+
+    a, b = stats(ious["triangular"]), stats(ious["random"])
+    holds = a["ci_low"] <= b["ci_high"] and b["ci_low"] <= a["ci_high"]
+    line = (
+        f"- {'✔' if holds else '✘'} Triangular ≈ Random: {a['mean']:.3f} [{a['ci_low']:.3f}, {a['ci_high']:.3f}] vs "
+        f"{b['mean']:.3f} [{b['ci_low']:.3f}, {b['ci_high']:.3f}]"
+    )
+    assert line in md.splitlines() and holds  # on the suite, Triangular's interval lies inside Random's
     assert "`tuned-shape`" not in md  # ran 1 of 40 folds: not ranked
+
+
+def test_a_claim_that_fails_is_marked(results: Path, tmp_path: Path) -> None:
+    import shutil
+
+    copy = tmp_path / "shifted"
+    shutil.copytree(results, copy)
+    for path in (copy / "records" / "sim" / "triangular").glob("*.json"):
+        record = json.loads(path.read_text())
+        record["final_iou"] = min(1.0, record["final_iou"] + 0.3)  # far above Random: not "about equal"
+        path.write_text(json.dumps(record))
+    path = tmp_path / "LB.md"
+    assert main(["leaderboard", str(copy), "--out", str(path)]) == 0
+    (line,) = [x for x in path.read_text().splitlines() if "Triangular ≈ Random" in x]
+    assert line.startswith("- ✘ Triangular ≈ Random: 0.66")
 
 
 def test_leaderboard_refuses_records_off_the_suite(results: Path, tmp_path: Path) -> None:
