@@ -292,6 +292,11 @@ def _paper_td(s: dict[str, Any] | None) -> str:
     )
 
 
+def _breakable(label: str) -> str:
+    """``label`` escaped, with line-break opportunities after its commas and slashes."""
+    return _e(label).replace(",", ",<wbr>").replace("/", "/<wbr>")
+
+
 def _th(text: str, sort: str, first: str = "", cls: str = "") -> str:
     attrs = f' data-sort="{sort}"' if sort else ""
     attrs += f' data-first="{first}"' if first else ""
@@ -324,7 +329,7 @@ def _table_html(table: dict[str, Any], gifs: dict[str, str]) -> str:
         cells = [
             f'<td class="num" data-v="{row["rank"]}">{row["rank"]}</td>',
             f'<td class="name" data-v="{_e(row["name"])}">{_e(row["name"])}</td>',
-            f'<td class="spec" data-v="{_e(row["label"])}"><code>{_e(row["label"])}</code></td>',
+            f'<td class="spec" data-v="{_e(row["label"])}"><code>{_breakable(row["label"])}</code></td>',
             gif_td,
         ]
         for g, _ in table["groups"]:
@@ -387,7 +392,7 @@ td.iou .sd, td.iou .ci { color: var(--muted); font-size: 12px; }
 .bar .mean { position: absolute; top: -2px; width: 2px; height: 11px; margin-left: -1px; background: var(--fg); }
 .bar .paper { position: absolute; top: -1px; width: 8px; height: 8px; margin-left: -4px; background: var(--accent);
   transform: rotate(45deg); }
-td.spec code { display: inline-block; max-width: 150px; overflow-wrap: anywhere; }
+td.spec { min-width: 150px; }
 td.name { min-width: 110px; }
 td.gif img { display: block; border-radius: 4px; border: 1px solid var(--line); }
 td.gif.none { color: var(--muted); }
