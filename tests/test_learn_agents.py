@@ -73,14 +73,33 @@ def test_training_lowers_the_loss_and_records_itself(runs: dict[str, Path]) -> N
     assert meta["model"]["num_points"] == 36 and load(runs["nolabels"]).config["num_points"] == 81
 
 
+def _assert_placed(env: gym.Env, result: object) -> None:
+    """The fold ended by placing the corner (within the place tolerance, before the step limit)."""
+    task = env.unwrapped.config["task"]
+    obs, _ = env.reset(seed=0)
+    assert len(result.actions) < task["max_steps"]
+    assert np.linalg.norm(result.grippers[-1] - obs["place"]) <= task["place_tolerance"]
+
+
 @pytest.mark.parametrize("cls", [AdaFold, AdaFoldOL])
 def test_adafold_plans_a_whole_fold(runs: dict[str, Path], cls: type) -> None:
     env = gym.make("HalfFold-v0", cloth=CLOTH)
     agent = cls(env, runs["labels"], seed=0, candidates=8, threads=1)
     assert isinstance(agent, Agent)
     result = rollout(env, agent, seed=0)
-    assert 0.0 <= result.final_iou <= 1.0 and len(result.actions) >= 12
+    assert len(result.actions) >= 12
     assert np.all(np.linalg.norm(result.actions[:12], axis=1) <= 1.0 + 1e-5)
+    _assert_placed(env, result)
+    # The model drives the plan: the same planner on other weights plans another first move.
+    other = load(runs["labels"])
+    gen = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        for p in other.parameters():
+            p.add_(0.5 * torch.randn(p.shape, generator=gen))
+    moved = cls(env, other, seed=0, candidates=8, threads=1)
+    obs, info = env.reset(seed=0)
+    moved.reset(obs, info)
+    assert not np.allclose(moved.act(obs, info), result.actions[0], atol=1e-4)
     # the model runs once per control step: every step when closed loop, once when open loop
     assert len(agent.model_seconds) == (1 if cls is AdaFoldOL else 12)
     again = cls(env, runs["labels"], seed=0, candidates=8, threads=1)
@@ -107,7 +126,7 @@ def test_adafold_nl_scores_the_pick_side(runs: dict[str, Path]) -> None:
         AdaFoldNL(env, runs["labels"])
     agent = AdaFoldNL(env, runs["nolabels"], seed=0, candidates=8, threads=1)
     result = rollout(env, agent, seed=0)
-    assert 0.0 <= result.final_iou <= 1.0
+    _assert_placed(env, result)
     # _upper keeps the pick-side points and fills the rest with copies of them
     obs, info = env.reset(seed=0)
     agent.reset(obs, info)
