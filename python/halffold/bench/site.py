@@ -242,7 +242,8 @@ def _figures(dirs: list[Path], assets: list[Path], site: Path) -> list[tuple[str
         out.append(
             (
                 f"figures/{name}",
-                f"Final IoU per cloth group of every agent in {d} (95% bootstrap intervals; the paper's means as diamonds).",
+                f"Final IoU per cloth group of every agent in {d} (95% bootstrap intervals; diamonds: the paper's means, "
+                "where it has them).",
             )
         )
     for stem, caption in _FIGURES.items():
