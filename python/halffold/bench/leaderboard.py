@@ -19,7 +19,7 @@ import numpy as np
 from halffold import _core
 from halffold.bench import check, paper, records, runner, suite
 from halffold.bench.summary import GROUP_TITLES
-from halffold.stats import stats
+from halffold.stats import stats, success_rate
 
 __all__ = ["SuiteMismatch", "collect", "write_leaderboard"]
 
@@ -122,7 +122,7 @@ def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str
             _cell(groups["random"]),
             "{:.2f} ± {:.2f}".format(*cells["random"]) if cells else "",
             _cell(every),
-            f"{sum(r['success'] for r in rs) / len(rs):.0%}",
+            f"{success_rate(every):.0%}",
             f"{sum(r['planning_s_per_step'] for r in rs) / len(rs):.3g}",
         ]
         lines.append("| " + " | ".join(cells) + " |")
@@ -141,6 +141,17 @@ def _by_group(recs: list[dict[str, Any]], track: str) -> list[str]:
         every = _cell([r["final_iou"] for r in rs])
         lines.append(f"| {rank} | {_name(rs[0])} | `{label}` | " + " | ".join(cells) + f" | {every} |")
     return lines
+
+
+def _notes(recs: list[dict[str, Any]], track: str) -> list[str]:
+    """The ``note`` of each ranked row whose records carry one (what a row's numbers mean, e.g. why
+    a row is all zeros), as a list under the table."""
+    notes = []
+    for label, rs in _ranked(recs, track):
+        note = rs[0].get("note")
+        if note:
+            notes.append(f"- {_name(rs[0])} (`{label}`): {note}")
+    return ["Notes:", "", *notes, ""] if notes else []
 
 
 def write_leaderboard(dirs: list[str | Path], path: str | Path = "LEADERBOARD.md") -> Path:
@@ -165,6 +176,13 @@ def write_leaderboard(dirs: list[str | Path], path: str | Path = "LEADERBOARD.md
         "",
         "Measured on: " + "; ".join(machines),
         "",
+        "Reproducing a row: the simulator and the scripted agents (Random, Triangular, the fixed shapes, "
+        "AdaFold-Oracle) re-run bit for bit, on an Intel Xeon and an AMD EPYC alike. A learned agent's per-fold IoU depends on the "
+        "CPU's floating point (one AdaFold fold scored 0.6087 on an AMD EPYC against the published 0.5906 from an Intel "
+        "Xeon), so it re-runs bit for bit only on the kind of CPU its records name (each record carries its "
+        "machine, and a learned agent's record the sha256 of its checkpoint): `halffold bench --check DIR "
+        '--rerun N` re-runs N folds per agent and tells "not reproducible on this CPU" apart from wrong.',
+        "",
         "Why a number differs from the paper's, and what the ablations, the horizon sweep and the other tracks "
         'show: docs/BENCHMARKS.md, section "The bench".',
         "",
@@ -174,6 +192,7 @@ def write_leaderboard(dirs: list[str | Path], path: str | Path = "LEADERBOARD.md
         if len(table) == 2:
             continue
         lines += [f"## Table I, track `{track}`", "", *table, ""]
+        lines += _notes(recs, track)
         checks = _order_checks(by_name)
         if checks:
             lines += ["The paper's ordering (all 40 folds):", "", *checks, ""]

@@ -10,7 +10,8 @@ needs without reading anything else: ``name`` (the agent's display name), ``pape
 paper's Table I it stands for, or null), ``checkpoint`` (the files a learned agent loaded, each
 with its sha256 and size, or null) and ``git_commit`` (of the source tree that ran it, null outside
 a git checkout); ``env_version``, ``halffold`` (the package version) and ``machine`` (the CPU)
-were there from 1. Records of schemas 1 and 2 are still read; the published ones in
+were there from 1. Optional in every schema: ``note``, what a row's numbers mean (the leaderboard
+prints it under its table). Records of schemas 1 and 2 are still read; the published ones in
 ``bench/results`` carry the fields of 3, filled in after the run (their ``backfilled`` says which).
 """
 

@@ -24,7 +24,7 @@ import numpy as np
 from halffold.bench import paper, perception, plots, records, runner
 from halffold.bench.perception import cells as perception_cells
 from halffold.bench.suite import GROUPS, TABLE1_TRACKS
-from halffold.stats import bootstrap_interval, stats
+from halffold.stats import bootstrap_interval, stats, success_rate
 
 __all__ = [
     "GROUP_TITLES",
@@ -65,7 +65,7 @@ def rows(out: str | Path, agents: list[str] | None = None) -> list[dict[str, Any
                 "group": group,
                 **stats([r["final_iou"] for r in recs]),
                 "cloths": len({r["cloth_id"] for r in recs}),
-                "success_rate": float(np.mean([r["success"] for r in recs])),
+                "success_rate": success_rate([r["final_iou"] for r in recs]),
                 "steps": float(np.mean(steps)),
                 "planning_s_per_step": float(np.mean(plan)),
                 "wall_s": float(sum(r["wall_s"] for r in recs)),
@@ -214,7 +214,7 @@ def _perception_csv_rows(out: Path, table: list[dict[str, Any]]) -> list[dict[st
                 "group": "all",
                 **stats([r["final_iou"] for r in recs]),
                 "cloths": len({r["cloth_id"] for r in recs}),
-                "success_rate": float(np.mean([r["success"] for r in recs])),
+                "success_rate": success_rate([r["final_iou"] for r in recs]),
                 "steps": float(np.mean(steps)),
                 "planning_s_per_step": float(np.mean([r["planning_s_per_step"] for r in recs])),
                 "wall_s": float(sum(r["wall_s"] for r in recs)),
