@@ -145,7 +145,9 @@ def test_offline_command_writes_a_critic_the_bench_agent_runs(
         )
         == 0
     )
-    assert "critic loss" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "critic loss" in captured.out
+    assert f"{out} does not exist: creating it (and its missing parents)" in captured.err
     record = json.loads((out / "train.json").read_text())
     assert len(record["critic_loss"]) == 2
     entry = resolve("ddpg-critic")

@@ -27,6 +27,14 @@ def _json_arg(flag: str, text: str) -> dict[str, Any]:
     return value
 
 
+def _creating(out: str) -> None:
+    """Says that ``--out`` is created when it does not exist yet."""
+    import sys
+
+    if not Path(out).exists():
+        print(f"{out} does not exist: creating it (and its missing parents)", file=sys.stderr)
+
+
 def _train(args: argparse.Namespace) -> int:
     from halffold.rl.train import TrainConfig, train
 
@@ -47,6 +55,7 @@ def _train(args: argparse.Namespace) -> int:
         threads=args.threads or None,
         verbose=args.verbose,
     )
+    _creating(args.out)
     s = train(cfg)
     print(
         f"{s['algo'].upper()} ({s['obs']}, {s['envs']} envs): {s['env_steps']} env steps in {s['wall_s']:.1f} s "
@@ -99,6 +108,7 @@ def _offline(args: argparse.Namespace) -> int:
     model = offline.make_model(buffer_size=args.buffer, **config)
     n = offline.fill_replay_buffer(model, args.data, args.max_trajectories)
     out = Path(args.out)
+    _creating(args.out)
 
     def save(steps: int, losses: list[float]) -> None:
         critic_agent.save(model, out, config)
