@@ -67,7 +67,7 @@ def test_the_shipped_checkpoints_are_the_recorded_ones() -> None:
 def test_a_new_record_carries_its_row(tmp_path: Path) -> None:
     (task,) = runner.tasks([runner.parse_agent("triangular")], ["sim"], ["train-00"])
     record = runner.run_fold(task)
-    assert record["schema"] == records.SCHEMA == 3
+    assert record["schema"] == records.SCHEMA == 2
     assert record["name"] == "Triangular" and record["paper"] == "Triangular" and record["checkpoint"] is None
     assert record["git_commit"] is None or len(record["git_commit"].split("+")[0]) == 40
     critic = runner.describe(runner.parse_agent("ddpg-critic,select=best"))

@@ -5,14 +5,16 @@ file and renamed, so a killed run leaves no half record and a resumed run skips 
 that finished.
 
 Schema history: 1, the first; 2 adds ``perception`` to the records of the camera tracks (the IoU
-estimate's error, :func:`halffold.bench.perception.episode_errors`); 3 adds what a leaderboard row
-needs without reading anything else: ``name`` (the agent's display name), ``paper`` (the row of the
-paper's Table I it stands for, or null), ``checkpoint`` (the files a learned agent loaded, each
-with its sha256 and size, or null) and ``git_commit`` (of the source tree that ran it, null outside
-a git checkout); ``env_version``, ``halffold`` (the package version) and ``machine`` (the CPU)
-were there from 1. Optional in every schema: ``note``, what a row's numbers mean (the leaderboard
-prints it under its table). Records of schemas 1 and 2 are still read; the published ones in
-``bench/results`` carry the fields of 3, filled in after the run (their ``backfilled`` says which).
+estimate's error, :func:`halffold.bench.perception.episode_errors`), and what a leaderboard row
+needs without reading anything else, optional fields that readers do without: ``name`` (the
+agent's display name), ``paper`` (the row of the paper's Table I it stands for, or null),
+``checkpoint`` (the files a learned agent loaded, each with its sha256 and size, or null) and
+``git_commit`` (of the source tree that ran it, null outside a git checkout); ``env_version``,
+``halffold`` (the package version) and ``machine`` (the CPU) were there from 1. Also optional:
+``note``, what a row's numbers mean (the leaderboard prints it under its table). Records of schema 1
+are still read. The published ones in ``bench/results`` were written before ``name``, ``paper``,
+``checkpoint`` and ``git_commit``, and carry them filled in after the run (their ``backfilled``
+says which and from where).
 """
 
 from __future__ import annotations
@@ -44,11 +46,11 @@ __all__ = [
 ]
 
 #: The record format's version (the one written).
-SCHEMA = 3
+SCHEMA = 2
 #: The versions read.
-READABLE = (1, 2, 3)
+READABLE = (1, 2)
 #: Fields every record has (a record without one is damaged).
-REQUIRED = ("agent", "entry", "agent_config", "track", "fold", "group", "final_iou", "env_version")
+REQUIRED = ("agent", "entry", "track", "fold", "group", "final_iou")
 
 
 class RecordError(ValueError):

@@ -316,8 +316,7 @@ class _InfoLog(EnvTap):
 
 
 def about(record: dict[str, Any]) -> dict[str, Any]:
-    """``name``, ``paper`` and ``checkpoint`` of a record: its own fields (schema 3), or for an older
-    record what :func:`describe` knows without reading any file or importing anything."""
+    """``name``, ``paper`` and ``checkpoint`` of a record: its own fields, or for an older record what :func:`describe` knows without reading any file or importing anything."""
     if all(key in record for key in ("name", "paper", "checkpoint")):
         return {key: record[key] for key in ("name", "paper", "checkpoint")}
     spec = AgentSpec(record["agent"], record["entry"], dict(record.get("agent_config") or {}))
