@@ -237,3 +237,57 @@ def test_rl_eval_bad_checkpoints(tmp_path: Path, capsys: pytest.CaptureFixture[s
 def test_rl_env_that_is_not_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, last = _cli(capsys, "rl", "offline", "--data", str(tmp_path / "x.h5"), "--env", "{cloth")
     assert code == 2 and last.startswith("halffold rl offline: --env '{cloth': not JSON (")
+
+
+@pytest.mark.parametrize(
+    ("action", "got"), [(np.zeros(2), "(2,)"), (np.zeros((1, 3)), "(1, 3)"), (np.float32(0.5), "()")]
+)
+def test_an_action_shape_is_checked_once_and_named(action: np.ndarray, got: str) -> None:
+    env = halffold.HalfFoldEnv(**SMALL)
+    env.reset(seed=0)
+    with pytest.raises(halffold.ActionError) as excinfo:
+        env.step(action)
+    assert str(excinfo.value) == f"invalid action: action must have shape (3,), got {got}"
+
+
+def test_batch_action_shapes_are_named() -> None:
+    envs = halffold.HalfFoldVectorEnv(2, **SMALL)
+    envs.reset(seed=0)
+    for actions, got in ((np.zeros((3, 3)), "(3, 3)"), (np.zeros(6), "(6,)"), (np.zeros((2, 4)), "(2, 4)")):
+        with pytest.raises(halffold.ActionError) as excinfo:
+            envs.step(actions)
+        assert str(excinfo.value) == f"invalid action: actions must have shape (2, 3), got {got}"
+    with pytest.raises(halffold.ActionError, match=r"\(K, 3\), got \(3,\)"):
+        halffold.HalfFoldEnv(**SMALL).rollout(np.zeros(3))
+
+
+def test_mppi_config_errors_name_the_field() -> None:
+    env = _core.Env(json.dumps({"config": halffold.HalfFoldEnv(**SMALL).config}))
+    with pytest.raises(halffold.ConfigError) as excinfo:
+        _core.Agent.oracle(env, '{"candidates": -3}')
+    assert (excinfo.value.field, excinfo.value.reason) == ("candidates", "must be an integer >= 1, got -3")
+    with pytest.raises(halffold.ConfigError) as excinfo:
+        _core.Mppi.from_env(env, config_json='{"cost": {"beta": 2}}')
+    assert excinfo.value.field == "cost.beta"
+    with pytest.raises(halffold.ConfigError) as excinfo:
+        _core.mppi_batch_cost(
+            np.zeros((1, 1, 1, 3), np.float32),
+            np.zeros((1, 1, 3), np.float32),
+            np.ones(1, np.int64),
+            1,
+            np.zeros((1, 3), np.float32),
+            np.zeros((3, 2), np.float32),
+            '{"w1": "x"}',
+        )
+    assert excinfo.value.field == "cost.w1"
+
+
+def test_an_unknown_gif_fold(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    code, last = _cli(capsys, *_BENCH, "--agents", "triangular", "--out", str(out), "--gif", "nope")
+    assert (code, last) == (
+        2,
+        "halffold bench: unknown fold id(s) ['nope'] in track 'sim'; its folds: train-00 .. train-19, "
+        "cloth-00-0 .. cloth-09-1",
+    )
+    assert (out / "records" / "sim" / "triangular" / "train-00.json").exists()  # the run's record stays

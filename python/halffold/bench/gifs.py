@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from halffold.bench import records, suite
-from halffold.bench.runner import AgentSpec, make
+from halffold.bench.runner import AgentSpec, make, tasks
 
 __all__ = ["write_gif", "write_gifs"]
 
@@ -35,5 +35,6 @@ def write_gif(out: str | Path, agent: AgentSpec, track: str, fold: dict[str, Any
 
 def write_gifs(out: str | Path, agents: list[AgentSpec], track: str, fold_id: str) -> dict[str, Path]:
     """One GIF per agent of ``fold_id`` on ``track``; label -> path."""
-    (fold,) = suite.folds(track, [fold_id])
+    (task,) = tasks(agents[:1], [track], [fold_id])  # an unknown fold id: SpecError naming the track's folds
+    fold = task.fold
     return {agent.label: write_gif(out, agent, track, fold)[0] for agent in agents}
