@@ -291,3 +291,11 @@ def test_an_unknown_gif_fold(tmp_path: Path, capsys: pytest.CaptureFixture[str])
         "cloth-00-0 .. cloth-09-1",
     )
     assert (out / "records" / "sim" / "triangular" / "train-00.json").exists()  # the run's record stays
+
+
+def test_rl_train_bad_hyperparameters(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "rl"
+    code, last = _cli(capsys, "rl", "train", "--steps", "10", "--out", str(out), "--hp", "nope=3")
+    assert (code, last) == (2, "halffold rl train: --hp nope=3: not SAC hyperparameters: nope")
+    assert not out.exists()

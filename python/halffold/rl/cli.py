@@ -35,6 +35,20 @@ def _creating(out: str) -> None:
         print(f"{out} does not exist: creating it (and its missing parents)", file=sys.stderr)
 
 
+def _check_hyperparams(args: argparse.Namespace) -> None:
+    """``--hp`` against the algorithm's hyperparameters, as ``train`` checks them, before anything is written."""
+    from halffold.rl import hyperparams
+
+    try:
+        hp = hyperparams.apply_overrides(hyperparams.load(args.algo), list(args.hp))
+        bad = hyperparams.invalid_keys(args.algo, hp, args.obs)
+        if bad:
+            raise ValueError(f"not {args.algo.upper()} hyperparameters: {', '.join(bad)}")
+        hyperparams.sb3_kwargs(hp)
+    except (ValueError, KeyError) as err:
+        raise UsageError(f"--hp {' '.join(args.hp)}: {err}") from err
+
+
 def _train(args: argparse.Namespace) -> int:
     from halffold.rl.train import TrainConfig, train
 
@@ -55,6 +69,7 @@ def _train(args: argparse.Namespace) -> int:
         threads=args.threads or None,
         verbose=args.verbose,
     )
+    _check_hyperparams(args)
     _creating(args.out)
     s = train(cfg)
     print(
