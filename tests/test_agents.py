@@ -220,3 +220,45 @@ def test_open_loop_mppi_agent_executes_its_t0_plan(env: halffold.HalfFoldEnv) ->
     closed = rollout(env, MppiAgent(env, _crude_model([]), seed=0, candidates=8, horizon=4, planned_steps=4), seed=2)
     assert np.array_equal(closed.actions[0], r.actions[0])
     assert not np.allclose(closed.actions[1:4], r.actions[1:4], atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("settings", "field", "reason"),
+    [
+        ({"candidates": -3}, "candidates", "must be an integer >= 1, got -3"),
+        ({"candidates": 0}, "candidates", "must be an integer >= 1, got 0"),
+        ({"horizon": 2.5}, "horizon", "must be an integer >= 1, got 2.5"),
+        ({"planned_steps": 1001}, "planned_steps", "must be an integer in [0, 1000], got 1001"),
+        ({"temperature": -1.0}, "temperature", "must be finite and > 0, got -1"),
+        ({"init": "nope"}, "init", "unknown variant"),
+        ({"w1": "heavy"}, "cost.w1", "invalid type"),
+    ],
+)
+def test_mppi_settings_errors_name_the_field_and_its_range(
+    env: halffold.HalfFoldEnv, settings: dict, field: str, reason: str
+) -> None:
+    env.reset(seed=0)
+    for make in (lambda: OracleAgent(env, **settings), lambda: MppiAgent(env, _crude_model([]), **settings)):
+        with pytest.raises(halffold.ConfigError) as excinfo:
+            make()
+        assert excinfo.value.field == field
+        assert reason in str(excinfo.value.reason) and field in str(excinfo.value)
+
+
+def test_a_random_agent_acts_on_an_env_of_a_batch(env: halffold.HalfFoldEnv) -> None:
+    """The Random baseline on env 1 of a native batch, episode k of its seed: the same moves, in
+    metres, as a fresh agent's k-th episode on a single env reset alike."""
+    batch = _core.Batch(f'{{"config": {env.core.config_json}}}', 2)
+    batch.reset([None, 3])
+    agent = _core.Agent.random(batch, 7, 12, episode=1)
+    agent.reset(batch, 1)
+    moves = [agent.act(batch, 1, metres=True) for _ in range(3)]
+    single = _core.Agent.random(env.core, 7, 12)
+    for _ in range(2):  # episodes 0 and 1
+        env.reset(seed=3)
+        single.reset(env.core)
+    expected = [single.act(env.core, metres=True) for _ in range(3)]
+    assert all(np.array_equal(a, b) for a, b in zip(moves, expected))
+    assert np.allclose(np.linalg.norm(moves, axis=-1), V, atol=1e-6)
+    with pytest.raises(halffold.ConfigError, match="index"):
+        agent.act(env.core, 0)

@@ -406,3 +406,23 @@ def test_gil_released_during_physics() -> None:
     start, end = window
     inside = [t for t in ticks if start + 0.002 < t < end - 0.002]
     assert end - start > 0.02 and len(inside) > 100, (end - start, len(inside))
+
+
+def test_flat_layout_is_the_simulators() -> None:
+    env = halffold.HalfFoldEnv(obs_mode="particles_flat", **SMALL)
+    p = env.num_particles
+    assert [(k, s.stop - s.start) for k, s in env.flat_slices.items()] == halffold._core.flat_layout(p)
+    assert env.observation_space.shape == (4 * p + 7,)
+
+
+def test_rollout_runs_in_the_simulator_and_stops_at_the_end() -> None:
+    env = halffold.HalfFoldEnv(max_steps=3, **SMALL)
+    env.reset(seed=0)
+    r = env.rollout(np.zeros((5, 3), np.float32))
+    assert len(r.rewards) == len(r.iou) == 3 and r.terminated and r.final_iou == pytest.approx(float(r.iou[-1]))
+    env.reset(seed=0)
+    bad = np.zeros((2, 3), np.float32)
+    bad[1, 0] = np.nan
+    with pytest.raises(ActionError) as excinfo:
+        env.rollout(bad)
+    assert excinfo.value.index == 0 and env.core.step_index == 1  # the step before it stays taken

@@ -136,3 +136,21 @@ def test_the_cli_writes_the_same_file_as_the_function(tmp_path: Path, capsys: py
     a, b = Trajectories.load(tmp_path / "cli.h5"), Trajectories.load(tmp_path / "fn.h5")
     np.testing.assert_array_equal(a.points, b.points)
     np.testing.assert_array_equal(a.action, b.action)
+
+
+def test_a_trajectory_is_the_random_baselines_episode(files: dict[str, Path]) -> None:
+    """Trajectory k of `collect(seed=s)` is episode k of `Random(env, seed=s)` on an env reset with
+    seed s + k: one sampler for the dataset and the leaderboard's Random row."""
+    from halffold.baselines import Random
+
+    d = Trajectories.load(files["a"])
+    env = gym.make("HalfFold-v0", cloth=CLOTH)
+    agent = Random(env, seed=5)
+    for k in range(3):
+        obs, info = env.reset(seed=5 + k)
+        agent.reset(obs, info)
+        s, n = int(d.start[k]), int(d.length[k])
+        for t in range(n):
+            assert np.allclose(agent.act(obs, info) * 0.03, d.action[s + t], atol=1e-8)
+            obs, _r, _term, _tr, info = env.step(d.action[s + t] / 0.03)
+    assert '"sampler": "RandomPolicy (halffold-baselines)"' in d.attrs["collect"]

@@ -39,6 +39,14 @@ impl Default for CostConfig {
 }
 
 impl CostConfig {
+    /// Parses weights from JSON (missing fields take the defaults), errors naming the field as
+    /// `cost.<field>`. Not validated (see [`CostConfig::validate`]).
+    pub fn from_json(json: &str) -> Result<Self> {
+        let value: serde_json::Value =
+            serde_json::from_str(json).map_err(|e| Error::config("cost", format!("is not valid JSON: {e}")))?;
+        crate::error::parse(value, "cost.")
+    }
+
     /// Checks the weights.
     pub fn validate(&self) -> Result<()> {
         let finite = |f: &'static str, v: f32| {

@@ -43,3 +43,21 @@ impl Error {
         Error::Shape { what, expected: expected.into(), got }
     }
 }
+
+/// Deserialises `value`, naming the failing field's dotted path after `prefix` (`horizon`,
+/// `cost.w1`), as the env's arguments do.
+pub(crate) fn parse<T: serde::de::DeserializeOwned>(value: serde_json::Value, prefix: &str) -> Result<T> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let field = if path == "." { prefix.trim_end_matches('.').to_string() } else { format!("{prefix}{path}") };
+        let field = if field.is_empty() { "config".to_string() } else { field };
+        let inner = e.into_inner().to_string();
+        // Python sends non-finite floats as strings (JSON has no NaN): say so plainly.
+        let reason = if ["\"NaN\"", "\"Infinity\"", "\"-Infinity\""].iter().any(|s| inner.contains(s)) {
+            "must be a finite number".to_string()
+        } else {
+            inner
+        };
+        Error::config(field, reason)
+    })
+}

@@ -87,18 +87,50 @@ impl Default for MppiConfig {
     }
 }
 
+/// The integer settings and their allowed ranges (inclusive; `usize::MAX`: no upper bound), in
+/// the order [`MppiConfig::validate`] checks them.
+const COUNTS: [(&str, usize, usize); 4] = [
+    ("candidates", 1, usize::MAX),
+    ("horizon", 1, usize::MAX),
+    ("max_tries", 1, usize::MAX),
+    ("planned_steps", 0, 1000),
+];
+
+/// `must be an integer >= 1` / `must be an integer in [0, 1000]`.
+fn count_range(lo: usize, hi: usize) -> String {
+    if hi == usize::MAX {
+        format!("must be an integer >= {lo}")
+    } else {
+        format!("must be an integer in [{lo}, {hi}]")
+    }
+}
+
 impl MppiConfig {
-    /// Checks every field.
-    pub fn validate(&self) -> Result<()> {
-        for (field, value, lo) in
-            [("candidates", self.candidates, 1), ("horizon", self.horizon, 1), ("max_tries", self.max_tries, 1)]
-        {
-            if value < lo {
-                return Err(Error::config(field, format!("must be >= {lo}, got {value}")));
+    /// Parses settings from JSON (missing fields take the defaults) with every error naming its
+    /// field: `{"candidates": -3}` is "`candidates` must be an integer >= 1, got -3", a nested
+    /// cost weight `cost.w1`. Not validated: [`Mppi::new`] and [`crate::OracleAgent::new`] do
+    /// that, once.
+    pub fn from_json(json: &str) -> Result<Self> {
+        let value: serde_json::Value =
+            serde_json::from_str(json).map_err(|e| Error::config("config", format!("is not valid JSON: {e}")))?;
+        // A count that is not a non-negative integer cannot become a usize: say what it may be.
+        for (field, lo, hi) in COUNTS {
+            if let Some(v) = value.get(field) {
+                if v.as_u64().is_none() {
+                    return Err(Error::config(field, format!("{}, got {v}", count_range(lo, hi))));
+                }
             }
         }
-        if self.planned_steps > 1000 {
-            return Err(Error::config("planned_steps", format!("must be <= 1000, got {}", self.planned_steps)));
+        crate::error::parse(value, "")
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        let values = [self.candidates, self.horizon, self.max_tries, self.planned_steps];
+        for ((field, lo, hi), value) in COUNTS.into_iter().zip(values) {
+            if !(lo..=hi).contains(&value) {
+                return Err(Error::config(field, format!("{}, got {value}", count_range(lo, hi))));
+            }
         }
         for (field, value) in [
             ("temperature", self.temperature),
@@ -156,6 +188,11 @@ impl Mppi {
     /// A planner for the fold `geometry` (read at t = 0), seeded.
     pub fn new(config: MppiConfig, geometry: FoldGeometry, seed: u64) -> Result<Self> {
         config.validate()?;
+        Ok(Self::validated(config, geometry, seed))
+    }
+
+    /// [`Mppi::new`] of a config already validated (the oracle's, once per agent).
+    pub(crate) fn validated(config: MppiConfig, geometry: FoldGeometry, seed: u64) -> Self {
         let mut mppi = Self {
             config,
             geometry,
@@ -168,7 +205,7 @@ impl Mppi {
             pending: None,
         };
         mppi.reset(geometry, seed);
-        Ok(mppi)
+        mppi
     }
 
     /// Starts a new episode: t = 0, the mean re-initialised, the stream reseeded.
@@ -523,5 +560,27 @@ mod tests {
         assert!(matches!(mppi.tell(&[0.0; 3]), Err(Error::Shape { .. })));
         assert!(mppi.tell(&[0.0; 100]).is_ok());
         assert!(Mppi::new(MppiConfig { temperature: 0.0, ..MppiConfig::default() }, geometry(), 0).is_err());
+    }
+
+    #[test]
+    fn settings_parse_with_errors_naming_the_field_and_its_range() {
+        let field_of = |json: &str| match MppiConfig::from_json(json).and_then(|c| c.validate()) {
+            Err(Error::InvalidConfig { field, reason }) => (field, reason),
+            other => panic!("{json}: {other:?}"),
+        };
+        let (field, reason) = field_of(r#"{"candidates": -3}"#);
+        assert_eq!((field.as_str(), reason.as_str()), ("candidates", "must be an integer >= 1, got -3"));
+        assert_eq!(field_of(r#"{"candidates": 0}"#).1, "must be an integer >= 1, got 0");
+        assert_eq!(field_of(r#"{"horizon": 2.5}"#).0, "horizon");
+        assert_eq!(field_of(r#"{"planned_steps": 1001}"#).1, "must be an integer in [0, 1000], got 1001");
+        assert_eq!(field_of(r#"{"temperature": "hot"}"#).0, "temperature");
+        assert_eq!(field_of(r#"{"temperature": "NaN"}"#).1, "must be a finite number");
+        assert_eq!(field_of(r#"{"cost": {"w1": "x"}}"#).0, "cost.w1");
+        assert_eq!(field_of(r#"{"init": "nope"}"#).0, "init");
+        assert!(field_of(r#"{"candidatez": 3}"#).1.contains("candidatez"));
+        assert_eq!(field_of("{oops").0, "config");
+        let config = MppiConfig::from_json(r#"{"candidates": 8, "cost": {"w2": 0.3}}"#).unwrap();
+        assert_eq!((config.candidates, config.horizon, config.cost.w2), (8, 12, 0.3));
+        assert_eq!(CostConfig::from_json(r#"{"beta": []}"#).unwrap_err().to_string().contains("cost.beta"), true);
     }
 }

@@ -197,7 +197,7 @@ impl Policy for OracleAgent {
         let seed = episode_seed(self.seed, self.episodes);
         self.episodes += 1;
         self.simulated = 0;
-        self.mppi = Some(Mppi::new(self.config, geometry, seed).expect("the config was validated in new()"));
+        self.mppi = Some(Mppi::validated(self.config, geometry, seed));
     }
 
     fn act(&mut self, env: &HalfFold) -> [f32; 3] {

@@ -105,6 +105,14 @@ impl RandomPolicy {
         self.seed = seed;
         self.episodes = 0;
     }
+
+    /// The same policy whose next episode is episode `k` of its seed's streams (what the
+    /// policy's k-th episode would draw): e.g. trajectory k of a dataset, whatever env or
+    /// process it runs in.
+    pub fn at_episode(mut self, k: u64) -> Self {
+        self.episodes = k;
+        self
+    }
 }
 
 impl Policy for RandomPolicy {
@@ -166,6 +174,14 @@ mod tests {
         let (a, b, c) = (run(5), run(5), run(6));
         assert_eq!(a, b);
         assert_ne!(a.actions, c.actions);
+        // Episode k of a policy is the k-th episode of a fresh one.
+        let mut env2 = HalfFold::new(EnvConfig::default()).unwrap();
+        let mut policy = RandomPolicy::new(5);
+        let first = run_episode(&mut env2, &mut policy, Some(1), &ResetOptions::default()).unwrap();
+        let second = run_episode(&mut env2, &mut policy, Some(1), &ResetOptions::default()).unwrap();
+        let mut jump = RandomPolicy::new(5).at_episode(1);
+        assert_eq!(first, a);
+        assert_eq!(run_episode(&mut env2, &mut jump, Some(1), &ResetOptions::default()).unwrap(), second);
         let mut policy = RandomPolicy::new(9);
         let ep = run_episode(&mut env, &mut policy, Some(2), &ResetOptions::default()).unwrap();
         let g = FoldGeometry::of(&{

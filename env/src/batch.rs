@@ -94,8 +94,8 @@ impl Batch {
     /// Steps env i with `actions[i]` ([-1, 1] units), in parallel. With `autoreset`, an env that
     /// ended on the previous call is reset instead (its seed stream continued, no options) and
     /// reports its reset observation, reward 0 and terminated false; without, stepping an ended
-    /// env is an [`Error::EpisodeOver`]. Every action is checked first, so a bad one leaves the
-    /// whole batch untouched.
+    /// env is an [`Error::EpisodeOver`]. Every action is checked first (once: the envs then step
+    /// it unchecked), so a bad one leaves the whole batch untouched.
     pub fn step(&mut self, actions: &[[f32; 3]], autoreset: bool) -> Result<BatchStep> {
         let n = self.len();
         if actions.len() != n {
@@ -116,7 +116,7 @@ impl Batch {
             .par_iter_mut()
             .zip(actions.par_iter())
             .zip(reset.par_iter())
-            .map(|((env, a), &r)| if r { env.reset(None, &ResetOptions::default()) } else { env.step(*a) })
+            .map(|((env, a), &r)| if r { env.reset(None, &ResetOptions::default()) } else { env.step_checked(*a) })
             .collect();
         Ok(BatchStep { results: collect(results)?, reset })
     }

@@ -62,6 +62,45 @@ impl ClothConfig {
         }
     }
 
+    /// Checks every field, named `cloth.<field>`; the error names the first one out of range.
+    /// The part of [`EnvConfig::validate`] a reset repeats for an episode's own cloth.
+    pub fn validate(&self) -> Result<()> {
+        let c = self;
+        positive("cloth.width", c.width, 10.0)?;
+        positive("cloth.height", c.height, 10.0)?;
+        if !(3..=200).contains(&c.resolution) {
+            return Err(Error::config("cloth.resolution", format!("must be in [3, 200], got {}", c.resolution)));
+        }
+        if let Some(polygon) = &c.polygon {
+            if polygon.len() < 3 {
+                return Err(Error::config(
+                    "cloth.polygon",
+                    format!("needs at least 3 vertices, got {}", polygon.len()),
+                ));
+            }
+            if polygon.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(Error::config("cloth.polygon", "vertices must be finite"));
+            }
+        }
+        positive("cloth.mass", c.mass, 100.0)?;
+        positive("cloth.elastic", c.elastic, 1e6)?;
+        positive("cloth.bending", c.bending, 1e6)?;
+        non_negative("cloth.damping", c.damping, 1e3)?;
+        non_negative("cloth.friction", c.friction, 10.0)?;
+        non_negative("cloth.table_friction", c.table_friction, 10.0)?;
+        in_range("cloth.thickness", c.thickness, 0.5, 1.0)?;
+        if let Some(x) = c.prefold_x {
+            let [lo, hi] = c.bounds()[0];
+            if !(x.is_finite() && lo < f64::from(x) && f64::from(x) < hi) {
+                return Err(Error::config(
+                    "cloth.prefold_x",
+                    format!("must lie inside the cloth's x range ({lo:.4}, {hi:.4}), got {x}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The flat cloth's extent (width, height) in metres: the sides of [`Self::bounds`].
     pub fn extent(&self) -> [f64; 2] {
         self.bounds().map(|[lo, hi]| hi - lo)
@@ -267,40 +306,7 @@ impl EnvConfig {
 
     /// Checks every field; the error names the first one out of range.
     pub fn validate(&self) -> Result<()> {
-        let c = &self.cloth;
-        positive("cloth.width", c.width, 10.0)?;
-        positive("cloth.height", c.height, 10.0)?;
-        if !(3..=200).contains(&c.resolution) {
-            return Err(Error::config("cloth.resolution", format!("must be in [3, 200], got {}", c.resolution)));
-        }
-        if let Some(polygon) = &c.polygon {
-            if polygon.len() < 3 {
-                return Err(Error::config(
-                    "cloth.polygon",
-                    format!("needs at least 3 vertices, got {}", polygon.len()),
-                ));
-            }
-            if polygon.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(Error::config("cloth.polygon", "vertices must be finite"));
-            }
-        }
-        positive("cloth.mass", c.mass, 100.0)?;
-        positive("cloth.elastic", c.elastic, 1e6)?;
-        positive("cloth.bending", c.bending, 1e6)?;
-        non_negative("cloth.damping", c.damping, 1e3)?;
-        non_negative("cloth.friction", c.friction, 10.0)?;
-        non_negative("cloth.table_friction", c.table_friction, 10.0)?;
-        in_range("cloth.thickness", c.thickness, 0.5, 1.0)?;
-        if let Some(x) = c.prefold_x {
-            let [lo, hi] = c.bounds()[0];
-            if !(x.is_finite() && lo < f64::from(x) && f64::from(x) < hi) {
-                return Err(Error::config(
-                    "cloth.prefold_x",
-                    format!("must lie inside the cloth's x range ({lo:.4}, {hi:.4}), got {x}"),
-                ));
-            }
-        }
-
+        self.cloth.validate()?;
         self.pose.validate("pose")?;
 
         let s = &self.sim;

@@ -67,8 +67,8 @@ pub use fold::{
 pub use hull::ConvexHull;
 pub use metric::{fold_iou, fold_iou_area, FOLD_IOU_CELL};
 pub use observed::{
-    CameraObs, CameraSpec, ObsSpec, Observation, ObservedEnv, ParticleObs, SpaceBounds, StepInfo, StepResult,
-    OBS_MODES, SUCCESS_IOU,
+    ActionsRollout, CameraObs, CameraSpec, ObsSpec, Observation, ObservedEnv, ParticleObs, SpaceBounds, StepInfo,
+    StepResult, OBS_MODES, SUCCESS_IOU,
 };
 pub use palette::{Palette, PALETTE};
 pub use perception::{

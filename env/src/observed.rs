@@ -120,7 +120,13 @@ impl ParticleObs {
         }
     }
 
-    /// The `particles_flat` vector, `4 P + 7` long: points, labels, gripper, place, step.
+    /// The parts of the `particles_flat` vector of `particles` P, in order, with their lengths:
+    /// points (3 P), labels (P), gripper (3), place (3), step (1).
+    pub fn flat_layout(particles: usize) -> [(&'static str, usize); 5] {
+        [("points", 3 * particles), ("labels", particles), ("gripper", 3), ("place", 3), ("step", 1)]
+    }
+
+    /// The `particles_flat` vector, `4 P + 7` long, laid out as [`Self::flat_layout`].
     pub fn flat(&self) -> Vec<f32> {
         let mut v = Vec::with_capacity(4 * self.labels.len() + 7);
         v.extend_from_slice(self.points.as_flattened());
@@ -196,6 +202,19 @@ impl StepInfo {
             0.0
         }
     }
+}
+
+/// What [`ObservedEnv::rollout`] reports for the k steps it took.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActionsRollout {
+    /// The reward of each step, (k,).
+    pub rewards: Vec<f32>,
+    /// The fold IoU after each step, (k,).
+    pub ious: Vec<f32>,
+    /// Whether the episode ended (on the last step taken).
+    pub terminated: bool,
+    /// The final fold IoU, when it ended.
+    pub final_iou: Option<f32>,
 }
 
 /// One reset or step: Gymnasium's `(obs, reward, terminated, info)` (never truncated).
@@ -347,9 +366,20 @@ impl ObservedEnv {
         Ok(result)
     }
 
-    /// One action in [-1, 1] units; NaN or infinite components are an [`Error::InvalidAction`].
+    /// One action in [-1, 1] units; NaN or infinite components are an [`Error::InvalidAction`],
+    /// an ended episode an [`Error::EpisodeOver`] (checked once, by [`HalfFold::step`]).
     pub fn step(&mut self, action: [f32; 3]) -> Result<StepResult> {
         let outcome = self.step_unobserved(action)?;
+        self.observe_step(outcome)
+    }
+
+    /// [`Self::step`] of an action [`Self::check_action`] accepted (the batch checks them all first).
+    pub(crate) fn step_checked(&mut self, action: [f32; 3]) -> Result<StepResult> {
+        let outcome = self.task.step_checked(self.metres(action));
+        self.observe_step(outcome)
+    }
+
+    fn observe_step(&mut self, outcome: StepOutcome) -> Result<StepResult> {
         if let Some(c) = &mut self.camera {
             c.last = Arc::new(c.perceiver.observe(&self.task, c.mode)?);
         }
@@ -362,20 +392,43 @@ impl ObservedEnv {
     /// One action in [-1, 1] units without observing it (no camera noise is drawn): for
     /// open-loop rollouts.
     pub fn step_unobserved(&mut self, action: [f32; 3]) -> Result<StepOutcome> {
-        self.check_action(action)?;
-        let v = self.task.config().task.action_norm;
-        self.task.step([action[0] * v, action[1] * v, action[2] * v])
+        self.task.step(self.metres(action))
     }
 
-    /// Whether `action` may be stepped now: finite, and the episode not over.
+    /// Runs `actions` ([-1, 1] units) without observing them, stopping when the episode ends:
+    /// open-loop evaluation in one call. An error (a NaN action, an ended episode) stops the
+    /// rollout at that action and is returned; the steps before it stay taken.
+    pub fn rollout(&mut self, actions: &[[f32; 3]]) -> Result<ActionsRollout> {
+        let mut out = ActionsRollout {
+            rewards: Vec::with_capacity(actions.len()),
+            ious: Vec::with_capacity(actions.len()),
+            terminated: false,
+            final_iou: None,
+        };
+        for &a in actions {
+            let step = self.step_unobserved(a)?;
+            out.rewards.push(step.reward);
+            out.ious.push(step.iou);
+            if step.terminated {
+                out.terminated = true;
+                out.final_iou = step.final_iou;
+                break;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Whether `action` ([-1, 1] units) may be stepped now: finite, and the episode not over
+    /// ([`HalfFold::check_action`]).
     pub fn check_action(&self, action: [f32; 3]) -> Result<()> {
-        if let Some(index) = action.iter().position(|x| !x.is_finite()) {
-            return Err(Error::InvalidAction { index, value: action[index] });
-        }
-        if self.task.is_done() {
-            return Err(Error::EpisodeOver);
-        }
-        Ok(())
+        self.task.check_action(self.metres(action))
+    }
+
+    /// An action in [-1, 1] units as the task's displacement in metres (`action * v`; finite
+    /// stays finite, as v <= 1 m).
+    fn metres(&self, action: [f32; 3]) -> [f32; 3] {
+        let v = self.task.config().task.action_norm;
+        [action[0] * v, action[1] * v, action[2] * v]
     }
 
     /// The current observation and info, with `reward` (terminated: whether the episode is over).

@@ -233,10 +233,13 @@ impl HalfFold {
             pose.rotation += 360.0;
         }
         apply_overrides(&mut cloth, &options.cloth);
-        let mut check = self.config.clone();
-        check.cloth = cloth.clone();
-        check.pose = pose.clone();
-        check.validate()?;
+        // The config was validated once, by `new`: only what this reset changed is checked.
+        if cloth != self.config.cloth {
+            cloth.validate()?;
+        }
+        if pose != self.config.pose {
+            pose.validate("pose")?;
+        }
 
         if cloth != self.episode.cloth {
             self.solver = Arc::new(Solver::new(&self.mesh, &cloth, &self.config.sim));
@@ -313,8 +316,28 @@ impl HalfFold {
 
     /// Applies one gripper displacement (metres). Its norm is capped at `task.action_norm`, and
     /// the target is clipped to the workspace and to `task.min_gripper_z`.
+    /// NaN or infinite components are an [`Error::InvalidAction`], an ended episode an
+    /// [`Error::EpisodeOver`] (see [`HalfFold::check_action`]).
     pub fn step(&mut self, action: [f32; 3]) -> Result<StepOutcome> {
-        let target = self.apply_action(action)?;
+        self.check_action(action)?;
+        Ok(self.step_checked(action))
+    }
+
+    /// Whether `action` may be stepped now: finite, and the episode not over. The one check of
+    /// an action; [`crate::Batch`] runs it on every env before stepping any.
+    pub fn check_action(&self, action: [f32; 3]) -> Result<()> {
+        if let Some(index) = action.iter().position(|x| !x.is_finite()) {
+            return Err(Error::InvalidAction { index, value: action[index] });
+        }
+        if self.episode.done {
+            return Err(Error::EpisodeOver);
+        }
+        Ok(())
+    }
+
+    /// [`HalfFold::step`] of an action [`HalfFold::check_action`] accepted.
+    pub(crate) fn step_checked(&mut self, action: [f32; 3]) -> StepOutcome {
+        let target = self.apply_action(action);
         let task = &self.config.task;
         let previous = self.episode.iou;
         let placed = distance(target, self.episode.place) <= task.place_tolerance;
@@ -330,14 +353,15 @@ impl HalfFold {
             self.episode.final_iou = final_iou;
             self.episode.done = true;
         }
-        Ok(StepOutcome { reward: iou - previous, terminated, iou, final_iou, hull_exit: self.hull_exit() })
+        StepOutcome { reward: iou - previous, terminated, iou, final_iou, hull_exit: self.hull_exit() }
     }
 
     /// Moves the gripper like [`HalfFold::step`] but never ends the episode (no release, no
     /// score) and returns the fold IoU after the move: for planners that roll candidates out on
     /// clones and score the state a move leaves, as AdaFold's model predicts it.
     pub fn advance(&mut self, action: [f32; 3]) -> Result<f32> {
-        self.apply_action(action)?;
+        self.check_action(action)?;
+        self.apply_action(action);
         self.episode.iou = self.iou();
         Ok(self.episode.iou)
     }
@@ -348,16 +372,8 @@ impl HalfFold {
         distance(self.episode.gripper, self.episode.place) <= self.config.task.place_tolerance
     }
 
-    /// Checks, caps and clips an action, moves the gripper there and counts the step.
-    fn apply_action(&mut self, action: [f32; 3]) -> Result<[f32; 3]> {
-        if self.episode.done {
-            return Err(Error::EpisodeOver);
-        }
-        for (index, value) in action.iter().enumerate() {
-            if !value.is_finite() {
-                return Err(Error::InvalidAction { index, value: *value });
-            }
-        }
+    /// Caps and clips a checked action, moves the gripper there and counts the step.
+    fn apply_action(&mut self, action: [f32; 3]) -> [f32; 3] {
         let task = &self.config.task;
         let norm = math::norm(action);
         let scale = if norm > task.action_norm { task.action_norm / norm } else { 1.0 };
@@ -371,7 +387,7 @@ impl HalfFold {
         self.move_gripper(from, target);
         self.episode.gripper = target;
         self.episode.step += 1;
-        Ok(target)
+        target
     }
 
     fn move_gripper(&mut self, from: [f32; 3], to: [f32; 3]) {

@@ -46,6 +46,10 @@ __all__ = [
     "fixed_path",
     "reference_grid_json",
     "MPPI_DEFAULT_CONFIG",
+    "PAPER_VARIATIONS",
+    "PANTS_OUTLINE",
+    "TRIANGULAR_HEIGHT",
+    "flat_layout",
 ]
 
 __version__: str
@@ -59,6 +63,14 @@ GEOMETRY_FIELDS: list[str]
 PALETTE: list[tuple[str, bytes]]
 #: The MPPI planner's default config (the paper's settings), as JSON.
 MPPI_DEFAULT_CONFIG: str
+#: The paper's variations (``Variations::pose()`` and ``Variations::size()``): ``{"pose": ...,
+#: "size": ...}``, each ``{"elastic": [lo, hi], "bending": [lo, hi], "rotation": deg, "sizes":
+#: [[width, height], ...]}`` (N/m, degrees, metres; floats as their shortest f32 spelling).
+PAPER_VARIATIONS: dict[str, dict[str, Any]]
+#: The 7-vertex pants outline (``pants_outline()``), metres, counter-clockwise.
+PANTS_OUTLINE: list[list[float]]
+#: The paper's apex height of the Triangular path, in metres.
+TRIANGULAR_HEIGHT: float
 
 class HalfFoldError(Exception):
     """Base class of every HalfFold error."""
@@ -101,6 +113,10 @@ def _panic_for_tests(message: str) -> None:
 
 def simulator_version() -> str:
     """The simulator's version string (``HalfFold-v0/halffold-env x.y.z``)."""
+
+def flat_layout(particles: int) -> list[tuple[str, int]]:
+    """The parts of the ``particles_flat`` vector of P particles, in order, with their lengths:
+    points (3 P), labels (P), gripper (3), place (3), step (1)."""
 
 #: An observation: the particles' dict (``points`` (P, 3) f32, ``labels`` (P,) i8, ``gripper``
 #: (3,) f32, ``place`` (3,) f32, ``step`` np.int64), the ``particles_flat`` vector (4 P + 7,), or
@@ -145,14 +161,16 @@ class Env:
         from entropy). Returns ``(obs, info)``."""
     def step(self, action: npt.NDArray[np.float32]) -> tuple[_Obs, float, bool, bool, _Info]:
         """One action in [-1, 1] units (float32 (3,)): the gripper moves by ``action * v``, norm
-        capped at v. Returns ``(obs, reward, terminated, truncated, info)``."""
+        capped at v. Returns ``(obs, reward, terminated, truncated, info)``. Another shape is a
+        ``halffold.ActionError``."""
     def render_camera(self) -> npt.NDArray[np.uint8]:
         """Camera modes: every camera's view, then a top-down panel of the last cloud, (H, W, 3)."""
     def rollout(
         self, actions: npt.NDArray[np.float32]
     ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], bool, float | None]:
         """Runs actions (float32 (K, 3), [-1, 1] units) in one call, stopping when the episode
-        ends. Returns ``(rewards (k,), iou (k,), terminated, final_iou)`` for the k <= K steps taken."""
+        ends (``ObservedEnv::rollout``). Returns ``(rewards (k,), iou (k,), terminated,
+        final_iou)`` for the k <= K steps taken."""
     def render_particles(self, header: int = 0) -> npt.NDArray[np.uint8]:
         """The particle modes' picture (H, W, 3): top view beside side view, ``header`` blank rows
         on top (for a caption)."""
@@ -321,28 +339,32 @@ class Mppi:
 
 @final
 class Agent:
-    """A Rust policy acting on a ``_core.Env``: ``Agent.triangular(env)``, ``Agent.fixed(env,
-    shape_json)``, ``Agent.random(env, seed)``, ``Agent.oracle(env, config_json, seed)``.
-    ``reset(env)`` after each env reset, ``act(env)`` -> (3,) in the env's [-1, 1] units; both
-    read the env's true state in place."""
+    """A Rust policy acting on a ``_core.Env`` (or env ``index`` of a ``_core.Batch``):
+    ``Agent.triangular(env)``, ``Agent.fixed(env, shape_json)``, ``Agent.random(env, seed)``,
+    ``Agent.oracle(env, config_json, seed)``. ``reset(env)`` after each env reset, ``act(env)``
+    -> (3,) in the env's [-1, 1] units (metres with ``metres=True``); both read the env's true
+    state in place."""
 
     @staticmethod
-    def triangular(env: Env) -> Agent:
+    def triangular(env: Env | Batch) -> Agent:
         """The paper's Triangular path (apex at the xy midpoint, 0.08 m up)."""
     @staticmethod
-    def fixed(env: Env, shape_json: str, reference_split: bool = False) -> Agent:
+    def fixed(env: Env | Batch, shape_json: str, reference_split: bool = False) -> Agent:
         """A fixed shape (JSON, see ``reference_grid_json``); ``reference_split`` cuts legs as the
         reference code does (``int(len / v)`` steps)."""
     @staticmethod
-    def random(env: Env, seed: int = 0, steps: int = 12) -> Agent:
-        """The Random baseline: ``steps`` (T = 12) constrained random actions, then straight to the place."""
+    def random(env: Env | Batch, seed: int = 0, steps: int = 12, episode: int = 0) -> Agent:
+        """The Random baseline: ``steps`` (T = 12) constrained random actions, then straight to the
+        place; its next episode is episode ``episode`` of ``seed``'s streams (0: the first)."""
     @staticmethod
-    def oracle(env: Env, config_json: str | None = None, seed: int = 0) -> Agent:
-        """AdaFold-Oracle: MPPI with the simulator itself as the model (rollouts in parallel)."""
-    def reset(self, env: Env) -> None:
-        """Starts an episode: call after ``env.reset(...)``."""
-    def act(self, env: Env) -> npt.NDArray[np.float32]:
-        """The next action for ``env``'s current state, (3,) in [-1, 1] units. Raises
+    def oracle(env: Env | Batch, config_json: str | None = None, seed: int = 0) -> Agent:
+        """AdaFold-Oracle: MPPI with the simulator itself as the model (rollouts in parallel).
+        ``config_json``'s errors name their field (``candidates``) and its range."""
+    def reset(self, env: Env | Batch, index: int | None = None) -> None:
+        """Starts an episode: call after ``env.reset(...)`` (``index``: env ``index`` of a ``Batch``)."""
+    def act(self, env: Env | Batch, index: int | None = None, *, metres: bool = False) -> npt.NDArray[np.float32]:
+        """The next action for ``env``'s current state (``index``: env ``index`` of a ``Batch``),
+        (3,) in [-1, 1] units, or the displacement in metres with ``metres=True``. Raises
         ``halffold.EpisodeOverError`` once the episode has ended."""
     @property
     def name(self) -> str:
@@ -362,9 +384,10 @@ def mppi_batch_cost(
     (V, 2) -> (N,). ``cost_json``: the cost weights (default: the paper's)."""
 
 def fold_ious(
-    upper: npt.NDArray[np.float32], bottom: npt.NDArray[np.float32], cell: float = 0.01
+    upper: npt.NDArray[np.float32], bottom: npt.NDArray[np.float32], cell: float = ...
 ) -> npt.NDArray[np.float32]:
-    """The fold IoU of each of N clouds ``upper`` (N, P, 3) against one ``bottom`` (B, 3), (N,)."""
+    """The fold IoU of each of N clouds ``upper`` (N, P, 3) against one ``bottom`` (B, 3), (N,);
+    ``cell``: the metric's cell in metres (default the env's, 0.01)."""
 
 def convex_hull(points: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
     """The convex hull of the xy projections of ``points`` (P, 3), counter-clockwise, (V, 2)."""

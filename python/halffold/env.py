@@ -15,7 +15,7 @@ import numpy as np
 
 from halffold import _core
 from halffold.config import EnvConfig, PerceptionConfig, to_json
-from halffold.exceptions import ActionError, ConfigError, SnapshotError
+from halffold.exceptions import ConfigError, SnapshotError
 from halffold.render import CAPTION_ROWS, annotate
 from halffold.spaces import flat_slices, make_spaces
 
@@ -277,21 +277,16 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Moves the gripper by ``action * v`` (norm capped at v); one native call, GIL released."""
-        a = np.asarray(action, dtype=np.float32)
-        if a.shape != (3,):
-            raise ActionError(f"action must have shape (3,), got {a.shape}")
-        return self._core.step(np.ascontiguousarray(a))  # type: ignore[no-any-return]
+        """Moves the gripper by ``action * v`` (norm capped at v); one native call, GIL released,
+        which checks the action (shape (3,), finite) and that the episode is running."""
+        return self._core.step(np.asarray(action, dtype=np.float32))  # type: ignore[no-any-return]
 
     def rollout(self, actions: Any) -> ActionsRollout:
         """Runs a whole action sequence ((K, 3), [-1, 1] units) in one native call, stopping when
         the episode ends (open-loop evaluation without per-step Python work). Call
         :meth:`step` or :meth:`reset` afterwards as usual. Camera modes: the steps are not
         observed (no camera noise is drawn), so the next observation differs from a stepped one."""
-        a = np.ascontiguousarray(actions, dtype=np.float32)
-        if a.ndim != 2 or a.shape[1] != 3:
-            raise ActionError(f"actions must have shape (K, 3), got {a.shape}")
-        rewards, iou, terminated, final_iou = self._core.rollout(a)
+        rewards, iou, terminated, final_iou = self._core.rollout(np.asarray(actions, dtype=np.float32))
         return ActionsRollout(rewards, iou, bool(terminated), final_iou)
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]

@@ -1,5 +1,6 @@
 """The Gymnasium spaces of ``HalfFold-v0``, sized from the bounds the simulator reports (every
-observation it emits lies within them), and the layout of the ``particles_flat`` vector."""
+observation it emits lies within them), and the layout of the ``particles_flat`` vector (the
+simulator's, ``_core.flat_layout``)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+
+from halffold import _core
 
 __all__ = ["make_spaces", "flat_slices", "action_space"]
 
@@ -48,18 +51,23 @@ def make_spaces(bounds: dict[str, Any], obs_mode: str) -> tuple[spaces.Space[Any
             "labels": spaces.Box(0, 1, shape=(p,), dtype=np.int8),
         }
         return spaces.Dict({**particles, **common}), action_space()
-    low = np.concatenate([np.tile(p_low, p), np.zeros(p), g_low, p_low, [0.0]]).astype(np.float32)
-    high = np.concatenate([np.tile(p_high, p), np.ones(p), g_high, p_high, [float(max_steps)]]).astype(np.float32)
+    parts = {
+        "points": (np.tile(p_low, p), np.tile(p_high, p)),
+        "labels": (np.zeros(p), np.ones(p)),
+        "gripper": (g_low, g_high),
+        "place": (p_low, p_high),
+        "step": (np.zeros(1), np.full(1, float(max_steps))),
+    }
+    order = [name for name, _ in _core.flat_layout(p)]
+    low = np.concatenate([parts[name][0] for name in order]).astype(np.float32)
+    high = np.concatenate([parts[name][1] for name in order]).astype(np.float32)
     return spaces.Box(low, high, dtype=np.float32), action_space()
 
 
 def flat_slices(num_particles: int) -> dict[str, slice]:
-    """Where each part of the ``particles_flat`` vector lies."""
-    p = num_particles
-    return {
-        "points": slice(0, 3 * p),
-        "labels": slice(3 * p, 4 * p),
-        "gripper": slice(4 * p, 4 * p + 3),
-        "place": slice(4 * p + 3, 4 * p + 6),
-        "step": slice(4 * p + 6, 4 * p + 7),
-    }
+    """Where each part of the ``particles_flat`` vector lies (the simulator's layout)."""
+    slices, start = {}, 0
+    for name, length in _core.flat_layout(num_particles):
+        slices[name] = slice(start, start + length)
+        start += length
+    return slices

@@ -21,7 +21,7 @@ from gymnasium.vector.utils import batch_space
 from halffold import _core
 from halffold.config import PerceptionConfig, to_json
 from halffold.env import check_render_mode, check_seed, describe_core, env_args
-from halffold.exceptions import ActionError, ConfigError
+from halffold.exceptions import ConfigError
 from halffold.render import annotate
 from halffold.spaces import flat_slices, make_spaces
 
@@ -153,10 +153,9 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
     def step_raw(
         self, actions: Any, autoreset: bool
     ) -> tuple[Any, np.ndarray, np.ndarray, list[dict[str, Any]], np.ndarray]:
-        """One native step: ``(obs, reward, terminated, per-env infos, was_reset)``."""
-        a = np.ascontiguousarray(actions, dtype=np.float32)
-        if a.shape != (self.num_envs, 3):
-            raise ActionError(f"actions must have shape ({self.num_envs}, 3), got {a.shape}")
+        """One native step: ``(obs, reward, terminated, per-env infos, was_reset)``. The batch
+        checks the actions (shape (N, 3), finite) once, before stepping any env."""
+        a = np.asarray(actions, dtype=np.float32)
         self._reset_once = True
         return self._core.step(a, autoreset)  # type: ignore[no-any-return]
 

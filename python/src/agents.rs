@@ -8,7 +8,7 @@
 use halffold_agents::{batch_cost, simulate_candidates, CostConfig, CostInputs, Mppi, MppiConfig, OracleAgent};
 use halffold_baselines::{FixedShape, RandomPolicy, Shape, Split};
 use halffold_env::{Bounds, FoldGeometry, Policy};
-use halffold_env::{ConvexHull, Error};
+use halffold_env::{ConvexHull, Error, HalfFold};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray4,
@@ -18,6 +18,7 @@ use pyo3::prelude::*;
 
 use crate::env::Env;
 use crate::errors::{enter, BindResult};
+use crate::vector::Batch;
 
 /// Adds the agents' classes to `halffold._core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -33,13 +34,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
+/// The planner's settings (JSON; None: the defaults), parsed with errors naming the field. The
+/// planner (or the oracle) validates them once, when made.
 fn parse_mppi(json: Option<&str>) -> BindResult<MppiConfig> {
-    let config: MppiConfig = match json {
-        None => MppiConfig::default(),
-        Some(s) => serde_json::from_str(s).map_err(|e| Error::config("config", format!("invalid MPPI config: {e}")))?,
-    };
-    config.validate()?;
-    Ok(config)
+    Ok(json.map(MppiConfig::from_json).transpose()?.unwrap_or_default())
 }
 
 fn parse_shape(json: &str) -> BindResult<Shape> {
@@ -316,10 +314,7 @@ fn mppi_batch_cost<'py>(
     hull: PyReadonlyArray2<'py, f32>,
     cost_json: Option<&str>,
 ) -> BindResult<Bound<'py, PyArray1<f32>>> {
-    let cost: CostConfig = match cost_json {
-        None => CostConfig::default(),
-        Some(s) => serde_json::from_str(s).map_err(|e| Error::config("cost", format!("invalid cost config: {e}")))?,
-    };
+    let cost = cost_json.map(CostConfig::from_json).transpose()?.unwrap_or_default();
     cost.validate()?;
     let shape = upper.shape();
     let (n, l) = (shape[0], shape[1]);
@@ -370,18 +365,44 @@ fn reference_grid_json() -> String {
     serde_json::to_string(&halffold_baselines::reference_grid()).expect("shapes serialise")
 }
 
-/// A Rust policy acting on a `_core.Env`: `Agent.triangular(env)`, `Agent.fixed(env,
-/// shape_json)`, `Agent.random(env, seed)`, `Agent.oracle(env, config_json, seed)`. `reset(env)`
-/// after each env reset, `act(env)` → (3,) in the env's [-1, 1] units; both read the env's
-/// true state in place.
+/// A Rust policy acting on a `_core.Env` (or env `index` of a `_core.Batch`):
+/// `Agent.triangular(env)`, `Agent.fixed(env, shape_json)`, `Agent.random(env, seed)`,
+/// `Agent.oracle(env, config_json, seed)`. `reset(env)` after each env reset, `act(env)` → (3,)
+/// in the env's [-1, 1] units (in metres with `metres=True`); both read the env's true state in
+/// place.
 #[pyclass(module = "halffold._core", name = "Agent")]
 pub struct PyAgent {
     policy: Box<dyn Policy + Send + Sync>,
 }
 
 impl PyAgent {
-    fn make(_env: PyRef<'_, Env>, policy: Box<dyn Policy + Send + Sync>) -> BindResult<Self> {
+    fn make(_env: &Bound<'_, PyAny>, policy: Box<dyn Policy + Send + Sync>) -> BindResult<Self> {
         Ok(Self { policy })
+    }
+}
+
+/// The env an agent acts on: a `_core.Env`, or env `index` of a `_core.Batch`.
+enum Host<'py> {
+    Env(PyRef<'py, Env>),
+    Batch(PyRef<'py, Batch>, usize),
+}
+
+impl<'py> Host<'py> {
+    fn of(env: &Bound<'py, PyAny>, index: Option<usize>) -> BindResult<Self> {
+        if let Ok(batch) = env.cast::<Batch>() {
+            return Ok(Self::Batch(batch.borrow(), index.unwrap_or(0)));
+        }
+        if index.is_some() {
+            return Err(Error::config("index", "is for a Batch; an Env is one environment").into());
+        }
+        Ok(Self::Env(env.cast::<Env>().map_err(PyErr::from)?.borrow()))
+    }
+
+    fn task(&self) -> BindResult<&HalfFold> {
+        Ok(match self {
+            Self::Env(e) => e.inner.task(),
+            Self::Batch(b, i) => b.inner().env(*i)?.task(),
+        })
     }
 }
 
@@ -389,49 +410,61 @@ impl PyAgent {
 impl PyAgent {
     /// The paper's Triangular path (apex at the xy midpoint, 0.08 m up).
     #[staticmethod]
-    fn triangular(env: PyRef<'_, Env>) -> BindResult<Self> {
+    fn triangular(env: &Bound<'_, PyAny>) -> BindResult<Self> {
         Self::make(env, Box::new(FixedShape::triangular()))
     }
 
     /// A fixed shape (JSON, see `reference_grid_json`).
     #[staticmethod]
     #[pyo3(signature = (env, shape_json, reference_split=false))]
-    fn fixed(env: PyRef<'_, Env>, shape_json: &str, reference_split: bool) -> BindResult<Self> {
+    fn fixed(env: &Bound<'_, PyAny>, shape_json: &str, reference_split: bool) -> BindResult<Self> {
         let split = if reference_split { Split::Reference } else { Split::AtMostV };
         Self::make(env, Box::new(FixedShape::with_split(parse_shape(shape_json)?, split)))
     }
 
-    /// The Random baseline: `steps` (T = 12) constrained random actions, then straight to the place.
+    /// The Random baseline: `steps` (T = 12) constrained random actions, then straight to the
+    /// place; its next episode is episode `episode` of `seed`'s streams (0: the first).
     #[staticmethod]
-    #[pyo3(signature = (env, seed=0, steps=12))]
-    fn random(env: PyRef<'_, Env>, seed: u64, steps: usize) -> BindResult<Self> {
-        Self::make(env, Box::new(RandomPolicy::with_steps(seed, steps)))
+    #[pyo3(signature = (env, seed=0, steps=12, episode=0))]
+    fn random(env: &Bound<'_, PyAny>, seed: u64, steps: usize, episode: u64) -> BindResult<Self> {
+        Self::make(env, Box::new(RandomPolicy::with_steps(seed, steps).at_episode(episode)))
     }
 
     /// AdaFold-Oracle: MPPI with the simulator itself as the model (rollouts in parallel).
     #[staticmethod]
     #[pyo3(signature = (env, config_json=None, seed=0))]
-    fn oracle(env: PyRef<'_, Env>, config_json: Option<&str>, seed: u64) -> BindResult<Self> {
+    fn oracle(env: &Bound<'_, PyAny>, config_json: Option<&str>, seed: u64) -> BindResult<Self> {
         let agent = OracleAgent::new(parse_mppi(config_json)?, seed)?;
         Self::make(env, Box::new(agent))
     }
 
-    /// Starts an episode: call after `env.reset(...)`.
-    fn reset(&mut self, py: Python<'_>, env: PyRef<'_, Env>) -> BindResult<()> {
-        let (policy, task) = (&mut self.policy, env.inner.task());
+    /// Starts an episode: call after `env.reset(...)` (`index`: env `index` of a `Batch`).
+    #[pyo3(signature = (env, index=None))]
+    fn reset(&mut self, py: Python<'_>, env: &Bound<'_, PyAny>, index: Option<usize>) -> BindResult<()> {
+        let host = Host::of(env, index)?;
+        let (policy, task) = (&mut self.policy, host.task()?);
         enter(py, move || {
             policy.reset(task);
             Ok::<_, Error>(())
         })
     }
 
-    /// The next action for `env`'s current state, (3,) in [-1, 1] units.
-    fn act<'py>(&mut self, py: Python<'py>, env: PyRef<'py, Env>) -> BindResult<Bound<'py, PyArray1<f32>>> {
-        let task = env.inner.task();
+    /// The next action for `env`'s current state (`index`: env `index` of a `Batch`), (3,) in
+    /// [-1, 1] units, or the displacement in metres with `metres=True`.
+    #[pyo3(signature = (env, index=None, *, metres=false))]
+    fn act<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: &Bound<'py, PyAny>,
+        index: Option<usize>,
+        metres: bool,
+    ) -> BindResult<Bound<'py, PyArray1<f32>>> {
+        let host = Host::of(env, index)?;
+        let task = host.task()?;
         if task.is_done() {
             return Err(Error::EpisodeOver.into());
         }
-        let v = task.config().task.action_norm;
+        let v = if metres { 1.0 } else { task.config().task.action_norm };
         let policy = &mut self.policy;
         let a = enter(py, move || Ok::<_, Error>(policy.act(task)))?;
         Ok(array3(py, a.map(|x| x / v)))

@@ -5,7 +5,7 @@
 use halffold_env::{
     render_particles, reset_options_from_json, EnvArgs, ObsSpec, ObservedEnv, ParticleView, ResetOptions,
 };
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyTuple, PyType};
 
@@ -26,28 +26,35 @@ pub fn reset_options(json: Option<&str>) -> BindResult<ResetOptions> {
     Ok(json.map(reset_options_from_json).transpose()?.unwrap_or_default())
 }
 
-/// A `(3,)` float32 action.
-pub fn action3(action: &PyReadonlyArray1<'_, f32>) -> BindResult<[f32; 3]> {
-    match action.as_slice()? {
-        &[x, y, z] => Ok([x, y, z]),
-        other => Err(halffold_env::Error::ActionShape {
-            what: "action",
-            expected: "(3,)".into(),
-            got: format!("({},)", other.len()),
-        }
-        .into()),
+/// A shape as Python writes it: `(3,)`, `(2, 3)`, `()`.
+fn shape_of(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => format!("({})", shape.iter().map(usize::to_string).collect::<Vec<_>>().join(", ")),
     }
 }
 
-/// `(K, 3)` float32 actions.
-pub fn actions3(actions: &PyReadonlyArray2<'_, f32>, rows: Option<usize>) -> BindResult<Vec<[f32; 3]>> {
-    let shape = actions.shape();
-    if shape[1] != 3 || rows.is_some_and(|n| n != shape[0]) {
-        let expected = format!("({}, 3)", rows.map_or("K".to_string(), |n| n.to_string()));
-        let got = format!("({}, {})", shape[0], shape[1]);
-        return Err(halffold_env::Error::ActionShape { what: "actions", expected, got }.into());
+/// A `(3,)` float32 action: the one check of its shape.
+pub fn action3(action: &PyReadonlyArrayDyn<'_, f32>) -> BindResult<[f32; 3]> {
+    let a = action.as_array();
+    if a.shape() != [3] {
+        let got = shape_of(a.shape());
+        return Err(halffold_env::Error::ActionShape { what: "action", expected: "(3,)".into(), got }.into());
     }
-    Ok(actions.as_slice()?.as_chunks::<3>().0.to_vec())
+    Ok([a[0], a[1], a[2]])
+}
+
+/// `(K, 3)` float32 actions, any K (`expected` names the shape in the error, e.g. `(K, 3)`): the
+/// one check of their shape; a batch checks K itself.
+pub fn actions3(actions: &PyReadonlyArrayDyn<'_, f32>, expected: &str) -> BindResult<Vec<[f32; 3]>> {
+    let a = actions.as_array();
+    match a.shape() {
+        [_, 3] => Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect()),
+        shape => {
+            let (expected, got) = (expected.to_string(), shape_of(shape));
+            Err(halffold_env::Error::ActionShape { what: "actions", expected, got }.into())
+        }
+    }
 }
 
 #[pymethods]
@@ -128,7 +135,7 @@ impl Env {
 
     /// One action in [-1, 1] units (float32, shape (3,)): the gripper moves by `action * v`,
     /// its norm capped at v. Returns `(obs, reward, terminated, truncated, info)`.
-    fn step<'py>(&mut self, py: Python<'py>, action: PyReadonlyArray1<'py, f32>) -> BindResult<Bound<'py, PyAny>> {
+    fn step<'py>(&mut self, py: Python<'py>, action: PyReadonlyArrayDyn<'py, f32>) -> BindResult<Bound<'py, PyAny>> {
         let action = action3(&action)?;
         let env = &mut self.inner;
         let r = enter(py, move || env.step(action))?;
@@ -136,29 +143,19 @@ impl Env {
     }
 
     /// Runs actions (float32 (K, 3), [-1, 1] units) in one call, stopping when the episode ends,
-    /// without observing them. Returns `(rewards (k,), iou (k,), terminated, final_iou)` for the
-    /// k <= K steps taken. An error (NaN action, ended episode) stops the rollout there and raises.
+    /// without observing them (`ObservedEnv::rollout`). Returns `(rewards (k,), iou (k,),
+    /// terminated, final_iou)` for the k <= K steps taken. An error (NaN action, ended episode)
+    /// stops the rollout there and raises.
     #[allow(clippy::type_complexity)]
     fn rollout<'py>(
         &mut self,
         py: Python<'py>,
-        actions: PyReadonlyArray2<'py, f32>,
+        actions: PyReadonlyArrayDyn<'py, f32>,
     ) -> BindResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>, bool, Option<f32>)> {
-        let actions = actions3(&actions, None)?;
+        let actions = actions3(&actions, "(K, 3)")?;
         let env = &mut self.inner;
-        let (rewards, ious, terminated, final_iou) = enter(py, move || {
-            let (mut rewards, mut ious) = (Vec::with_capacity(actions.len()), Vec::with_capacity(actions.len()));
-            for a in actions {
-                let out = env.step_unobserved(a)?;
-                rewards.push(out.reward);
-                ious.push(out.iou);
-                if out.terminated {
-                    return Ok::<_, halffold_env::Error>((rewards, ious, true, out.final_iou));
-                }
-            }
-            Ok((rewards, ious, false, None))
-        })?;
-        Ok((rewards.into_pyarray(py), ious.into_pyarray(py), terminated, final_iou))
+        let r = enter(py, move || env.rollout(&actions))?;
+        Ok((r.rewards.into_pyarray(py), r.ious.into_pyarray(py), r.terminated, r.final_iou))
     }
 
     /// The camera picture (H, W, 3) u8: every camera's view side by side, then a top-down

@@ -77,6 +77,13 @@ mod _core {
         halffold_env::version()
     }
 
+    /// The parts of the `particles_flat` vector of `particles` P, in order: `(name, length)`
+    /// (points 3 P, labels P, gripper 3, place 3, step 1).
+    #[pyfunction]
+    fn flat_layout(particles: usize) -> Vec<(&'static str, usize)> {
+        halffold_env::ParticleObs::flat_layout(particles).to_vec()
+    }
+
     /// Panics inside the simulator's call wrapper, for the test suite: the panic must come out
     /// as `halffold.InternalError`, not as pyo3's `PanicException`.
     #[pyfunction]
@@ -87,9 +94,27 @@ mod _core {
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", crate::pep440(env!("CARGO_PKG_VERSION")))?;
+        crate::add_constants(m)?;
         crate::errors::register(m)?;
         crate::agents::register(m)
     }
+}
+
+/// The simulator's constants whose values are data (floats as their shortest f32 spelling, as
+/// the config's JSON has them: `0.08`, not `0.07999999821186066`).
+fn add_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    let variations = std::collections::BTreeMap::from([
+        ("pose", halffold_env::Variations::pose()),
+        ("size", halffold_env::Variations::size()),
+    ]);
+    // The paper's variations: stiffness ranges, the pose set's largest rotation, the size set.
+    m.add("PAPER_VARIATIONS", conv::to_py(py, &variations)?)?;
+    // The 7-vertex pants outline of the generalization track (metres, counter-clockwise).
+    m.add("PANTS_OUTLINE", conv::to_py(py, &halffold_env::pants_outline())?)?;
+    // The paper's apex height of the Triangular path, in metres.
+    m.add("TRIANGULAR_HEIGHT", conv::to_py(py, &halffold_baselines::TRIANGULAR_HEIGHT)?)?;
+    Ok(())
 }
 
 #[cfg(test)]

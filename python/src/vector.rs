@@ -4,7 +4,7 @@
 
 use halffold_env::{render_particles, Batch as CoreBatch, BatchStep, EnvArgs, ObsSpec, ParticleView};
 use numpy::ndarray::Array1;
-use numpy::{IntoPyArray, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
@@ -92,10 +92,11 @@ impl Batch {
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        actions: PyReadonlyArray2<'py, f32>,
+        actions: PyReadonlyArrayDyn<'py, f32>,
         autoreset: bool,
     ) -> BindResult<Bound<'py, PyTuple>> {
-        let actions = actions3(&actions, Some(self.inner.len()))?;
+        // Rows of 3 here; their count is the batch's own check.
+        let actions = actions3(&actions, &format!("({}, 3)", self.inner.len()))?;
         let batch = &mut self.inner;
         let BatchStep { results, reset } = enter(py, move || batch.step(&actions, autoreset))?;
         let rewards: Vec<f32> = results.iter().map(|r| r.reward).collect();
@@ -147,6 +148,11 @@ impl Batch {
 }
 
 impl Batch {
+    /// The native batch.
+    pub(crate) fn inner(&self) -> &CoreBatch {
+        &self.inner
+    }
+
     fn first(&self) -> &halffold_env::ObservedEnv {
         &self.inner.envs()[0]
     }

@@ -23,8 +23,8 @@ from halffold.protocol import RustAgent, core_env
 
 __all__ = ["Triangular", "Random", "FixedShape", "reference_grid", "fixed_path", "TRIANGULAR_HEIGHT", "TUNED_SHAPE"]
 
-#: The paper's apex height of the Triangular path, in metres.
-TRIANGULAR_HEIGHT = 0.08
+#: The paper's apex height of the Triangular path, in metres (``halffold-baselines``'s).
+TRIANGULAR_HEIGHT: float = _core.TRIANGULAR_HEIGHT
 #: The best fixed shape of the reference grid, tuned on the training cloth (docs/BENCHMARKS.md).
 TUNED_SHAPE = {"kind": "arc3d", "height": 0.08, "alpha": 0.7, "offset": 0.07}
 

@@ -8,9 +8,11 @@ fixes both, with its cloth (``elastic``, ``bending``) and its nominal pose; the 
 
 Tracks (named configs of the env):
 
-- ``sim``: the paper's Table I. 20 folds on the training cloth (elastic 40, bending 60), and 10
-  cloths drawn once from [20, 100] (numpy ``default_rng(CLOTH_SEED)``, rounded to 0.1 N/m) with 2
-  folds each.
+- ``sim``: the paper's Table I. 20 folds on the training cloth (elastic 40, bending 60: the
+  simulator's default cloth), and 10 cloths drawn once from the paper's range (``[20, 100]``,
+  ``_core.PAPER_VARIATIONS``) with numpy ``default_rng(CLOTH_SEED)``, rounded to 0.1 N/m, with 2
+  folds each. They were drawn before ``env/src/variation.rs`` became the one sampler of random
+  cloths and are data now (the published folds): drawing them with it would change the suite.
 - ``camera``: the same folds, the agents observing the labelled camera cloud
   (``obs_mode="camera"``) of both cameras of the default pair.
 - The perception tracks (the paper's perception table: the IoU estimate's error per
@@ -23,8 +25,8 @@ Tracks (named configs of the env):
 - ``generalization``: the paper's variations, on the training cloth: 10 poses with the cloth
   rotated by -45, -35, ..., 45 degrees (group ``pose``); the paper's three sizes, rectangles of
   20 x 30, 17 x 25 and 28 x 20 cm, 2 folds each (group ``size``); a pair of pants (the 7-vertex
-  outline of ``pants_outline`` in the simulator, folded from the waist's corner to the hem of a
-  leg), 2 folds (group ``pants``); one leg of those pants, folded along its length, 2 folds
+  outline of ``pants_outline`` in the simulator, ``_core.PANTS_OUTLINE``, folded from the waist's
+  corner to the hem of a leg), 2 folds (group ``pants``); one leg of those pants, folded along its length, 2 folds
   (group ``pants-leg``); and the pants pre-folded along their seam, the right leg lying on the
   left (``cloth.prefold_x = 0``: two layers, standing in for the paper's pants with both legs
   pre-folded), 2 folds (group ``pants-prefolded``). A fold whose cloth has another geometry
@@ -68,8 +70,8 @@ __all__ = [
 #: Bumped when a published fold changes for the same env version (a new track is no change to
 #: the others: their records stay comparable).
 SUITE_VERSION = 1
-#: The paper's training cloth (N/m).
-TRAINING_CLOTH = {"elastic": 40.0, "bending": 60.0}
+#: The paper's training cloth (N/m): the simulator's default cloth.
+TRAINING_CLOTH = {key: _core.preset("default")["cloth"][key] for key in ("elastic", "bending")}
 #: The seed of the 10 random cloths (numpy ``default_rng``; the cloths of round 2's AdaFold evaluation).
 CLOTH_SEED = 2024
 #: The initial jitter of every fold: metres and degrees, drawn from the reset seed.
@@ -84,13 +86,19 @@ TRACKS: dict[str, dict[str, Any]] = {
     "camera": {"obs_mode": "camera", "config": {"jitter": JITTER}},
     "generalization": {"obs_mode": "particles", "config": {"jitter": JITTER}},
 }
-#: The generalization track's variations (the paper's Section V).
-POSE_ROTATIONS = [-45.0 + 10.0 * k for k in range(10)]
-SIZES = {"20x30": (0.20, 0.30), "17x25": (0.17, 0.25), "28x20": (0.28, 0.20)}
+#: The generalization track's variations (the paper's Section V, ``Variations::pose()`` and
+#: ``Variations::size()`` of the simulator): 10 rotations across the pose set's +-45 degrees, and
+#: the size set's rectangles (width x height, metres) by name (``"20x30"``: cm).
+_POSE_MAX = _core.PAPER_VARIATIONS["pose"]["rotation"]
+POSE_ROTATIONS = [-_POSE_MAX + 10.0 * k for k in range(10)]
+SIZES = {f"{round(w * 100)}x{round(h * 100)}": (w, h) for w, h in _core.PAPER_VARIATIONS["size"]["sizes"]}
 #: ``pants_outline()`` of the simulator (env/src/cloth.rs), metres, counter-clockwise.
-PANTS_OUTLINE = [[-0.10, 0.12], [-0.10, -0.12], [-0.02, -0.12], [0.0, 0.0], [0.02, -0.12], [0.10, -0.12], [0.10, 0.12]]
-#: One leg of those pants (its left half), folded along its length.
-PANTS_LEG_OUTLINE = [[-0.10, 0.12], [-0.10, -0.12], [-0.02, -0.12], [0.0, 0.0], [0.0, 0.12]]
+PANTS_OUTLINE: list[list[float]] = _core.PANTS_OUTLINE
+#: One leg of those pants, folded along its length: their left half (the vertices at x <= 0,
+#: closed at the middle of the waist).
+PANTS_LEG_OUTLINE = [v for v in PANTS_OUTLINE if v[0] <= 0.0] + [[0.0, PANTS_OUTLINE[0][1]]]
+#: The range the random cloths' stiffnesses are drawn from (N/m, the paper's).
+_STIFFNESS_LO, _STIFFNESS_HI = (float(x) for x in _core.PAPER_VARIATIONS["pose"]["elastic"])
 #: The cameras of the perception tracks: camera 0 (Front) and camera 1 (Back) of the default pair.
 _CAMERA_SETUPS = {"both": None, "front": [0], "back": [1]}
 #: Perception track -> (representation, camera set-up): the cell of the perception table it fills.
@@ -172,7 +180,7 @@ def _generalization_folds() -> list[dict[str, Any]]:
 def build_suite() -> dict[str, Any]:
     """The suite as the generator defines it (what the data file holds)."""
     folds = [_fold(f"train-{i:02d}", "training", "training", TRAINING_CLOTH, i) for i in range(_TRAINING_FOLDS)]
-    draws = np.random.default_rng(CLOTH_SEED).uniform(20.0, 100.0, (_RANDOM_CLOTHS, 2))
+    draws = np.random.default_rng(CLOTH_SEED).uniform(_STIFFNESS_LO, _STIFFNESS_HI, (_RANDOM_CLOTHS, 2))
     for k, (e, b) in enumerate(draws):
         cloth = {"elastic": round(float(e), 1), "bending": round(float(b), 1)}
         for j in range(_FOLDS_PER_CLOTH):

@@ -4,10 +4,11 @@
 pick -> place direction, redrawn while they would leave the workspace, then straight steps to
 the place until the episode ends) on the native vector env and writes every frame: the tracked
 particle positions, their labels, the gripper, the actions, the per-step IoU and the cloth's
-parameters (optionally the labelled camera clouds). Trajectory i is reset with seed
-``seed + i`` and draws its random moves from ``numpy.random.default_rng([seed, i])``, so a file
-depends on the seed and the options only (not on the number of envs), and the same seed writes
-the same bytes. The schema is documented in ``docs/DATA.md``.
+parameters (optionally the labelled camera clouds). The sampler is the simulator's Random
+baseline (``halffold-baselines``' ``RandomPolicy``, through ``env/src/fold.rs``'s
+``constrained_action`` and ``straight_step``): trajectory i is reset with seed ``seed + i`` and is
+that policy's episode i for ``seed`` (its ChaCha8 stream i), so a file depends on the seed and the
+options only (not on the number of envs), and the same seed writes the same bytes. The schema is documented in ``docs/DATA.md``.
 
 :class:`halffold.data.schema.Trajectories` reads a file back; :class:`halffold.data.windows.Windows`
 cuts it into the (history, M future steps) samples of training.
@@ -24,43 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from halffold import _core
 from halffold.data.schema import FORMAT, VERSION, group, write
 
-__all__ = ["collect", "random_action", "straight_action"]
-
-
-def random_action(
-    rng: np.random.Generator,
-    gripper: np.ndarray,
-    direction: np.ndarray,
-    v: float,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    max_tries: int = 1000,
-) -> np.ndarray:
-    """One constrained random move in metres: uniform on the half-sphere facing ``direction``,
-    norm ``v``, redrawn while ``gripper + a`` leaves [lo, hi] (after ``max_tries``: ``v *
-    direction``)."""
-    for _ in range(max_tries):
-        d = rng.standard_normal(3)
-        n = float(np.linalg.norm(d))
-        if n == 0.0:
-            continue
-        d /= n
-        if float(d @ direction) < 0.0:
-            continue
-        a = d * v
-        q = gripper + a
-        if np.all(q >= lo) and np.all(q <= hi):
-            return a.astype(np.float32)
-    return (direction * v).astype(np.float32)
-
-
-def straight_action(gripper: np.ndarray, aim: np.ndarray, v: float) -> np.ndarray:
-    """A straight step of at most v from ``gripper`` towards ``aim``, in metres."""
-    d = np.asarray(aim, np.float64) - np.asarray(gripper, np.float64)
-    n = float(np.linalg.norm(d))
-    return (d if n <= v else d * (v / n)).astype(np.float32)
+__all__ = ["collect"]
 
 
 def collect(
@@ -184,7 +152,7 @@ def collect(
                 **(
                     {"policy": policy, "noise": noise, "policy_config": dict(policy_config or {})}
                     if policy != "random"
-                    else {}
+                    else {"sampler": "RandomPolicy (halffold-baselines)"}
                 ),
             },
             sort_keys=True,
@@ -249,10 +217,7 @@ def _sample(
     n_envs = max(1, min(int(num_envs), int(count)))
     envs = HalfFoldVectorEnv(n_envs, **kwargs)
     cams = HalfFoldVectorEnv(n_envs, obs_mode="camera", perception=perception, **kwargs) if camera else None
-    task = envs._config["task"]
     v = float(envs.action_norm)
-    lo = np.array([w[0] for w in task["workspace"]], np.float64)
-    hi = np.array([w[1] for w in task["workspace"]], np.float64)
     max_steps = envs.max_steps
 
     # Per-trajectory buffers, filled as episodes end.
@@ -276,15 +241,11 @@ def _sample(
             if not mask[i]:
                 continue
             k = slot_traj[i]
-            gripper = np.asarray(obs["gripper"][i], np.float64)
-            place = np.asarray(obs["place"][i], np.float64)
-            d = place - gripper
-            d[2] = 0.0
-            nd = float(np.linalg.norm(d))
+            # Trajectory k is episode k of the Random baseline seeded `seed` (its stream k).
+            sampler = _core.Agent.random(envs.core, seed, steps, episode=k)
+            sampler.reset(envs.core, i)
             buf = {
-                "rng": np.random.default_rng([seed, k]),
-                "direction": d / nd if nd > 0 else np.array([0.0, -1.0, 0.0]),
-                "aim": np.array([place[0], place[1], max(place[2], lo[2])]),
+                "sampler": sampler,
                 "points": [obs["points"][i].copy()],
                 "gripper": [obs["gripper"][i].copy()],
                 "iou": [float(info["iou"][i])],
@@ -306,13 +267,9 @@ def _sample(
             if slot_traj[i] < 0:
                 continue
             b = slot_buf[i]
-            g = np.asarray(b["gripper"][-1], np.float64)
-            if len(b["actions"]) < steps:
-                a = random_action(b["rng"], g, b["direction"], v, lo, hi)
-            else:
-                a = straight_action(g, b["aim"], v)
+            a = b["sampler"].act(envs.core, i, metres=True)
             b["actions"].append(a)
-            actions[i] = a / v
+            actions[i] = a / v  # the stored move, in the env's units (a replay steps the same)
         # Idle slots repeat a zero action on an episode nobody records (they end after the last trajectory).
         obs, _r, terminated, _tr, info = envs.step(actions)
         cobs = cams.step(actions)[0] if cams is not None else None
@@ -350,7 +307,7 @@ def _sample(
         cams.close()
     order = [done_traj[k] for k in range(first, end)]
     for b in order:  # the sampler's state, not data
-        del b["rng"], b["direction"], b["aim"]
+        del b["sampler"]
     return env_config, v, order
 
 
