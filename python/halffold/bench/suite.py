@@ -11,8 +11,9 @@ Tracks (named configs of the env):
 - ``sim``: the paper's Table I. 20 folds on the training cloth (elastic 40, bending 60: the
   simulator's default cloth), and 10 cloths drawn once from the paper's range (``[20, 100]``,
   ``_core.PAPER_VARIATIONS``) with numpy ``default_rng(CLOTH_SEED)``, rounded to 0.1 N/m, with 2
-  folds each. They were drawn before ``env/src/variation.rs`` became the one sampler of random
-  cloths and are data now (the published folds): drawing them with it would change the suite.
+  folds each. They are published data: ``env/src/variation.rs``, the simulator's one sampler of
+  random cloths, draws other values from the same range, so drawing them with it would change
+  the suite.
 - ``camera``: the same folds, the agents observing the labelled camera cloud
   (``obs_mode="camera"``) of both cameras of the default pair.
 - The perception tracks (the paper's perception table: the IoU estimate's error per
