@@ -581,6 +581,6 @@ mod tests {
         assert_eq!(field_of("{oops").0, "config");
         let config = MppiConfig::from_json(r#"{"candidates": 8, "cost": {"w2": 0.3}}"#).unwrap();
         assert_eq!((config.candidates, config.horizon, config.cost.w2), (8, 12, 0.3));
-        assert_eq!(CostConfig::from_json(r#"{"beta": []}"#).unwrap_err().to_string().contains("cost.beta"), true);
+        assert!(CostConfig::from_json(r#"{"beta": []}"#).unwrap_err().to_string().contains("cost.beta"));
     }
 }
