@@ -290,8 +290,9 @@ def markdown(result: dict[str, Any], title: str) -> str:
             f"{m['rmse_mm']:.1f} | {m['iou_bias']:+.3f} |"
         )
     ious = [f["final_iou"] for f in result["folds"]]
-    lines.append("")
-    lines.append(f"Final IoU of the folds: {np.mean(ious):.3f} ({', '.join(f'{x:.2f}' for x in ious)}).")
+    if ious:
+        lines.append("")
+        lines.append(f"Final IoU of the folds: {np.mean(ious):.3f} ({', '.join(f'{x:.2f}' for x in ious)}).")
     return "\n".join(lines)
 
 
