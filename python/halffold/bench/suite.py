@@ -220,12 +220,19 @@ def load_suite() -> dict[str, Any]:
     return suite
 
 
+@cache
+def _tracks(path: str) -> dict[str, Any]:
+    """The tracks of the suite file, parsed once (reading a results directory asks per record)."""
+    tracks: dict[str, Any] = load_suite()["tracks"]
+    return tracks
+
+
 def track(name: str) -> dict[str, Any]:
-    """One track of the published suite: ``{"env": kwargs, "folds": [...]}``."""
-    tracks = load_suite()["tracks"]
+    """One track of the published suite: ``{"env": kwargs, "folds": [...]}`` (a copy)."""
+    tracks = _tracks(str(suite_path()))
     if name not in tracks:
         raise KeyError(f"unknown track {name!r}; expected one of {sorted(tracks)}")
-    return dict(tracks[name], name=name)
+    return dict(tracks[name], name=name, folds=[dict(f) for f in tracks[name]["folds"]])
 
 
 def folds(track_name: str, ids: list[str] | None = None) -> list[dict[str, Any]]:
