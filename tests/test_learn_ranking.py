@@ -179,3 +179,16 @@ def test_datasets_join_into_one(tiny_data: dict[str, Path]) -> None:
     last = len(a)  # the first trajectory of the second file
     frames = both.points[both.start[last] : both.start[last] + both.length[last] + 1]
     assert np.array_equal(frames, b.points[: b.length[0] + 1])
+
+
+def test_a_shipped_model_is_named_by_its_name_and_is_not_the_papers_row() -> None:
+    from halffold.bench import runner
+    from halffold.learn.entries import CHECKPOINTS, checkpoint_path
+
+    assert checkpoint_path("small-v2", "small") == CHECKPOINTS["small-v2"] and CHECKPOINTS["small-v2"].is_file()
+    assert checkpoint_path(None, "small") == CHECKPOINTS["small"]
+    v2 = runner.describe(runner.parse_agent("adafold,model=small-v2"))
+    assert v2["paper"] is None and v2["name"] == "AdaFold (model=small-v2)"
+    assert v2["checkpoint"]["path"] == "halffold/learn/checkpoints/small-v2.safetensors"
+    assert runner.describe(runner.parse_agent("adafold"))["paper"] == "AdaFold"
+    assert load_model(str(CHECKPOINTS["small-v2"])).config["num_points"] == load_model(None).config["num_points"]

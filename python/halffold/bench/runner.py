@@ -176,17 +176,28 @@ def _settings_of(label: str) -> dict[str, Any]:
 #: Display names of the agents the paper has no row for.
 NAMES = {"oracle": "AdaFold-Oracle", "tuned-shape": "best fixed shape (tuned on the training cloth)"}
 #: Settings that make an agent another variant than the paper's (setting, the paper's value).
-NOT_THE_PAPERS = {"ddpg-critic": ("select", "sequence")}
+NOT_THE_PAPERS = {
+    "ddpg-critic": ("select", "sequence"),
+    # another model than the shipped one the paper's protocol trained (e.g. model=small-v2)
+    "adafold": ("model", None),
+    "adafold-ol": ("model", None),
+    "adafold-nl": ("model", None),
+}
 #: The shipped checkpoint each learned agent loads when its config names none.
 _SHIPPED = {"adafold": "small", "adafold-ol": "small", "adafold-nl": "small-nl"}
 
 
 def _checkpoint_path(entry: str, config: dict[str, Any]) -> tuple[str, Path] | None:
     """(how the record names it, the path) of the checkpoint an agent loads, or None."""
+    root = Path(__file__).resolve().parent.parent  # the halffold package
+    if entry in _SHIPPED and isinstance(config.get("model"), str):
+        from halffold.learn.entries import CHECKPOINTS
+
+        if config["model"] in CHECKPOINTS:  # a shipped checkpoint named by its name
+            return "halffold/" + CHECKPOINTS[config["model"]].relative_to(root).as_posix(), CHECKPOINTS[config["model"]]
     for key in ("checkpoint", "model"):
         if isinstance(config.get(key), str):
             return config[key], Path(config[key])
-    root = Path(__file__).resolve().parent.parent  # the halffold package
     if entry in _SHIPPED:
         from halffold.learn.entries import CHECKPOINTS
 

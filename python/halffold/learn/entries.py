@@ -12,17 +12,27 @@ from typing import Any
 
 from halffold.agents.registry import AgentUnavailable, Entry
 
-__all__ = ["CHECKPOINTS", "ADAFOLD", "ADAFOLD_OL", "ADAFOLD_NL"]
+__all__ = ["CHECKPOINTS", "checkpoint_path", "ADAFOLD", "ADAFOLD_OL", "ADAFOLD_NL"]
 
-#: The checkpoints shipped inside the package (``halffold train --size small`` on the default
-#: dataset; ``small-nl`` with ``--no-labels``).
+#: The checkpoints shipped inside the package: ``small`` (``halffold train --size small`` on the
+#: paper's dataset, the Table I row), ``small-nl`` (with ``--no-labels``), ``small-v2`` (``small``
+#: fine-tuned with windows to the trajectory's end on the paper's dataset and on-policy data of the
+#: tuned fixed shape, docs/BENCHMARKS.md "The ranking benchmark"). ``model=NAME`` picks one.
 CHECKPOINTS: dict[str, Path] = {
-    name: Path(__file__).resolve().parent / "checkpoints" / f"{name}.safetensors" for name in ("small", "small-nl")
+    name: Path(__file__).resolve().parent / "checkpoints" / f"{name}.safetensors"
+    for name in ("small", "small-nl", "small-v2")
 }
 
 
+def checkpoint_path(model: Any, default: str) -> Path:
+    """The checkpoint file of a ``model`` setting: a shipped name, a path, or None (``default``)."""
+    if model is None:
+        return CHECKPOINTS[default]
+    return CHECKPOINTS.get(str(model), Path(str(model)))
+
+
 def _checkpoint(config: dict[str, Any], default: str) -> Path:
-    return Path(config["model"]) if config.get("model") is not None else CHECKPOINTS[default]
+    return checkpoint_path(config.get("model"), default)
 
 
 def _check(name: str, default: str) -> Callable[[dict[str, Any]], str | None]:
@@ -52,6 +62,8 @@ def _factory(name: str, cls: str, default: str) -> Callable[..., Any]:
         # One torch thread unless told otherwise: the folds are the parallelism, and two intra-op
         # threads made a fold ~4x costlier in CPU on the shared 2-core machine (same results).
         config.setdefault("threads", 1)
+        if config.get("model") is not None:
+            config["model"] = str(checkpoint_path(config["model"], default))
         return getattr(agents, cls)(env, seed=seed, **config)
 
     return factory
