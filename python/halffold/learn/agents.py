@@ -51,13 +51,15 @@ def shipped_checkpoint(name: str = "small") -> Path:
 
 
 def load_model(model: Any = None, *, default: str = "small", device: str = "cpu") -> Any:
-    """An :class:`~halffold.learn.model.AdaFoldModel` in eval mode: ``model`` itself, a
-    checkpoint path, or the shipped ``default`` when None."""
+    """An :class:`~halffold.learn.model.AdaFoldModel` in eval mode: ``model`` itself, a shipped
+    checkpoint's name (:data:`SHIPPED`), a checkpoint path, or the shipped ``default`` when None."""
     from halffold.learn.model import AdaFoldModel, load
 
     if isinstance(model, AdaFoldModel):
         return model.to(device).eval()
-    return load(shipped_checkpoint(default) if model is None else model, device=device)
+    if model is None or str(model) in SHIPPED:
+        return load(shipped_checkpoint(default if model is None else str(model)), device=device)
+    return load(model, device=device)
 
 
 def _resample(points: np.ndarray, n: int) -> np.ndarray:
