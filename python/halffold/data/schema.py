@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FORMAT", "VERSION", "DatasetError", "Trajectories", "group", "write"]
+__all__ = ["FORMAT", "VERSION", "FRAME_FIELDS", "TRAJ_FIELDS", "DatasetError", "Trajectories", "group", "write"]
 
 #: ``format`` attribute of the file.
 FORMAT = "halffold-adafold-dataset"
@@ -40,6 +40,12 @@ def write(group: Any, name: str, data: np.ndarray, compress: bool = True) -> Non
         chunk = (min(len(data), max(1, 65536 // max(1, int(np.prod(data.shape[1:]))))),) + data.shape[1:]
         kwargs.update(compression="gzip", compression_opts=4, shuffle=True, chunks=chunk)
     group.create_dataset(name, data=data, **kwargs)
+
+
+#: The per-frame arrays (group ``frames``) and the per-trajectory ones (group ``traj``; ``start``
+#: and ``length`` index the frames and are rebuilt when trajectories are picked or joined).
+FRAME_FIELDS = ("points", "gripper", "action", "iou", "step")
+TRAJ_FIELDS = ("labels", "place", "elastic", "bending", "seed", "final_iou")
 
 
 @dataclass
@@ -85,19 +91,8 @@ class Trajectories:
             try:
                 fr, tr = f["frames"], f["traj"]
                 return cls(
-                    points=fr["points"][()],
-                    gripper=fr["gripper"][()],
-                    action=fr["action"][()],
-                    iou=fr["iou"][()],
-                    step=fr["step"][()],
-                    start=tr["start"][()],
-                    length=tr["length"][()],
-                    labels=tr["labels"][()],
-                    place=tr["place"][()],
-                    elastic=tr["elastic"][()],
-                    bending=tr["bending"][()],
-                    seed=tr["seed"][()],
-                    final_iou=tr["final_iou"][()],
+                    **{k: fr[k][()] for k in FRAME_FIELDS},
+                    **{k: tr[k][()] for k in ("start", "length", *TRAJ_FIELDS)},
                     attrs={k: f.attrs[k] for k in f.attrs},
                 )
             except (KeyError, OSError) as err:
@@ -125,19 +120,8 @@ class Trajectories:
         attrs = dict(parts[0].attrs)
         attrs["collect"] = "[" + ", ".join(str(p.attrs.get("collect", "{}")) for p in parts) + "]"
         return cls(
-            points=cat([p.points for p in parts]),
-            gripper=cat([p.gripper for p in parts]),
-            action=cat([p.action for p in parts]),
-            iou=cat([p.iou for p in parts]),
-            step=cat([p.step for p in parts]),
+            **{k: cat([getattr(p, k) for p in parts]) for k in (*FRAME_FIELDS, "length", *TRAJ_FIELDS)},
             start=cat([p.start + o for p, o in zip(parts, offsets)]),
-            length=cat([p.length for p in parts]),
-            labels=cat([p.labels for p in parts]),
-            place=cat([p.place for p in parts]),
-            elastic=cat([p.elastic for p in parts]),
-            bending=cat([p.bending for p in parts]),
-            seed=cat([p.seed for p in parts]),
-            final_iou=cat([p.final_iou for p in parts]),
             attrs=attrs,
         )
 
@@ -148,18 +132,9 @@ class Trajectories:
         lengths = self.length[index]
         starts = np.concatenate([[0], np.cumsum(lengths + 1)[:-1]]).astype(np.int64)
         return Trajectories(
-            points=self.points[frames],
-            gripper=self.gripper[frames],
-            action=self.action[frames],
-            iou=self.iou[frames],
-            step=self.step[frames],
+            **{k: getattr(self, k)[frames] for k in FRAME_FIELDS},
+            **{k: getattr(self, k)[index] for k in TRAJ_FIELDS},
             start=starts,
             length=lengths,
-            labels=self.labels[index],
-            place=self.place[index],
-            elastic=self.elastic[index],
-            bending=self.bending[index],
-            seed=self.seed[index],
-            final_iou=self.final_iou[index],
             attrs=self.attrs,
         )

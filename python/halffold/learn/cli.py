@@ -68,15 +68,12 @@ def _rank(args: argparse.Namespace) -> int:
     model = None if args.floor else load_model(args.model)
     title = args.title or ("the cloth left unchanged (no model)" if args.floor else args.model or "shipped small")
     if args.rescore:
-        rows = ranking.score(model, ranking.load_steps(args.rescore))
-        result = {"summary": ranking.summarize(rows), "folds": [], "steps": rows}
+        result = ranking.rescore(model, args.rescore)
     else:
         folds = ranking.FOLDS[: args.folds] if args.folds else None
-        steps, fold_rows = ranking.record(model, folds, candidates=args.candidates, progress=True, threads=args.threads)
-        rows = ranking.rows_of(steps)
-        result = {"summary": ranking.summarize(rows), "folds": fold_rows, "steps": rows}
-        if args.record:
-            ranking.save_steps(steps, args.record)
+        result = ranking.ranking(
+            model, folds, candidates=args.candidates, progress=True, save_to=args.record, threads=args.threads
+        )
     print(ranking.markdown(result, title))
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

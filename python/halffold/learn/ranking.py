@@ -28,7 +28,18 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FOLDS", "Step", "record", "score", "summarize", "ranking", "markdown", "save_steps", "load_steps"]
+__all__ = [
+    "FOLDS",
+    "Step",
+    "record",
+    "score",
+    "summarize",
+    "ranking",
+    "rescore",
+    "markdown",
+    "save_steps",
+    "load_steps",
+]
 
 #: The held-out folds: (id, cloth, reset seed). The suite's reset seeds are 0-19 and 1000-1019 and
 #: its unseen cloths are drawn with seed 2024; these are neither.
@@ -269,13 +280,23 @@ def ranking(
     *,
     candidates: int = 100,
     progress: bool = False,
+    save_to: str | Path | None = None,
     **settings: Any,
 ) -> dict[str, Any]:
     """The ranking benchmark of ``model`` on its own folds: ``{"summary": summarize(...), "folds":
-    [...], "steps": [...]}``."""
+    [...], "steps": [...]}``; ``save_to`` also keeps the recorded steps (:func:`save_steps`)."""
     steps, folds_rows = record(model, folds, candidates=candidates, progress=progress, **settings)
+    if save_to is not None:
+        save_steps(steps, save_to)
     rows = rows_of(steps)
     return {"summary": summarize(rows), "folds": folds_rows, "steps": rows}
+
+
+def rescore(model: Any, path: str | Path) -> dict[str, Any]:
+    """:func:`ranking`'s result for ``model`` (None: the floor) on the steps saved at ``path``,
+    without simulating (no folds: the candidates are those of the model that recorded them)."""
+    rows = score(model, load_steps(path))
+    return {"summary": summarize(rows), "folds": [], "steps": rows}
 
 
 def markdown(result: dict[str, Any], title: str) -> str:
