@@ -7,7 +7,8 @@ A control step is timed at t = 0 (the longest plans: H = 12 sampled actions plus
 after one warm-up step, as the median of ``--repeats`` fresh episodes; it includes ask, the
 model (z and all N candidates of every horizon step), the cost and tell. Training throughput
 is samples per second of the training loop (M = 3, K = 3, batch 32, augmentation) on a
-freshly collected 32-trajectory dataset. The load average is printed: on a shared machine
+freshly collected 32-trajectory dataset, run as ``halffold train --threads N`` runs it (on a
+CPU, N shards of each batch at once). The load average is printed: on a shared machine
 compare only runs made at the same load.
 """
 
@@ -34,6 +35,7 @@ def main() -> None:
     p.add_argument("--candidates", type=int, default=100)
     p.add_argument("--horizon", type=int, default=12)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--compile", action="store_true", help="AdaFold(compile=True): torch.compile's forward model")
     p.add_argument("--no-fold", action="store_true", help="skip the whole-fold timing")
     p.add_argument("--no-train", action="store_true", help="skip the training throughput")
     p.add_argument("--train-batches", type=int, default=8)
@@ -58,12 +60,13 @@ def main() -> None:
     print(f"load average {os.getloadavg()}, device {args.device}")
     results: dict[str, object] = {"load": os.getloadavg()}
     env = gym.make("HalfFold-v0")
+    kw: dict[str, Any] = {"device": args.device, "compile": args.compile}
     for threads in args.threads:
         torch.set_num_threads(threads)
         model = make_model()
         times, model_times, cpu = [], [], []
         for r in range(args.repeats):
-            agent = AdaFold(env, model, seed=r, candidates=args.candidates, horizon=args.horizon, device=args.device)
+            agent = AdaFold(env, model, seed=r, candidates=args.candidates, horizon=args.horizon, **kw)
             obs, info = env.reset(seed=r)
             agent.reset(obs, info)
             agent.act(obs, info)  # warm-up (first-call allocations)
@@ -89,7 +92,12 @@ def main() -> None:
             f"{line['control_step_s']:.2f} s (model {line['model_s']:.2f} s, process CPU {line['cpu_s']:.2f} s)"
         )
         if not args.no_fold:
-            agent = AdaFold(env, model, seed=0, candidates=args.candidates, horizon=args.horizon, device=args.device)
+            agent = AdaFold(env, model, seed=0, candidates=args.candidates, horizon=args.horizon, **kw)
+            if args.compile:  # a fresh agent after the compiling call (acting draws from the planner's RNG)
+                obs, info = env.reset(seed=0)
+                agent.reset(obs, info)
+                agent.act(obs, info)
+                agent = AdaFold(env, model, seed=0, candidates=args.candidates, horizon=args.horizon, **kw)
             t0 = time.perf_counter()
             res = rollout(env, agent, seed=0)
             line["fold_s"] = time.perf_counter() - t0
@@ -105,7 +113,7 @@ def main() -> None:
         from halffold.data.collect import collect
         from halffold.data.schema import Trajectories
         from halffold.data.windows import Windows
-        from halffold.learn.train import Augment, _loss, augment, to_tensors
+        from halffold.learn.train import Augment, ShardedStep, augment
 
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "bench.h5"
@@ -115,18 +123,16 @@ def main() -> None:
             data = Trajectories.load(path)
         rng = np.random.default_rng(0)
         for threads in args.threads:
-            torch.set_num_threads(threads)
+            # as `halffold train --threads N` runs on a CPU: N shards of each batch, one torch thread each
+            shards = threads if args.device == "cpu" else 1
+            torch.set_num_threads(1 if shards > 1 else threads)
             model = make_model().train()
             w = Windows(data)
-            w.precompute_centres(model)
-            opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+            w.precompute_graphs(model)
+            step = ShardedStep(model, torch.optim.Adam(model.parameters(), lr=1e-3), shards)
 
-            def one(w: Windows = w, model: Any = model, opt: Any = opt) -> None:
-                t = to_tensors(augment(w.sample(rng.integers(0, len(w), 32)), rng, Augment()), args.device)
-                loss, _ = _loss(model, t)
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                opt.step()
+            def one(w: Windows = w, step: Any = step) -> None:
+                step(augment(w.sample(rng.integers(0, len(w), 32)), rng, Augment()), args.device)
 
             one()
             if args.device.startswith("cuda"):
@@ -137,6 +143,7 @@ def main() -> None:
             if args.device.startswith("cuda"):
                 torch.cuda.synchronize()
             sps = 32 * args.train_batches / (time.perf_counter() - t0)
+            step.close()
             results[f"train_threads_{threads}"] = sps
             print(f"training, {threads} thread(s): {sps:.1f} samples/s")
     print(json.dumps(results))

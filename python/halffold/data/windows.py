@@ -48,19 +48,19 @@ class Windows:
         else:
             self.select = np.tile(np.arange(data.points.shape[1]), (len(data), 1))
 
-        self.centres: tuple[np.ndarray, np.ndarray] | None = None
+        self.graphs: dict[str, np.ndarray] | None = None
 
-    def precompute_centres(self, model: Any) -> None:
-        """Stores each frame's farthest-point indices for ``model`` (an ``AdaFoldModel``), so
-        that ``sample`` returns them (``hist_c1``, ``hist_c2``, ``c1``, ``c2``)."""
+    def precompute_graphs(self, model: Any) -> None:
+        """Stores each frame's graph for ``model`` (an ``AdaFoldModel``: farthest points, balls,
+        interpolation neighbours; ``AdaFoldModel.frame_graphs``), so that ``sample`` returns
+        them (``hist_c1`` .. ``hist_up1`` for the history frames, ``c1`` .. ``up1`` for frame t)."""
         import torch
 
-        frames = self.data.points  # (F, P, 3); every trajectory has one selection per file geometry
         sel = self.select[0]
         if not (self.select == sel).all():
-            return
-        c1, c2 = model.frame_centres(torch.as_tensor(frames[:, sel]))
-        self.centres = (c1.numpy(), c2.numpy())
+            return  # one selection per file geometry; otherwise each batch computes its own
+        graph = model.frame_graphs(torch.as_tensor(self.data.points[:, sel]))
+        self.graphs = {name: field.numpy() for name, field in zip(graph._fields, graph)}
 
     def __len__(self) -> int:
         return len(self.index)
@@ -86,10 +86,10 @@ class Windows:
         length = d.length[traj][:, None]
         fut = start[:, None] + np.minimum(ahead, length)  # past the end: the last frame (zero action)
         mask = (ahead[:, 1:] <= length).astype(np.float32)
-        extra = {}
-        if self.centres is not None:
-            c1, c2 = self.centres
-            extra = {"hist_c1": c1[hist_f], "hist_c2": c2[hist_f], "c1": c1[fut[:, 0]], "c2": c2[fut[:, 0]]}
+        extra: dict[str, np.ndarray] = {}
+        for name, field in (self.graphs or {}).items():
+            extra["hist_" + name] = field[hist_f]
+            extra[name] = field[fut[:, 0]]
         return {
             **extra,
             "hist_points": hist_points.astype(np.float32),

@@ -84,6 +84,15 @@ def _resample(points: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+def _flag(value: Any) -> bool:
+    """A boolean setting, also as an agent spec writes it (``compile=1``, ``compile=true``)."""
+    if isinstance(value, str):
+        if value.lower() not in ("0", "1", "true", "false"):
+            raise ValueError(f"compile must be true or false (or 1 / 0), got {value!r}")
+        return value.lower() in ("1", "true")
+    return bool(value)
+
+
 class AdaFold:
     """AdaFold: MPPI on the learned model, re-planning at every step.
 
@@ -92,8 +101,11 @@ class AdaFold:
     ``model``: an ``AdaFoldModel``, a checkpoint path, or None for the shipped ``small``.
     ``seed`` seeds the planner; ``device`` ``"cpu"`` or ``"cuda"``; ``threads`` sets torch's
     intra-op threads (None leaves torch's setting; on a 2-core machine shared with other jobs
-    one thread can be much faster than two, see docs/BENCHMARKS.md); ``zero_z`` plans with
-    z = 0 (an ablation); other keywords are MPPI settings (``candidates``, ``horizon``, ...)."""
+    one thread can be much faster than two, see docs/BENCHMARKS.md); ``compile=True`` runs the
+    forward model through ``torch.compile`` (the same predictions, about twice as fast on a
+    CPU after a one-time compilation of about a minute; it needs a C++ compiler); ``zero_z``
+    plans with z = 0 (an ablation); other keywords are MPPI settings (``candidates``,
+    ``horizon``, ...)."""
 
     #: Whether the model's points are the labelled upper half (False: the whole cloud).
     labels: bool = True
@@ -109,6 +121,7 @@ class AdaFold:
         threads: int | None = None,
         zero_z: bool = False,
         open_loop: bool = False,
+        compile: bool = False,
         **settings: Any,
     ) -> None:
         import torch
@@ -124,6 +137,8 @@ class AdaFold:
         self.history_length = int(self.model.config["history"])
         self.num_points = int(self.model.config.get("num_points", 0)) or None
         self.zero_z = bool(zero_z)
+        # dynamic shapes: the number of candidates still moving changes from step to step
+        self._forward = torch.compile(self.model.forward_model, dynamic=True) if _flag(compile) else None
         self.mppi = MppiAgent(env, self._predict, seed=seed, open_loop=open_loop, **settings)
         self.config = self.mppi.config
         self._frames: list[tuple[np.ndarray, np.ndarray]] = []
@@ -218,6 +233,7 @@ class AdaFold:
                 torch.as_tensor(paths, device=dev),
                 torch.as_tensor(lengths, device=dev),
                 z,
+                forward=self._forward,
             )
             upper = self._upper(out).cpu().numpy()
         self.model_seconds.append(time.perf_counter() - start)

@@ -136,7 +136,12 @@ def add_commands(sub: Any) -> None:
     t.add_argument("--no-augment", action="store_true", help="no augmentation")
     t.add_argument("--seed", type=int, default=0, help="(default: %(default)s)")
     t.add_argument("--device", default="cpu", help="cpu or cuda (default: %(default)s)")
-    t.add_argument("--threads", type=int, default=None, help="torch threads (default: min(2, cores))")
+    t.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="CPU threads; on a CPU each batch is split into this many shards run at once (default: min(2, cores))",
+    )
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.add_argument(
         "--to-end",

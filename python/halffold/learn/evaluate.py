@@ -32,6 +32,7 @@ def accuracy(
     ``unchanged``, ``rigid``, ``model``, ``model, z = 0`` and ``model, z shuffled``."""
     import torch
 
+    from halffold.learn.model import Graph
     from halffold.learn.train import to_tensors
 
     model.eval()
@@ -43,14 +44,13 @@ def accuracy(
         # First pass: every sample's z (to shuffle them across the whole set).
         for i in range(0, n, batch):
             t = to_tensors(windows.sample(np.arange(i, min(n, i + batch))), device)
-            hist_c = (t["hist_c1"], t["hist_c2"]) if "hist_c1" in t else None
-            z = model.encode(t["hist_points"], t["hist_gripper"], t["hist_action"], hist_c)
+            z = model.encode_batch(t)
             zs.append(z)
         z_all = torch.cat(zs) if zs and zs[0] is not None else None
         for i in range(0, n, batch):
             idx = np.arange(i, min(n, i + batch))
             t = to_tensors(windows.sample(idx), device)
-            cur_c = (t["c1"], t["c2"]) if "c1" in t else None
+            cur_c = Graph.from_batch(t)
             target, pos, grip = t["target"], t["points"], t["gripper"]
             m = target.shape[1]
             preds = {

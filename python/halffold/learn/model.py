@@ -112,6 +112,18 @@ class Graph(NamedTuple):
     def expand(self, b: int) -> Graph:
         return Graph(*(t.expand(b, *t.shape[1:]) for t in self))
 
+    def flatten(self) -> Graph:
+        """(B, F, ...) fields of F frames per sample as (B * F, ...)."""
+        return Graph(*(t.reshape(-1, *t.shape[2:]) for t in self))
+
+    @classmethod
+    def from_batch(cls, batch: Mapping[str, Tensor], prefix: str = "") -> Graph | None:
+        """The graph a training batch carries (``Windows.precompute_graphs``): fields
+        ``prefix + name``, stored narrow, as indices; None when the batch has none."""
+        if prefix + "nb1" not in batch:
+            return None
+        return cls(*(batch[prefix + name].long() for name in cls._fields))
+
 
 _POS_SCALE = 10.0  # metres -> decimetres: the cloth's coordinates become O(1)
 
@@ -204,21 +216,19 @@ class AdaptationModule(nn.Module):
             mlp([int(cfg["rnn"]), int(cfg["z_mlp"])]), nn.Linear(int(cfg["z_mlp"]), int(cfg["z_dim"]))
         )
 
-    def forward(
-        self, points: Tensor, gripper: Tensor, action: Tensor, centres: tuple[Tensor, Tensor] | None = None
-    ) -> Tensor:
+    def forward(self, points: Tensor, gripper: Tensor, action: Tensor, graph: Graph | None = None) -> Tensor:
         """``points`` (B, F, P, 3), ``gripper`` (B, F, 3), ``action`` (B, F, 3) (the last
-        frame's action zero), optional farthest-point ``centres`` of each frame ((B, F, M1),
-        (B, F, M2)) -> z (B, Z)."""
+        frame's action zero), optional ``graph`` of each frame (fields (B, F, ...)) -> z (B, Z)."""
         b, f, p, _ = points.shape
         pos = points.reshape(b * f, p, 3)
         g = gripper.reshape(b * f, 3)
         s = _POS_SCALE
         point = torch.cat([(pos - g.unsqueeze(1)) * s, pos * s], dim=-1)
         sample = torch.cat([g * s, action.reshape(b * f, 3) / self.v], dim=-1)
-        c1, c2 = (None, None) if centres is None else (centres[0].reshape(b * f, -1), centres[1].reshape(b * f, -1))
-        p1, f1, _ = self.sa1(pos, point, c1, feat_bias=self.sample_bias(sample))
-        p2, f2, _ = self.sa2(p1, f1, c2)
+        flat = graph.flatten() if graph is not None else None
+        c1, c2, nb1, nb2 = (None,) * 4 if flat is None else (flat.c1, flat.c2, flat.nb1, flat.nb2)
+        p1, f1, _ = self.sa1(pos, point, c1, feat_bias=self.sample_bias(sample), neighbours=nb1)
+        p2, f2, _ = self.sa2(p1, f1, c2, neighbours=nb2)
         e = self.glob(p2, f2).reshape(b, f, -1)
         h, _ = self.rnn(torch.cat([e, sample.reshape(b, f, 6)], dim=-1))
         return self.out(h[:, -1])
@@ -239,24 +249,24 @@ class AdaFoldModel(nn.Module):
         return int(self.config["z_dim"])
 
     def encode(
-        self, points: Tensor, gripper: Tensor, action: Tensor, centres: tuple[Tensor, Tensor] | None = None
+        self, points: Tensor, gripper: Tensor, action: Tensor, graph: Graph | None = None
     ) -> Tensor | None:
-        """z (B, Z) from a history (B, K+1, P, 3) (None without adaptation)."""
+        """z (B, Z) from a history (B, K+1, P, 3) (None without adaptation); ``graph``: each
+        frame's (fields (B, K+1, ...)), computed when None."""
         if self.adaptation is None:
             return None
-        return self.adaptation(points, gripper, action, centres)
+        return self.adaptation(points, gripper, action, graph)
 
     @torch.no_grad()
-    def frame_centres(self, points: Tensor, chunk: int = 2048) -> tuple[Tensor, Tensor]:
-        """Farthest-point indices (F, M1), (F, M2) of many frames (F, P, 3), in chunks. Farthest
-        point sampling commutes with rotations, translations and uniform scaling, so a
-        dataset's indices hold for its augmented samples too."""
-        out1, out2 = [], []
-        for i in range(0, points.shape[0], chunk):
-            c1, c2 = self.forward_model.centres(points[i : i + chunk])
-            out1.append(c1)
-            out2.append(c2)
-        return torch.cat(out1), torch.cat(out2)
+    def frame_graphs(self, points: Tensor, chunk: int = 1024) -> Graph:
+        """The graph (:meth:`ForwardModel.graph`) of each of many frames (F, P, 3), in chunks,
+        as int16. A training sample's graph is its clean frame's: farthest points and
+        neighbours do not change under the augmentation's rotations and translations, and
+        its ±5 % scale or noise should not change which points are neighbours (the planner
+        builds its graph from the observed cloth too). One ball query per frame instead of
+        one per batch."""
+        parts = [self.forward_model.graph(points[i : i + chunk]) for i in range(0, points.shape[0], chunk)]
+        return Graph(*(torch.cat(field).to(torch.int16) for field in zip(*parts)))
 
     def step(
         self, pos: Tensor, gripper: Tensor, action: Tensor, z: Tensor | None, graph: Graph | None = None
@@ -270,13 +280,14 @@ class AdaFoldModel(nn.Module):
         gripper: Tensor,
         action: Tensor,
         z: Tensor | None,
-        centres: tuple[Tensor, Tensor] | None = None,
+        graph: Graph | None = None,
     ) -> Tensor:
         """M autoregressive steps: ``pos`` (B, P, 3), ``gripper`` (B, M+1, 3) (before each
         action, then after the last), ``action`` (B, M, 3) -> (B, M, P, 3). The graph of the
-        first frame is reused (the points are tracked), or recomputed from the prediction every
-        ``graph_refresh`` steps of the config."""
-        graph = self.forward_model.graph(pos, centres)
+        first frame (``graph``, or computed from ``pos``) is reused (the points are tracked),
+        or recomputed from the prediction every ``graph_refresh`` steps of the config."""
+        if graph is None:
+            graph = self.forward_model.graph(pos)
         refresh = self.graph_refresh
         out = []
         x = pos
@@ -299,23 +310,51 @@ class AdaFoldModel(nn.Module):
         pos: Tensor,
         gripper: Tensor,
         action: Tensor,
-        hist_centres: tuple[Tensor, Tensor] | None = None,
-        centres: tuple[Tensor, Tensor] | None = None,
+        hist_graph: Graph | None = None,
+        graph: Graph | None = None,
     ) -> Tensor:
-        """Training: z from the history, then :meth:`unroll` (optional farthest-point indices
-        of the history frames and of the current frame)."""
-        z = self.encode(hist_points, hist_gripper, hist_action, hist_centres)
-        return self.unroll(pos, gripper, action, z, centres)
+        """Training: z from the history, then :meth:`unroll` (optional graphs of the history
+        frames and of the current frame)."""
+        z = self.encode(hist_points, hist_gripper, hist_action, hist_graph)
+        return self.unroll(pos, gripper, action, z, graph)
+
+    def forward_batch(self, batch: Mapping[str, Tensor]) -> Tensor:
+        """:meth:`forward` on a batch of ``Windows.sample`` (as tensors), with the graphs it
+        carries: the predicted (B, M, P, 3)."""
+        t = batch
+        return self(
+            t["hist_points"],
+            t["hist_gripper"],
+            t["hist_action"],
+            t["points"],
+            t["gripper"],
+            t["action"],
+            Graph.from_batch(t, "hist_"),
+            Graph.from_batch(t),
+        )
+
+    def encode_batch(self, batch: Mapping[str, Tensor]) -> Tensor | None:
+        """:meth:`encode` on a batch of ``Windows.sample`` (as tensors)."""
+        t = batch
+        return self.encode(t["hist_points"], t["hist_gripper"], t["hist_action"], Graph.from_batch(t, "hist_"))
 
     @torch.no_grad()
     def predict_candidates(
-        self, pos: Tensor, gripper: Tensor, actions: Tensor, paths: Tensor, lengths: Tensor, z: Tensor | None
+        self,
+        pos: Tensor,
+        gripper: Tensor,
+        actions: Tensor,
+        paths: Tensor,
+        lengths: Tensor,
+        z: Tensor | None,
+        forward: Any = None,
     ) -> Tensor:
         """All N candidates of a plan from one observation: ``pos`` (P, 3), ``gripper`` (3,),
         ``actions``/``paths`` (N, L, 3), ``lengths`` (N,), ``z`` (1, Z) or None ->
         (N, L, P, 3). Horizon step l runs one batch of the candidates still moving; padded
         steps repeat the last prediction. The observation's graph is computed once (and every
-        ``graph_refresh`` steps from the predictions, per candidate)."""
+        ``graph_refresh`` steps from the predictions, per candidate). ``forward``: the forward
+        model to call (e.g. ``torch.compile(model.forward_model)``; default: its own)."""
         n, steps = actions.shape[0], actions.shape[1]
         graph = self.forward_model.graph(pos.unsqueeze(0))
         out = pos.new_empty(n, steps, pos.shape[0], 3)
@@ -323,13 +362,14 @@ class AdaFoldModel(nn.Module):
         g = gripper.unsqueeze(0).expand(n, -1)
         zz = z.expand(n, -1) if z is not None else None
         refresh, per_candidate = self.graph_refresh, False
+        step = forward if forward is not None else self.forward_model
         for k in range(steps):
             active = torch.nonzero(lengths > k).flatten()
             if refresh and k > 0 and k % refresh == 0:
                 graph, per_candidate = self.forward_model.graph(x), True  # one graph per candidate
             if active.numel() > 0:
                 g_k = Graph(*(t[active] for t in graph)) if per_candidate else graph
-                xa = self.step(x[active], g[active], actions[active, k], zz[active] if zz is not None else None, g_k)
+                xa = step(x[active], g[active], actions[active, k], zz[active] if zz is not None else None, g_k)
                 x = x.clone()
                 x[active] = xa
             out[:, k] = x

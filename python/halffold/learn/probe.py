@@ -28,8 +28,7 @@ def encode_all(model: Any, windows: Any, batch: int = 64) -> Any:
     with torch.no_grad():
         for i in range(0, len(windows), batch):
             t = to_tensors(windows.sample(np.arange(i, min(len(windows), i + batch))), "cpu")
-            hist_c = (t["hist_c1"], t["hist_c2"]) if "hist_c1" in t else None
-            zs.append(model.encode(t["hist_points"], t["hist_gripper"], t["hist_action"], hist_c))
+            zs.append(model.encode_batch(t))
     return torch.cat(zs)
 
 
@@ -37,6 +36,7 @@ def _errors(model: Any, windows: Any, z: Any, batch: int = 64) -> float:
     """Mean M-step MSE (m²) of ``windows`` predicted with the given z (W, Z)."""
     import torch
 
+    from halffold.learn.model import Graph
     from halffold.learn.train import to_tensors
 
     total = 0.0
@@ -44,7 +44,7 @@ def _errors(model: Any, windows: Any, z: Any, batch: int = 64) -> float:
         for i in range(0, len(windows), batch):
             idx = np.arange(i, min(len(windows), i + batch))
             t = to_tensors(windows.sample(idx), "cpu")
-            cur_c = (t["c1"], t["c2"]) if "c1" in t else None
+            cur_c = Graph.from_batch(t)
             pred = model.unroll(t["points"], t["gripper"], t["action"], z[idx], cur_c)
             err = ((pred - t["target"]) ** 2).mean(dim=(2, 3))
             if "mask" in t:
@@ -143,10 +143,10 @@ def report(
             path = Path(tmp) / f"swap-{elastic}-{bending}.h5"
             collect(path, trajectories, seed=seed, cloth={"elastic": elastic, "bending": bending}, progress=False)
             w = Windows(Trajectories.load(path), 3, k, labels=labels)
-            w.precompute_centres(model)
+            w.precompute_graphs(model)
             per_cloth.append(w)
         probe_path = Path(tmp) / "probe.h5"
         collect(probe_path, probe_trajectories, seed=seed + 100_000, randomize=True, progress=False)
         pw = Windows(Trajectories.load(probe_path), 3, k, labels=labels)
-        pw.precompute_centres(model)
+        pw.precompute_graphs(model)
         return {"swap": z_swap(model, per_cloth), "probe": linear_probe(model, pw)}

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TrainConfig", "Augment", "augment", "train", "split_by_seed", "to_tensors", "evaluate_loss"]
+__all__ = ["TrainConfig", "Augment", "ShardedStep", "augment", "train", "split_by_seed", "to_tensors", "evaluate_loss"]
 
 
 @dataclass
@@ -81,6 +81,10 @@ class TrainConfig:
     rank_steps: str | None = None
 
 
+def device_is_cpu(device: Any) -> bool:
+    return str(device).split(":")[0] == "cpu"
+
+
 def split_by_seed(data: Any, fraction: float) -> tuple[np.ndarray, np.ndarray]:
     """Indices (train, validation) of a file's trajectories: the ``fraction`` with the highest
     reset seeds validate (a seed range of their own)."""
@@ -132,23 +136,64 @@ def to_tensors(batch: dict[str, np.ndarray], device: Any) -> dict[str, Any]:
     return {k: torch.as_tensor(v, device=device) for k, v in batch.items() if k != "traj"}
 
 
-def _loss(model: Any, t: dict[str, Any]) -> tuple[Any, Any]:
+def _loss(model: Any, t: dict[str, Any], steps: Any = None) -> tuple[Any, Any]:
+    """The summed M-step MSE of a batch and each step's. ``steps`` (M,): how many windows
+    reach each step in the whole batch when ``t`` is one shard of it (each step's mean is then
+    over the whole batch, and the shards' losses add up to the batch's)."""
     if "mask" in t:  # roll out only as far as the batch's longest window
         m = max(1, int(t["mask"].sum(1).max()))
         t = {**t, "gripper": t["gripper"][:, : m + 1], "action": t["action"][:, :m], "target": t["target"][:, :m]}
         t["mask"] = t["mask"][:, :m]
-    hist_c = (t["hist_c1"], t["hist_c2"]) if "hist_c1" in t else None
-    cur_c = (t["c1"], t["c2"]) if "c1" in t else None
-    pred = model(
-        t["hist_points"], t["hist_gripper"], t["hist_action"], t["points"], t["gripper"], t["action"], hist_c, cur_c
-    )
+    pred = model.forward_batch(t)
     err = ((pred - t["target"]) ** 2).mean(dim=(2, 3))  # (B, M)
     if "mask" in t:  # windows run to the trajectory's end: steps past it do not count
         mask = t["mask"]
-        per_step = (err * mask).sum(0) / mask.sum(0).clamp(min=1.0)
+        count = mask.sum(0) if steps is None else steps[: mask.shape[1]]
+        per_step = (err * mask).sum(0) / count.clamp(min=1.0)
     else:
-        per_step = err.mean(0)
+        per_step = err.sum(0) / (err.shape[0] if steps is None else steps[: err.shape[1]])
     return per_step.sum(), per_step
+
+
+class ShardedStep:
+    """One optimiser step on a batch split into ``shards`` run concurrently, each with one
+    torch thread: on a CPU, with this model's many small operations, two shards on two cores
+    train about 1.7x faster than two intra-op threads on one batch (docs/BENCHMARKS.md). The
+    shards' gradients add up to the whole batch's (summation order aside), and the same
+    batches are drawn whatever the number of shards."""
+
+    def __init__(self, model: Any, opt: Any, shards: int) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.model, self.opt, self.shards = model, opt, max(1, int(shards))
+        self.pool = ThreadPoolExecutor(self.shards) if self.shards > 1 else None
+
+    def __call__(self, batch: dict[str, np.ndarray], device: Any) -> float:
+        """Forward, backward and step on ``batch`` (numpy, as ``Windows.sample`` gives it);
+        returns the batch's loss."""
+        import torch
+
+        n = len(batch["points"])
+        steps = batch["mask"].sum(0) if "mask" in batch else np.full(batch["action"].shape[1], float(n))
+        steps_t = torch.as_tensor(np.asarray(steps, np.float32), device=device)
+        parts = [{k: v[r :: self.shards] for k, v in batch.items()} for r in range(min(self.shards, n))]
+
+        def run(part: dict[str, np.ndarray]) -> float:
+            loss, _ = _loss(self.model, to_tensors(part, device), steps_t)
+            loss.backward()
+            return float(loss.detach())
+
+        self.opt.zero_grad(set_to_none=True)
+        if self.pool is None:
+            losses = [run(p) for p in parts]
+        else:
+            losses = list(self.pool.map(run, parts))
+        self.opt.step()
+        return float(sum(losses))
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
 
 
 def evaluate_loss(
@@ -180,7 +225,9 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     from halffold.learn.model import AdaFoldModel, load, model_config, save
 
     threads = cfg.threads or min(2, os.cpu_count() or 1)
-    torch.set_num_threads(threads)
+    # On a CPU the threads run shards of each batch (one torch thread each); on a GPU one batch.
+    shards = threads if device_is_cpu(cfg.device) else 1
+    torch.set_num_threads(1 if shards > 1 else threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     device = torch.device(cfg.device)
@@ -212,9 +259,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         )
         mcfg["num_points"] = wtrain.num_points
         model = AdaFoldModel(mcfg).to(device)
-    wtrain.precompute_centres(model)  # farthest point sampling once per frame, not per batch
-    wval.precompute_centres(model)
+    wtrain.precompute_graphs(model)  # ball queries once per frame, not per batch
+    wval.precompute_graphs(model)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    train_step = ShardedStep(model, opt, shards)
     out.mkdir(parents=True, exist_ok=True)
     rank_steps = _load_rank_steps(cfg) if cfg.rank_every else None
     writer = None
@@ -229,6 +277,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         "train": {
             **asdict(cfg),
             "threads": threads,
+            "shards": shards,
             "train_trajectories": len(train_data),
             "val_trajectories": len(val_data),
             "train_samples": len(wtrain),
@@ -262,27 +311,25 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     stopped = "epochs"
     for epoch in range(first_epoch, cfg.epochs):
         model.train()
+        torch.set_num_threads(1 if shards > 1 else threads)
         perm = rng.permutation(len(wtrain))[:per_epoch]
         t0, seen, run = time.perf_counter(), 0, 0.0
         bar = bar_cls(total=per_epoch, unit="sample", desc=f"epoch {epoch}", leave=False) if bar_cls else None
         for i in range(0, per_epoch, cfg.batch):
             sel = perm[i : i + cfg.batch]
-            t = to_tensors(augment(wtrain.sample(sel), rng, cfg.augment), device)
-            loss, _ = _loss(model, t)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
+            loss = train_step(augment(wtrain.sample(sel), rng, cfg.augment), device)
             seen += len(sel)
-            run += float(loss.detach()) * len(sel)
+            run += loss * len(sel)
             step += 1
             if writer is not None and step % 10 == 0:
-                writer.add_scalar("loss/train_step", float(loss.detach()), step)
+                writer.add_scalar("loss/train_step", loss, step)
             if bar is not None:
                 bar.update(len(sel))
                 bar.set_postfix(loss=f"{run / seen:.3g}")
         if bar is not None:
             bar.close()
         train_time = time.perf_counter() - t0
+        torch.set_num_threads(threads)  # validation and ranking: one batch, every thread
         val, val_steps = evaluate_loss(model, wval, 64, device, limit=cfg.val_samples)
         entry = {
             "epoch": epoch,
@@ -336,6 +383,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         if cfg.max_minutes is not None and (time.perf_counter() - start) / 60 >= cfg.max_minutes:
             stopped = "time budget"
             break
+    train_step.close()
     record["stopped"] = stopped
     record["minutes"] = (time.perf_counter() - start) / 60
     # Rewrite the JSON with the whole history (the weights stay those of the best epoch).

@@ -39,12 +39,13 @@ __all__ = [
 def gather(x: Tensor, idx: Tensor) -> Tensor:
     """``x`` (B, N, C) gathered at ``idx`` (B, ...) of indices into N: (B, ..., C). An ``idx``
     of batch size 1 is shared by all B samples."""
-    b = x.shape[0]
+    b, n = x.shape[0], x.shape[1]
     if idx.shape[0] == 1 and b > 1:
         return x[:, idx[0]]
-    flat = idx.reshape(b, -1)
-    out = torch.gather(x, 1, flat.unsqueeze(-1).expand(-1, -1, x.shape[-1]))
-    return out.reshape(*idx.shape, x.shape[-1])
+    # Rows of the flattened (B * N, C): on a CPU its backward (an index_put) is about twice
+    # as fast as torch.gather's (a scatter_add); the values are the same.
+    flat = (idx.reshape(b, -1) + n * torch.arange(b, device=idx.device).unsqueeze(1)).reshape(-1)
+    return x.reshape(b * n, -1)[flat].reshape(*idx.shape, x.shape[-1])
 
 
 @torch.no_grad()
@@ -123,6 +124,14 @@ def mlp(dims: Sequence[int], last_relu: bool = True) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def _ball_max(h: Tensor) -> Tensor:
+    """The max of (B, M, k, C) over each ball's k neighbours. ``max`` (with its indices) rather
+    than ``amax``: the same values, and its backward routes each gradient to one neighbour
+    instead of comparing the whole tensor with the max (the balls' padded duplicates are the
+    same point, so the gradient reaching the points is the same)."""
+    return h.max(dim=2).values if h.requires_grad else h.amax(dim=2)
+
+
 class SetAbstraction(nn.Module):
     """PointNet++ set abstraction: ``ratio`` of the points by farthest point sampling, a ball of
     ``radius`` with at most ``k`` neighbours around each, ``h([x_j - x_i] / radius, f_j)`` max
@@ -165,8 +174,8 @@ class SetAbstraction(nn.Module):
         h = torch.relu(gather(f, nb) + c.unsqueeze(2))
         if isinstance(self.rest, nn.Sequential) and len(self.rest) and isinstance(self.rest[-1], nn.ReLU):
             # max over the ball before the last ReLU (they commute): one pass less over (B, M, k, C)
-            return cpos, torch.relu(self.rest[:-1](h).amax(dim=2)), centres
-        return cpos, self.rest(h).amax(dim=2), centres
+            return cpos, torch.relu(_ball_max(self.rest[:-1](h))), centres
+        return cpos, _ball_max(self.rest(h)), centres
 
 
 class GlobalAbstraction(nn.Module):

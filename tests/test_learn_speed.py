@@ -1,0 +1,119 @@
+"""What makes training and planning fast must not change what they compute: the graphs cached
+per frame are the ones the model would build, a batch split into shards gives the batch's
+gradient, and the compiled forward model predicts what the eager one does."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("h5py")
+
+from halffold.data.collect import collect  # noqa: E402
+from halffold.data.schema import Trajectories  # noqa: E402
+from halffold.data.windows import Windows  # noqa: E402
+from halffold.learn.model import AdaFoldModel, Graph, model_config  # noqa: E402
+from halffold.learn.train import ShardedStep, _loss, to_tensors  # noqa: E402
+
+CLOTH = {"resolution": 9}
+TINY = {"sa1": [8, 8], "sa2": [8, 8], "global": [16], "fp3": [8], "fp2": [8], "fp1": [8], "head": [8]}
+TINY.update({"rnn": 8, "z_mlp": 8, "z_dim": 4})
+
+
+@pytest.fixture(scope="module")
+def windows(tmp_path_factory: pytest.TempPathFactory) -> Windows:
+    path = tmp_path_factory.mktemp("speed") / "d.h5"
+    collect(path, 4, seed=0, cloth=CLOTH, progress=False)
+    return Windows(Trajectories.load(path), 3, 3, to_end=False)
+
+
+def _model(seed: int = 0) -> AdaFoldModel:
+    torch.manual_seed(seed)
+    cfg = model_config("small", **TINY)
+    cfg["num_points"] = 40
+    return AdaFoldModel(cfg)
+
+
+def test_the_cached_graphs_are_the_ones_the_model_builds(windows: Windows) -> None:
+    model = _model()
+    windows.precompute_graphs(model)
+    batch = windows.sample(np.arange(0, len(windows), 3))
+    t = to_tensors(batch, "cpu")
+    cached, hist = Graph.from_batch(t), Graph.from_batch(t, "hist_")
+    assert cached is not None and hist is not None
+    fresh = model.forward_model.graph(t["points"])
+    for name, a, b in zip(Graph._fields, cached, fresh):
+        assert torch.equal(a, b), name
+    fresh_hist = model.forward_model.graph(t["hist_points"][:, 1])
+    for name, a, b in zip(Graph._fields, hist, fresh_hist):
+        assert torch.equal(a[:, 1], b), name
+    # and so the predictions with the cached graphs are those computed from scratch
+    with torch.no_grad():
+        with_cache = model.forward_batch(t)
+        bare = {k: v for k, v in t.items() if k in ("hist_points", "hist_gripper", "hist_action")}
+        bare.update({k: t[k] for k in ("points", "gripper", "action")})
+        assert torch.equal(with_cache, model.forward_batch(bare))
+
+
+def _grads(model: AdaFoldModel) -> list[torch.Tensor]:
+    return [p.grad.clone() for p in model.parameters() if p.grad is not None]
+
+
+@pytest.mark.parametrize("to_end", [False, True])
+def test_shards_give_the_whole_batchs_gradient(tmp_path: Path, windows: Windows, to_end: bool) -> None:
+    torch.set_num_threads(1)
+    w = Windows(windows.data, 6 if to_end else 3, 3, to_end=to_end)
+    model = _model()
+    w.precompute_graphs(model)
+    batch = w.sample(np.arange(0, len(w), 2)[:11])  # odd: the shards differ in size
+    model.zero_grad()
+    loss, _ = _loss(model, to_tensors(batch, "cpu"))
+    loss.backward()
+    whole = _grads(model)
+
+    runs = []
+    for _ in range(2):
+        m = _model()
+        step = ShardedStep(m, torch.optim.SGD(m.parameters(), lr=0.0), shards=2)
+        got = step(batch, "cpu")
+        step.close()
+        assert got == pytest.approx(float(loss.detach()), rel=1e-5)
+        runs.append(_grads(m))
+    for a, b in zip(whole, runs[0]):
+        assert torch.allclose(a, b, rtol=1e-4, atol=1e-7)
+    for a, b in zip(runs[0], runs[1]):  # two threads adding into .grad: the same bits every time
+        assert torch.equal(a, b)
+
+
+def test_a_compiled_forward_model_predicts_what_the_eager_one_does() -> None:
+    pytest.importorskip("torch._inductor")
+    model = _model().eval()
+    g = torch.Generator().manual_seed(0)
+    pos = torch.rand(40, 3, generator=g) * 0.2
+    grip = torch.tensor([0.1, 0.1, 0.02])
+    actions = torch.randn(6, 5, 3, generator=g) * 0.01
+    lengths = torch.tensor([5, 4, 5, 3, 5, 2])
+    actions[torch.arange(5)[None] >= lengths[:, None]] = 0.0
+    paths = grip + actions.cumsum(1)
+    z = torch.randn(1, 4, generator=g)
+    eager = model.predict_candidates(pos, grip, actions, paths, lengths, z)
+    compiled = torch.compile(model.forward_model, dynamic=True)
+    try:
+        got = model.predict_candidates(pos, grip, actions, paths, lengths, z, forward=compiled)
+    except Exception as err:  # no C++ compiler on this machine: torch.compile cannot run here
+        pytest.skip(f"torch.compile does not run here: {str(err).splitlines()[0]}")
+    assert torch.allclose(eager, got, atol=1e-6)
+
+
+def test_compile_takes_a_boolean() -> None:
+    import gymnasium as gym
+
+    import halffold  # noqa: F401
+    from halffold.learn.agents import AdaFold
+
+    env = gym.make("HalfFold-v0")
+    with pytest.raises(ValueError, match="compile must be true or false"):
+        AdaFold(env, _model(), compile="fast")
