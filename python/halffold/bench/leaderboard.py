@@ -21,19 +21,19 @@ from halffold.bench import check, paper, records, runner, suite
 from halffold.bench.summary import GROUP_TITLES
 from halffold.stats import stats, success_rate
 
-__all__ = ["SuiteMismatch", "collect", "write_leaderboard"]
+__all__ = ["SuiteMismatch", "collect", "display_name", "order_checks", "paper_key", "ranked", "write_leaderboard"]
 
 
 class SuiteMismatch(ValueError):
     """A results directory with a record that does not match the frozen suite."""
 
 
-def _name(record: dict[str, Any]) -> str:
+def display_name(record: dict[str, Any]) -> str:
     """The row's display name, from the record itself (nothing it names is read or imported)."""
     return str(runner.about(record)["name"])
 
 
-def _paper_key(record: dict[str, Any]) -> str | None:
+def paper_key(record: dict[str, Any]) -> str | None:
     """The name the paper's Table I and its ordering know the row by: the paper's row, or the
     oracle's name; None for every other agent and variant (``ddpg-critic,select=best``)."""
     about = runner.about(record)
@@ -66,7 +66,7 @@ def _cell(values: list[float]) -> str:
     return f"{s['mean']:.3f} ± {s['std']:.3f} [{s['ci_low']:.3f}, {s['ci_high']:.3f}]"
 
 
-def _ranked(recs: list[dict[str, Any]], track: str) -> list[tuple[str, list[dict[str, Any]]]]:
+def ranked(recs: list[dict[str, Any]], track: str) -> list[tuple[str, list[dict[str, Any]]]]:
     """(agent label, its records on ``track``) for the agents that ran every fold of the track,
     best mean final IoU first."""
     total = len(suite.folds(track))
@@ -78,36 +78,37 @@ def _ranked(recs: list[dict[str, Any]], track: str) -> list[tuple[str, list[dict
     return sorted(complete, key=lambda kv: -float(np.mean([r["final_iou"] for r in kv[1]])))
 
 
-def _order_checks(rows: dict[str, dict[str, Any]]) -> list[str]:
-    """The paper's claims, each marked as it holds or not on our rows (by display name)."""
-    lines = []
+def order_checks(rows: dict[str, dict[str, Any]]) -> list[tuple[bool, str]]:
+    """The paper's claims on ``rows`` (statistics of all folds by the paper's name), each with
+    whether it holds: "A > B" when A's mean is higher, "A ≈ B" when the intervals overlap."""
+    out = []
     for better, worse in paper.ORDER["above"]:
         if better in rows and worse in rows:
             a, b = rows[better], rows[worse]
-            ok = a["mean"] > b["mean"]
-            lines.append(f"- {'✔' if ok else '✘'} {better} > {worse}: {a['mean']:.3f} vs {b['mean']:.3f}")
+            out.append((a["mean"] > b["mean"], f"{better} > {worse}: {a['mean']:.3f} vs {b['mean']:.3f}"))
     for x, y in paper.ORDER["equal"]:
         if x in rows and y in rows:
             a, b = rows[x], rows[y]
             ok = a["ci_low"] <= b["ci_high"] and b["ci_low"] <= a["ci_high"]
-            lines.append(
-                f"- {'✔' if ok else '✘'} {x} ≈ {y}: {a['mean']:.3f} [{a['ci_low']:.3f}, {a['ci_high']:.3f}] vs "
+            text = (
+                f"{x} ≈ {y}: {a['mean']:.3f} [{a['ci_low']:.3f}, {a['ci_high']:.3f}] vs "
                 f"{b['mean']:.3f} [{b['ci_low']:.3f}, {b['ci_high']:.3f}]"
             )
-    return lines
+            out.append((ok, text))
+    return out
 
 
 def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str, dict[str, Any]]]:
-    ranked = _ranked(recs, track)
+    rows = ranked(recs, track)
     lines = [
         "| # | agent | spec | training cloth (40, 60), 20 folds | paper | 10 random cloths, 20 folds | paper | "
         "all 40 folds | success | planning s/step |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     by_name: dict[str, dict[str, Any]] = {}
-    for rank, (label, rs) in enumerate(ranked, 1):
-        name = _name(rs[0])
-        key = _paper_key(rs[0])
+    for rank, (label, rs) in enumerate(rows, 1):
+        name = display_name(rs[0])
+        key = paper_key(rs[0])
         cells = paper.TABLE1.get(key or "", {})
         groups = {g: [r["final_iou"] for r in rs if r["group"] == g] for g in ("training", "random")}
         every = [r["final_iou"] for r in rs]
@@ -130,16 +131,16 @@ def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str
 
 
 def _by_group(recs: list[dict[str, Any]], track: str) -> list[str]:
-    ranked = _ranked(recs, track)
-    groups = [g for g in suite.GROUPS if any(r["group"] == g for _, rs in ranked for r in rs)]
+    rows = ranked(recs, track)
+    groups = [g for g in suite.GROUPS if any(r["group"] == g for _, rs in rows for r in rs)]
     lines = [
         "| # | agent | spec | " + " | ".join(GROUP_TITLES.get(g, g) for g in groups) + " | all folds |",
         "|---|---|---|" + "---|" * (len(groups) + 1),
     ]
-    for rank, (label, rs) in enumerate(ranked, 1):
+    for rank, (label, rs) in enumerate(rows, 1):
         cells = [_cell([r["final_iou"] for r in rs if r["group"] == g]) for g in groups]
         every = _cell([r["final_iou"] for r in rs])
-        lines.append(f"| {rank} | {_name(rs[0])} | `{label}` | " + " | ".join(cells) + f" | {every} |")
+        lines.append(f"| {rank} | {display_name(rs[0])} | `{label}` | " + " | ".join(cells) + f" | {every} |")
     return lines
 
 
@@ -147,10 +148,10 @@ def _notes(recs: list[dict[str, Any]], track: str) -> list[str]:
     """The ``note`` of each ranked row whose records carry one (what a row's numbers mean, e.g. why
     a row is all zeros), as a list under the table."""
     notes = []
-    for label, rs in _ranked(recs, track):
+    for label, rs in ranked(recs, track):
         note = rs[0].get("note")
         if note:
-            notes.append(f"- {_name(rs[0])} (`{label}`): {note}")
+            notes.append(f"- {display_name(rs[0])} (`{label}`): {note}")
     return ["Notes:", "", *notes, ""] if notes else []
 
 
@@ -193,7 +194,7 @@ def write_leaderboard(dirs: list[str | Path], path: str | Path = "LEADERBOARD.md
             continue
         lines += [f"## Table I, track `{track}`", "", *table, ""]
         lines += _notes(recs, track)
-        checks = _order_checks(by_name)
+        checks = [f"- {'✔' if ok else '✘'} {text}" for ok, text in order_checks(by_name)]
         if checks:
             lines += ["The paper's ordering (all 40 folds):", "", *checks, ""]
     for track in suite.TRACKS:

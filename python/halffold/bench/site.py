@@ -25,11 +25,9 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from halffold import _core
 from halffold.bench import paper, records, runner, suite
-from halffold.bench.leaderboard import collect
+from halffold.bench.leaderboard import collect, display_name, order_checks, paper_key, ranked
 from halffold.bench.summary import GROUP_TITLES, rows
 from halffold.stats import stats
 
@@ -43,21 +41,6 @@ _FIGURES = {
     "horizon": "Final IoU against the planner's horizon H.",
 }
 REPOSITORY = "https://github.com/halffold/halffold"
-
-
-def _name(record: dict[str, Any]) -> str:
-    """The row's display name, as in LEADERBOARD.md (:func:`halffold.bench.runner.about`)."""
-    return str(runner.about(record)["name"])
-
-
-def _paper_key(record: dict[str, Any]) -> str | None:
-    """The name the paper's Table I and its ordering know the row by (the paper's row, or the
-    oracle's name), as in LEADERBOARD.md; None for the other agents and variants."""
-    about = runner.about(record)
-    if about["paper"]:
-        return str(about["paper"])
-    name = about["name"]
-    return str(name) if record["entry"] in runner.NAMES and name in runner.NAMES.values() else None
 
 
 def _commands(manifest: dict[str, Any]) -> list[str]:
@@ -110,24 +93,20 @@ def site_tables(dirs: list[str | Path]) -> list[dict[str, Any]]:
 
 def _tables(collected: list[tuple[Path, list[dict[str, Any]], dict[str, Any]]]) -> list[dict[str, Any]]:
     # One directory at a time, so that every row knows the runs it came from.
-    by_track: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
     commands: dict[tuple[str, str], list[str]] = {}
     sources: dict[tuple[str, str], list[str]] = {}
     for d, recs, manifest in collected:
         for r in recs:
-            by_track.setdefault(r["track"], {}).setdefault(r["agent"], {})[r["fold"]] = r
             key = (r["track"], r["agent"])
             if str(d) not in sources.setdefault(key, []):
                 sources[key].append(str(d))
                 ran = [c for c in _commands(manifest) if _ran(c, r["agent"], r["track"])]
                 commands.setdefault(key, []).extend(ran or [f"(records in {d})"])
+    every = [r for _, recs, _ in collected for r in recs]
     tables = []
     for track in [*suite.TABLE1_TRACKS, *(t for t in suite.TRACKS if t not in suite.TABLE1_TRACKS)]:
         folds = suite.folds(track)
-        complete = [
-            (label, list(got.values())) for label, got in by_track.get(track, {}).items() if len(got) == len(folds)
-        ]
-        complete.sort(key=lambda kv: -float(np.mean([r["final_iou"] for r in kv[1]])))
+        complete = ranked(every, track)  # LEADERBOARD.md's rows, in its order
         if not complete:
             continue
         kind = "table1" if track in suite.TABLE1_TRACKS else "groups"
@@ -135,7 +114,7 @@ def _tables(collected: list[tuple[Path, list[dict[str, Any]], dict[str, Any]]]) 
         counts = {g: sum(f["group"] == g for f in folds) for g in groups}
         table_rows = []
         for rank, (label, rs) in enumerate(complete, 1):
-            name, key = _name(rs[0]), _paper_key(rs[0])
+            name, key = display_name(rs[0]), paper_key(rs[0])
             ref = paper.TABLE1.get(key or "", {}) if kind == "table1" else {}
             table_rows.append(
                 {
@@ -168,29 +147,13 @@ def _tables(collected: list[tuple[Path, list[dict[str, Any]], dict[str, Any]]]) 
 
 
 def _order_checks(table_rows: list[dict[str, Any]]) -> list[tuple[bool, str]]:
-    """The paper's claims on these rows (by the paper's name, the best-ranked row of each):
-    "A > B" holds when A's mean over all folds is higher, "A ≈ B" when the intervals overlap."""
+    """The paper's claims on these rows (:func:`~halffold.bench.leaderboard.order_checks`, on
+    the best-ranked row of each paper name), as LEADERBOARD.md checks them."""
     by_name: dict[str, dict[str, Any]] = {}
     for row in table_rows:
         if row["paper_key"] is not None:
             by_name.setdefault(row["paper_key"], row["all"])
-    out = []
-    for better, worse in paper.ORDER["above"]:
-        if better in by_name and worse in by_name:
-            a, b = by_name[better], by_name[worse]
-            out.append((a["mean"] > b["mean"], f"{better} > {worse}: {a['mean']:.3f} vs {b['mean']:.3f}"))
-    for x, y in paper.ORDER["equal"]:
-        if x in by_name and y in by_name:
-            a, b = by_name[x], by_name[y]
-            ok = a["ci_low"] <= b["ci_high"] and b["ci_low"] <= a["ci_high"]
-            out.append(
-                (
-                    ok,
-                    f"{x} ≈ {y}: {a['mean']:.3f} [{a['ci_low']:.3f}, {a['ci_high']:.3f}] vs "
-                    f"{b['mean']:.3f} [{b['ci_low']:.3f}, {b['ci_high']:.3f}]",
-                )
-            )
-    return out
+    return order_checks(by_name)
 
 
 # --- assets -----------------------------------------------------------------------------------

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from halffold.agents import MppiAgent, core_env
-from halffold.learn.entries import CHECKPOINTS
+from halffold.learn.entries import CHECKPOINTS, checkpoint_path
 
 __all__ = ["AdaFold", "AdaFoldOL", "AdaFoldNL", "SHIPPED", "shipped_checkpoint", "load_model"]
 
@@ -57,9 +57,10 @@ def load_model(model: Any = None, *, default: str = "small", device: str = "cpu"
 
     if isinstance(model, AdaFoldModel):
         return model.to(device).eval()
-    if model is None or str(model) in SHIPPED:
-        return load(shipped_checkpoint(default if model is None else str(model)), device=device)
-    return load(model, device=device)
+    path = checkpoint_path(model, default)
+    if (model is None or str(model) in SHIPPED) and not path.exists():
+        raise FileNotFoundError(f"{path} is missing from this installation")
+    return load(path, device=device)
 
 
 def _resample(points: np.ndarray, n: int) -> np.ndarray:

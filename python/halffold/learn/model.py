@@ -248,9 +248,7 @@ class AdaFoldModel(nn.Module):
     def z_dim(self) -> int:
         return int(self.config["z_dim"])
 
-    def encode(
-        self, points: Tensor, gripper: Tensor, action: Tensor, graph: Graph | None = None
-    ) -> Tensor | None:
+    def encode(self, points: Tensor, gripper: Tensor, action: Tensor, graph: Graph | None = None) -> Tensor | None:
         """z (B, Z) from a history (B, K+1, P, 3) (None without adaptation); ``graph``: each
         frame's (fields (B, K+1, ...)), computed when None."""
         if self.adaptation is None:

@@ -227,7 +227,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     threads = cfg.threads or min(2, os.cpu_count() or 1)
     # On a CPU the threads run shards of each batch (one torch thread each); on a GPU one batch.
     shards = threads if device_is_cpu(cfg.device) else 1
-    torch.set_num_threads(1 if shards > 1 else threads)
+    torch.set_num_threads(threads)  # the training loop sets its own below
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     device = torch.device(cfg.device)
