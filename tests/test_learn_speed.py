@@ -58,6 +58,25 @@ def test_the_cached_graphs_are_the_ones_the_model_builds(windows: Windows) -> No
         assert torch.equal(with_cache, model.forward_batch(bare))
 
 
+def test_the_graphs_are_kept_for_the_next_run_on_the_same_data(tmp_path: Path, windows: Windows) -> None:
+    model = _model()
+    first = Windows(windows.data, 3, 3)
+    first.precompute_graphs(model, cache=tmp_path)
+    (kept,) = (tmp_path / "graphs").glob("*.npz")
+    again = Windows(windows.data, 3, 3)
+    again.precompute_graphs(_model(seed=1), cache=tmp_path)  # other weights: the same graphs
+    assert first.graphs is not None and again.graphs is not None
+    for name in first.graphs:
+        assert np.array_equal(first.graphs[name], again.graphs[name]), name
+    assert list((tmp_path / "graphs").glob("*.npz")) == [kept]
+    # other graph settings or other frames: another file
+    cfg = model_config("small", **{**TINY, "k": 4})
+    cfg["num_points"] = 40
+    Windows(windows.data, 3, 3).precompute_graphs(AdaFoldModel(cfg), cache=tmp_path)
+    Windows(windows.data.subset(np.arange(2)), 3, 3).precompute_graphs(model, cache=tmp_path)
+    assert len(list((tmp_path / "graphs").glob("*.npz"))) == 3
+
+
 def _grads(model: AdaFoldModel) -> list[torch.Tensor]:
     return [p.grad.clone() for p in model.parameters() if p.grad is not None]
 

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -10,6 +14,22 @@ import numpy as np
 from halffold.data.schema import Trajectories
 
 __all__ = ["Windows"]
+
+
+#: Bump when the graph construction changes (farthest points, balls, neighbours).
+GRAPH_VERSION = 1
+_GRAPH_SETTINGS = ("ratios", "radii", "k", "fp_k")
+
+
+def _graph_cache(cache: str | Path | None, frames: np.ndarray, config: dict[str, Any]) -> Path | None:
+    if cache is None:
+        return None
+    if cache == "default":
+        cache = Path(os.environ.get("HALFFOLD_CACHE") or Path.home() / ".cache" / "halffold")
+    settings = json.dumps({k: config[k] for k in _GRAPH_SETTINGS}, sort_keys=True)
+    h = hashlib.sha256(f"v{GRAPH_VERSION} {settings} {frames.shape}".encode())
+    h.update(frames.tobytes())
+    return Path(cache) / "graphs" / f"{h.hexdigest()[:32]}.npz"
 
 
 class Windows:
@@ -50,17 +70,33 @@ class Windows:
 
         self.graphs: dict[str, np.ndarray] | None = None
 
-    def precompute_graphs(self, model: Any) -> None:
+    def precompute_graphs(self, model: Any, cache: str | Path | None = "default") -> None:
         """Stores each frame's graph for ``model`` (an ``AdaFoldModel``: farthest points, balls,
         interpolation neighbours; ``AdaFoldModel.frame_graphs``), so that ``sample`` returns
-        them (``hist_c1`` .. ``hist_up1`` for the history frames, ``c1`` .. ``up1`` for frame t)."""
+        them (``hist_c1`` .. ``hist_up1`` for the history frames, ``c1`` .. ``up1`` for frame t).
+
+        A graph depends on the frames and the model's graph settings only, not its weights: it
+        is kept in ``cache`` (a folder; ``"default"``: ``$HALFFOLD_CACHE`` or
+        ``~/.cache/halffold``, under ``graphs/``; None: not kept), named by a hash of both, and
+        read from there by the next run on the same data."""
         import torch
 
         sel = self.select[0]
         if not (self.select == sel).all():
             return  # one selection per file geometry; otherwise each batch computes its own
-        graph = model.frame_graphs(torch.as_tensor(self.data.points[:, sel]))
+        frames = np.ascontiguousarray(self.data.points[:, sel])
+        path = _graph_cache(cache, frames, model.config)
+        if path is not None and path.exists():
+            with np.load(path) as f:
+                self.graphs = {name: f[name] for name in f.files}
+            return
+        graph = model.frame_graphs(torch.as_tensor(frames))
         self.graphs = {name: field.numpy() for name, field in zip(graph._fields, graph)}
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(".tmp.npz")
+            np.savez(tmp, **self.graphs)
+            tmp.replace(path)  # whole or absent, even with two runs at once
 
     def __len__(self) -> int:
         return len(self.index)
