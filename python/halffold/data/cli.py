@@ -49,6 +49,7 @@ def _collect(args: argparse.Namespace) -> int:
         noise=args.noise,
         policy_config=json.loads(args.policy_config) if args.policy_config else None,
         jobs=args.jobs,
+        branches=args.branches,
     )
     print(
         f"{summary['trajectories']} trajectories, {summary['transitions']} transitions in "
@@ -116,5 +117,13 @@ def add_commands(sub: Any) -> None:
     )
     c.add_argument("--policy-config", default=None, help="the policy's settings as JSON, e.g. '{\"candidates\": 30}'")
     c.add_argument("--jobs", type=int, default=1, help="on-policy trajectories in parallel processes (default: 1)")
+    c.add_argument(
+        "--branches",
+        type=int,
+        default=0,
+        metavar="B",
+        help="with a planning policy (adafold, ...): at every control step also run B of the planner's candidates "
+        "on a copy of the true state, each written as a trajectory branching off its parent (default: 0)",
+    )
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(run=_collect)

@@ -51,6 +51,7 @@ def collect(
     noise: float = 0.0,
     policy_config: Mapping[str, Any] | None = None,
     jobs: int = 1,
+    branches: int = 0,
 ) -> dict[str, Any]:
     """Collects ``trajectories`` episodes of the constrained random sampler (``steps`` random
     moves, then straight to the place) into the HDF5 file ``path``. ``cloth``, ``randomize``,
@@ -65,7 +66,15 @@ def collect(
     model): any agent of the registry (``"oracle"``, ``"tuned-shape"``, ``"adafold"``, ...; its
     settings in ``policy_config``) acts on one env per trajectory, with Gaussian exploration noise
     of std ``noise`` (in [-1, 1] action units, clipped) added to every action it takes, drawn from
-    ``default_rng([seed, i])``; ``jobs`` runs trajectories in a process pool. Returns a summary dict."""
+    ``default_rng([seed, i])``; ``jobs`` runs trajectories in a process pool.
+
+    ``branches`` B > 0 (with a policy planning with a Python model: ``adafold``, ``adafold-ol``,
+    ``adafold-nl``) also records what the model is asked at every planned control step: B of the
+    planner's N candidates, drawn from ``default_rng([seed, i, t])``, each run on a copy of the
+    true state and then straight to the place until the episode ends. Each is a trajectory of
+    its own after its parent's: the parent's frames 0 .. t (its history), then the candidate's,
+    with ``first_window = t`` (training windows start where it branches off). Returns a summary
+    dict."""
     import h5py
 
     if trajectories < 1:
@@ -75,6 +84,8 @@ def collect(
     kwargs: dict[str, Any] = dict(
         cloth=dict(cloth or {}), randomize=randomize, config=dict(config or {}), preset=preset
     )
+    if branches and policy == "random":
+        raise ValueError("branches needs a planning policy (e.g. policy='adafold'); the random sampler plans nothing")
     if policy == "random":
         sample: Any = functools.partial(
             _sample, steps=steps, seed=seed, num_envs=num_envs, kwargs=kwargs, camera=camera, perception=perception
@@ -87,6 +98,8 @@ def collect(
         from halffold.agents.registry import resolve
 
         resolve(policy)  # an unknown policy fails here, naming the known ones
+        if int(branches) != branches or branches < 0:
+            raise ValueError(f"branches must be an integer >= 0, got {branches}")
         sample = functools.partial(
             _sample_policy,
             seed=seed,
@@ -94,6 +107,7 @@ def collect(
             policy=policy,
             noise=float(noise),
             config=dict(policy_config or {}),
+            branches=int(branches),
         )
     bar = None
     if progress:
@@ -150,7 +164,7 @@ def collect(
                 "camera": camera,
                 "perception": dict(perception or {}),
                 **(
-                    {"policy": policy, "noise": noise, "policy_config": dict(policy_config or {})}
+                    {"policy": policy, "noise": noise, "policy_config": dict(policy_config or {}), "branches": branches}
                     if policy != "random"
                     else {"sampler": "RandomPolicy (halffold-baselines)"}
                 ),
@@ -171,6 +185,7 @@ def collect(
         write(tr, "place", np.stack([b["place"] for b in order]).astype(np.float32))
         write(tr, "seed", np.array([b["reset_seed"] for b in order], np.int64))
         write(tr, "final_iou", np.array([b["final_iou"] for b in order], np.float32))
+        write(tr, "first_window", np.array([b.get("first_window", 0) for b in order], np.int32))
         for key in ("elastic", "bending", "mass", "damping", "friction", "table_friction"):
             if key in cloths[0]:
                 write(tr, key, np.array([c[key] for c in cloths], np.float32))
@@ -188,7 +203,7 @@ def collect(
             write(cg, "valid", np.stack([c["valid"] for c in cam]).astype(np.int8))
     return {
         "path": str(path),
-        "trajectories": trajectories,
+        "trajectories": len(order),
         "frames": int(len(points)),
         "transitions": int(lengths.sum()),
         "seconds": elapsed,
@@ -319,11 +334,13 @@ def _sample_policy(
     policy: str,
     noise: float,
     config: dict[str, Any],
+    branches: int = 0,
     bar: Any = None,
 ) -> tuple[dict[str, Any], float, list[dict[str, Any]]]:
     """Trajectories ``first .. first + count`` of an on-policy :func:`collect`: the registry's
     ``policy`` on one env, trajectory k reset with ``seed + k``, its noise drawn from
-    ``default_rng([seed, k])``; the same buffers as :func:`_sample`."""
+    ``default_rng([seed, k])``; the same buffers as :func:`_sample`, each trajectory followed
+    by its ``branches``."""
     import gymnasium as gym
 
     import halffold  # noqa: F401  (registers HalfFold-v0)
@@ -331,6 +348,7 @@ def _sample_policy(
 
     first, count = span
     env = gym.make("HalfFold-v0", **kwargs)
+    scratch = gym.make("HalfFold-v0", **kwargs) if branches else None
     v = float(env.unwrapped.action_norm)
     order = []
     for k in range(first, first + count):
@@ -338,6 +356,7 @@ def _sample_policy(
         rng = np.random.default_rng([seed, k])
         obs, info = env.reset(seed=seed + k)
         agent.reset(obs, info)
+        branched: list[dict[str, Any]] = []
         buf: dict[str, Any] = {
             "points": [obs["points"].copy()],
             "gripper": [obs["gripper"].copy()],
@@ -349,6 +368,9 @@ def _sample_policy(
             "reset_seed": seed + k,
             "final_iou": float("nan"),
         }
+        if scratch is not None:
+            scratch.reset(seed=seed + k)
+            _branch_every_plan(agent, policy, env, scratch, buf, branched, branches, [seed, k])
         terminated = truncated = False
         while not (terminated or truncated):
             a = np.asarray(agent.act(obs, info), np.float32)
@@ -363,11 +385,71 @@ def _sample_policy(
             buf["iou"].append(float(info["final_iou"]) if terminated else float(info["iou"]))
         buf["final_iou"] = float(info["final_iou"]) if terminated else float("nan")
         order.append(buf)
+        order += branched
         if bar is not None:
             bar.update(1)
     env_config = dict(env.unwrapped._config)
     env.close()
     return env_config, v, order
+
+
+def _branch_every_plan(
+    agent: Any,
+    policy: str,
+    env: Any,
+    scratch: Any,
+    buf: dict[str, Any],
+    out: list[dict[str, Any]],
+    branches: int,
+    seed: list[int],
+) -> None:
+    """Wraps ``agent``'s model so that each of its calls (a planned control step) also runs
+    ``branches`` of the candidates it scores on ``scratch`` from ``env``'s state, appending
+    each as a trajectory to ``out`` (see :func:`collect`)."""
+    planner = getattr(agent, "mppi", None)
+    if planner is None or not callable(getattr(planner, "model", None)):
+        raise ValueError(
+            f"branches needs a policy that plans with a Python model (adafold, adafold-ol, adafold-nl); "
+            f"{policy!r} does not"
+        )
+    model, core, v = planner.model, env.unwrapped.core, float(env.unwrapped.action_norm)
+
+    def model_and_branches(obs: Any, info: dict[str, Any], actions: np.ndarray, paths: np.ndarray) -> Any:
+        t = len(buf["actions"])
+        state = bytes(core.snapshot())
+        lengths = np.count_nonzero(np.any(actions != 0.0, axis=2), axis=1)
+        pick = np.random.default_rng([*seed, t]).choice(len(actions), min(branches, len(actions)), replace=False)
+        for n in np.sort(pick):
+            out.append(_branch(scratch, state, buf, actions[n, : lengths[n]], planner, v))
+        return model(obs, info, actions, paths)
+
+    planner.model = model_and_branches
+
+
+def _branch(
+    scratch: Any, state: bytes, parent: dict[str, Any], moves: np.ndarray, planner: Any, v: float
+) -> dict[str, Any]:
+    """One candidate (its moves in metres) from ``state``, then straight to the place, as a
+    trajectory whose first frames are ``parent``'s so far."""
+    core = scratch.unwrapped.core  # stepped directly: the gym wrappers would count steps across restores
+    core.restore(state)
+    t = len(parent["actions"])
+    buf = {key: list(parent[key]) if isinstance(parent[key], list) else parent[key] for key in parent}
+    buf["first_window"] = t
+    info: dict[str, Any] = {}
+    terminated = truncated = False
+    i = 0
+    while not (terminated or truncated):
+        gripper = np.asarray(buf["gripper"][-1], np.float32)
+        move = moves[i] if i < len(moves) else planner.planner.straight_step(gripper)
+        i += 1
+        obs, _r, terminated, truncated, info = core.step((np.asarray(move, np.float32) / v).astype(np.float32))
+        buf["actions"].append((np.asarray(obs["gripper"], np.float64) - gripper).astype(np.float32))
+        buf["points"].append(obs["points"].copy())
+        buf["gripper"].append(obs["gripper"].copy())
+        buf["iou"].append(float(info["final_iou"]) if terminated else float(info["iou"]))
+    buf["final_iou"] = float(info["final_iou"]) if terminated else float("nan")
+    return buf
 
 
 def _env_cloth(info: dict[str, Any], i: int) -> dict[str, Any]:

@@ -20,6 +20,12 @@ FORMAT = "halffold-adafold-dataset"
 VERSION = 1
 
 
+def _read(traj: Any, name: str) -> np.ndarray:
+    if name not in traj and name in _OPTIONAL:
+        return np.full(len(traj["start"]), _OPTIONAL[name])
+    return np.asarray(traj[name][()])
+
+
 class DatasetError(ValueError):
     """A file that is missing, is not HDF5, or is not a HalfFold dataset of a known version."""
 
@@ -45,7 +51,9 @@ def write(group: Any, name: str, data: np.ndarray, compress: bool = True) -> Non
 #: The per-frame arrays (group ``frames``) and the per-trajectory ones (group ``traj``; ``start``
 #: and ``length`` index the frames and are rebuilt when trajectories are picked or joined).
 FRAME_FIELDS = ("points", "gripper", "action", "iou", "step")
-TRAJ_FIELDS = ("labels", "place", "elastic", "bending", "seed", "final_iou")
+TRAJ_FIELDS = ("labels", "place", "elastic", "bending", "seed", "final_iou", "first_window")
+#: Per-trajectory fields that files written before them lack, with the value they mean there.
+_OPTIONAL = {"first_window": np.int32(0)}
 
 
 @dataclass
@@ -53,7 +61,10 @@ class Trajectories:
     """A dataset file in memory: ``points`` (F, P, 3), ``gripper`` (F, 3), ``action`` (F, 3)
     (the move out of each frame, metres; zero on a trajectory's last frame), ``iou`` (F,), ``step`` (F,),
     ``start``/``length`` (N,) (trajectory i's frames are ``start[i] .. start[i] + length[i]``),
-    ``labels`` (N, P), ``place`` (N, 3), ``elastic``/``bending`` (N,), ``seed`` (N,), ``attrs``."""
+    ``labels`` (N, P), ``place`` (N, 3), ``elastic``/``bending`` (N,), ``seed`` (N,),
+    ``final_iou`` (N,), ``first_window`` (N,): the first step of the trajectory that starts a
+    training window (0, except for a branch of ``collect --branches``, whose frames before the
+    step it leaves its parent are the parent's, there as its history), ``attrs``."""
 
     points: np.ndarray
     gripper: np.ndarray
@@ -68,6 +79,7 @@ class Trajectories:
     bending: np.ndarray
     seed: np.ndarray
     final_iou: np.ndarray
+    first_window: np.ndarray
     attrs: dict[str, Any]
 
     @classmethod
@@ -92,7 +104,7 @@ class Trajectories:
                 fr, tr = f["frames"], f["traj"]
                 return cls(
                     **{k: fr[k][()] for k in FRAME_FIELDS},
-                    **{k: tr[k][()] for k in ("start", "length", *TRAJ_FIELDS)},
+                    **{k: _read(tr, k) for k in ("start", "length", *TRAJ_FIELDS)},
                     attrs={k: f.attrs[k] for k in f.attrs},
                 )
             except (KeyError, OSError) as err:

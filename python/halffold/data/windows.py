@@ -54,9 +54,9 @@ class Windows:
         self.data, self.M, self.K, self.labels = data, int(horizon), int(history), bool(labels)
         self.to_end = bool(to_end)
         rows = []
-        for i, (s, n) in enumerate(zip(data.start, data.length)):
+        for i, (s, n, first) in enumerate(zip(data.start, data.length, data.first_window)):
             last = int(n) - 1 if self.to_end else int(n) - self.M
-            for t in range(0, last + 1):
+            for t in range(int(first), last + 1):  # a branch's first frames are its parent's
                 rows.append((i, int(s), t))
         self.index = np.asarray(rows, np.int64).reshape(-1, 3)
         if labels:

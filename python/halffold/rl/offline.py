@@ -40,7 +40,7 @@ def transitions(path: str | Path, max_trajectories: int | None = None) -> Iterat
         s, k = int(data.start[i]), int(data.length[i])
         pts, grip = data.points[s : s + k + 1], data.gripper[s : s + k + 1]
         act, iou, step = data.action[s : s + k], data.iou[s : s + k + 1], data.step[s : s + k + 1]
-        for t in range(k):
+        for t in range(int(data.first_window[i]), k):  # a branch's first steps are its parent's
             obs = _obs(pts[t], data.labels[i], grip[t], data.place[i], int(step[t]))
             nxt = _obs(pts[t + 1], data.labels[i], grip[t + 1], data.place[i], int(step[t + 1]))
             action = np.clip(act[t] / v, -1.0, 1.0).astype(np.float32)
