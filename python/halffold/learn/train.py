@@ -7,7 +7,9 @@ one rigid transform shared by its points, gripper and actions (history and targe
 rotation about the vertical axis, an xy translation and a scale about the table plane; Gaussian
 noise is added to the input clouds only. Validation uses trajectories of a separate seed range
 (``--val-data``, or the trajectories of the file's highest reset seeds), and training stops
-early when the validation loss has not improved for ``patience`` epochs. The best weights are
+early when the validation loss has not improved for ``patience`` epochs. On a CPU, each batch
+is split into ``threads`` shards run at once (:class:`ShardedStep`), and each frame's graph is
+computed once (and kept on disk) instead of in every batch. The best weights are
 kept: ``OUT/model.safetensors`` with ``OUT/model.json`` (config and training record), and
 TensorBoard logs in ``OUT/tb``.
 """
