@@ -31,7 +31,6 @@ from halffold.learn.entries import CHECKPOINTS  # noqa: E402
 
 #: The checkpoints under test (module-level, so that a check can be pointed at another model).
 SMALL: Path = CHECKPOINTS["small"]
-SMALL_NL: Path = CHECKPOINTS["small-nl"]
 CRITIC: Path | None = None  # None: the shipped critic
 
 
@@ -89,14 +88,15 @@ def _prediction_errors(cls: Any, model: Path, steps: int = 6) -> tuple[float, fl
     return error, static
 
 
-@pytest.mark.parametrize("which", ["small", "small-nl"])
+@pytest.mark.parametrize("which", sorted(CHECKPOINTS))
 def test_the_shipped_models_predict_a_fold(which: str) -> None:
     from halffold.learn.agents import AdaFold, AdaFoldNL
 
     # After 6 steps: small 20.5 mm against 56.2 mm for "no motion" (untrained: 70.5 mm); small-nl
     # (the whole cloud) 13.0 mm against 27.1 mm (untrained: 48.4 mm).
-    cls, model = (AdaFold, SMALL) if which == "small" else (AdaFoldNL, SMALL_NL)
-    error, static = _prediction_errors(cls, model)
+    cls = AdaFoldNL if which == "small-nl" else AdaFold
+    error, static = _prediction_errors(cls, CHECKPOINTS[which])
+    print(f"{which}: {1000 * error:.1f} mm against {1000 * static:.1f} mm for no motion")
     assert error < 0.6 * static, (error, static)
 
 

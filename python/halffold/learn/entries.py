@@ -17,10 +17,12 @@ __all__ = ["CHECKPOINTS", "checkpoint_path", "ADAFOLD", "ADAFOLD_OL", "ADAFOLD_N
 #: The checkpoints shipped inside the package: ``small`` (``halffold train --size small`` on the
 #: paper's dataset, the Table I row), ``small-nl`` (with ``--no-labels``), ``small-v2`` (``small``
 #: fine-tuned with windows to the trajectory's end on the paper's dataset and on-policy data of the
-#: tuned fixed shape, docs/BENCHMARKS.md "The ranking benchmark"). ``model=NAME`` picks one.
+#: tuned fixed shape, docs/BENCHMARKS.md "The ranking benchmark"), ``multi-cloth`` (``small-v2``
+#: fine-tuned the same way on random cloths as well: ``collect --randomize``, beyond the paper's
+#: one-cloth protocol). ``model=NAME`` picks one.
 CHECKPOINTS: dict[str, Path] = {
     name: Path(__file__).resolve().parent / "checkpoints" / f"{name}.safetensors"
-    for name in ("small", "small-nl", "small-v2")
+    for name in ("small", "small-nl", "small-v2", "multi-cloth")
 }
 
 
