@@ -8,6 +8,7 @@ import halffold  # noqa: F401  (registers HalfFold-v0)
 import numpy as np
 import pytest
 
+
 @pytest.fixture(autouse=True, scope="session")
 def _private_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
     """Caches the tests write (the training graphs) go to a folder of this run, not the user's."""

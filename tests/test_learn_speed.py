@@ -129,7 +129,6 @@ def test_a_compiled_forward_model_predicts_what_the_eager_one_does() -> None:
 
 def test_compile_takes_a_boolean() -> None:
     import gymnasium as gym
-
     import halffold  # noqa: F401
     from halffold.learn.agents import AdaFold
 
