@@ -121,6 +121,8 @@ def collect(
     else:
         from halffold import parallel
 
+        if ray is None:  # a local pool: no span bigger than a fair share of the jobs
+            chunk = min(chunk, -(-trajectories // max(1, jobs)))
         spans = [(first, min(chunk, trajectories - first)) for first in range(0, trajectories, chunk)]
         order = []
         for result in parallel.imap(sample, spans, ray=ray, jobs=jobs):
