@@ -378,13 +378,9 @@ def _sample_policy(
             a = np.asarray(agent.act(obs, info), np.float32)
             if noise > 0.0:
                 a = np.clip(a + rng.normal(0.0, noise, 3), -1.0, 1.0).astype(np.float32)
-            before = np.asarray(obs["gripper"], np.float64)
+            before = obs["gripper"]
             obs, _r, terminated, truncated, info = env.step(a)
-            # The move the gripper made, in metres (the env caps the norm at v).
-            buf["actions"].append((np.asarray(obs["gripper"], np.float64) - before).astype(np.float32))
-            buf["points"].append(obs["points"].copy())
-            buf["gripper"].append(obs["gripper"].copy())
-            buf["iou"].append(float(info["final_iou"]) if terminated else float(info["iou"]))
+            _record(buf, before, obs, terminated, info)
         buf["final_iou"] = float(info["final_iou"]) if terminated else float("nan")
         order.append(buf)
         order += branched
@@ -393,6 +389,15 @@ def _sample_policy(
     env_config = dict(env.unwrapped._config)
     env.close()
     return env_config, v, order
+
+
+def _record(buf: dict[str, Any], before: Any, obs: Any, terminated: bool, info: dict[str, Any]) -> None:
+    """Appends one step to an on-policy buffer: the move the gripper made from ``before``, in
+    metres (the env caps the norm at v), and the frame it led to."""
+    buf["actions"].append((np.asarray(obs["gripper"], np.float64) - np.asarray(before, np.float64)).astype(np.float32))
+    buf["points"].append(obs["points"].copy())
+    buf["gripper"].append(obs["gripper"].copy())
+    buf["iou"].append(float(info["final_iou"]) if terminated else float(info["iou"]))
 
 
 def _branch_every_plan(
@@ -446,10 +451,7 @@ def _branch(
         move = moves[i] if i < len(moves) else planner.planner.straight_step(gripper)
         i += 1
         obs, _r, terminated, truncated, info = core.step((np.asarray(move, np.float32) / v).astype(np.float32))
-        buf["actions"].append((np.asarray(obs["gripper"], np.float64) - gripper).astype(np.float32))
-        buf["points"].append(obs["points"].copy())
-        buf["gripper"].append(obs["gripper"].copy())
-        buf["iou"].append(float(info["final_iou"]) if terminated else float(info["iou"]))
+        _record(buf, gripper, obs, terminated, info)
     buf["final_iou"] = float(info["final_iou"]) if terminated else float("nan")
     return buf
 
