@@ -98,6 +98,29 @@ class Windows:
             np.savez(tmp, **self.graphs)
             tmp.replace(path)  # whole or absent, even with two runs at once
 
+    def groups(self) -> np.ndarray:
+        """Each window's group (B,): the windows that start from the same frame after the same
+        history, i.e. a trajectory of ``collect --branches`` and its branches at the step where
+        they branch off, share an id >= 0 (only the actions ahead differ); -1 for a window with
+        no sibling. The ids are consecutive, in order of first appearance."""
+        d = self.data
+        # A branch copies its parent's frames: it and its parent share the reset seed, and the
+        # frames up to its first window byte for byte.
+        values, counts = np.unique(d.seed, return_counts=True)
+        seeds = set(values[counts > 1].tolist())
+        if not seeds:
+            return np.full(len(self.index), -1, np.int64)
+        keys: dict[bytes, list[int]] = {}
+        for row, (i, s, t) in enumerate(self.index):
+            if int(d.seed[i]) in seeds:
+                frame = d.points[s + t]
+                head = np.array([d.seed[i], t], np.int64).tobytes()  # the same episode, the same step
+                keys.setdefault(hashlib.sha1(head + frame.tobytes()).digest(), []).append(row)
+        out = np.full(len(self.index), -1, np.int64)
+        for gid, rows in enumerate(r for r in keys.values() if len(r) > 1):
+            out[rows] = gid
+        return out
+
     def __len__(self) -> int:
         return len(self.index)
 

@@ -42,6 +42,8 @@ def _train(args: argparse.Namespace) -> int:
         rank_every=args.rank_every,
         val_samples=args.val_samples,
         rank_steps=args.rank_steps,
+        group_loss=args.group_loss,
+        group_batch=args.group_batch,
         model={"graph_refresh": args.graph_refresh} if args.graph_refresh is not None else {},
     )
     record = train(cfg)
@@ -160,6 +162,17 @@ def add_commands(sub: Any) -> None:
     t.add_argument("--init", default=None, metavar="CKPT", help="start from this checkpoint's weights and config")
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last epoch")
     t.add_argument("--rank-steps", default=None, metavar="FILE", help="recorded steps of `halffold rank --record`")
+    t.add_argument(
+        "--group-loss",
+        type=float,
+        default=0.0,
+        metavar="W",
+        help="weight of the loss on what sets apart windows from one observation (a trajectory of "
+        "`collect --branches` and its branches: the candidates of one planning step); default: 0, none",
+    )
+    t.add_argument(
+        "--group-batch", type=int, default=2, help="with --group-loss, whole groups added to each batch (default: 2)"
+    )
     t.add_argument(
         "--rank-every", type=int, default=0, metavar="E", help="the cheap ranking metric every E epochs (0: never)"
     )

@@ -26,7 +26,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TrainConfig", "Augment", "ShardedStep", "augment", "train", "split_by_seed", "to_tensors", "evaluate_loss"]
+__all__ = [
+    "TrainConfig",
+    "Augment",
+    "ShardedStep",
+    "augment",
+    "train",
+    "split_by_seed",
+    "to_tensors",
+    "evaluate_loss",
+    "evaluate_group_loss",
+]
 
 
 @dataclass
@@ -81,6 +91,11 @@ class TrainConfig:
     rank_every: int = 0
     #: The recorded steps of the cheap ranking metric (``halffold rank --record FILE``).
     rank_steps: str | None = None
+    #: Weight of the group loss (:func:`_group_error`: what sets apart windows that share an
+    #: observation, as a trajectory of ``collect --branches`` and its branches do); 0: none.
+    group_loss: float = 0.0
+    #: With ``group_loss``, this many whole groups are added to each batch.
+    group_batch: int = 2
 
 
 def device_is_cpu(device: Any) -> bool:
@@ -99,8 +114,16 @@ def split_by_seed(data: Any, fraction: float) -> tuple[np.ndarray, np.ndarray]:
 
 def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment) -> dict[str, np.ndarray]:
     """Applies one random rigid transform per sample to every position (history, current,
-    grippers, targets) and rotates/scales the actions alike; noise on the input clouds."""
-    b = batch["points"].shape[0]
+    grippers, targets) and rotates/scales the actions alike; noise on the input clouds. The
+    windows of a group (``batch["group"]`` >= 0: the same observation, other actions ahead)
+    share their transform and their noise, so that they still differ by their actions only."""
+    n = b = batch["points"].shape[0]  # windows, draws
+    each = np.arange(n)
+    if "group" in batch:  # one draw per group, one per lone window
+        key = np.where(batch["group"] >= 0, batch["group"], -1 - each)
+        _, first, each = np.unique(key, return_index=True, return_inverse=True)
+        each = np.argsort(np.argsort(first))[each]  # draws in order of first appearance
+        b = len(first)
     th = np.deg2rad(rng.uniform(-aug.rotation, aug.rotation, b))
     c, s = np.cos(th), np.sin(th)
     rot = np.zeros((b, 3, 3), np.float32)
@@ -108,16 +131,17 @@ def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment
     scale = np.asarray(rng.uniform(1 - aug.scale, 1 + aug.scale, b), np.float32)
     shift = np.zeros((b, 3), np.float32)
     shift[:, :2] = rng.uniform(-aug.translation, aug.translation, (b, 2))
-    lin = (rot * scale[:, None, None]).astype(np.float32)  # (B, 3, 3)
+    lin = (rot * scale[:, None, None]).astype(np.float32)[each]  # (B, 3, 3)
+    shift = shift[each]
 
     def pos(x: np.ndarray) -> np.ndarray:  # (B, ..., 3): about the origin (the cloth's centre), z up
         shape = x.shape
-        flat = x.reshape(b, -1, 3)
+        flat = x.reshape(n, -1, 3)
         return (np.einsum("bij,bnj->bni", lin, flat) + shift[:, None]).reshape(shape).astype(np.float32)
 
     def vec(x: np.ndarray) -> np.ndarray:
         shape = x.shape
-        return np.einsum("bij,bnj->bni", lin, x.reshape(b, -1, 3)).reshape(shape).astype(np.float32)
+        return np.einsum("bij,bnj->bni", lin, x.reshape(n, -1, 3)).reshape(shape).astype(np.float32)
 
     out = dict(batch)
     for key in ("hist_points", "hist_gripper", "points", "gripper", "target"):
@@ -125,8 +149,9 @@ def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment
     for key in ("hist_action", "action"):
         out[key] = vec(batch[key])
     if aug.noise > 0:
-        out["hist_points"] = out["hist_points"] + rng.normal(0, aug.noise, out["hist_points"].shape).astype(np.float32)
-        noise = rng.normal(0, aug.noise, out["points"].shape).astype(np.float32)
+        hist, cur = out["hist_points"].shape[1:], out["points"].shape[1:]
+        out["hist_points"] = out["hist_points"] + rng.normal(0, aug.noise, (b, *hist)).astype(np.float32)[each]
+        noise = rng.normal(0, aug.noise, (b, *cur)).astype(np.float32)[each]
         out["points"] = out["points"] + noise
         out["hist_points"][:, -1] = out["points"]  # frame t is the same observation in both
     return out
@@ -138,10 +163,14 @@ def to_tensors(batch: dict[str, np.ndarray], device: Any) -> dict[str, Any]:
     return {k: torch.as_tensor(v, device=device) for k, v in batch.items() if k != "traj"}
 
 
-def _loss(model: Any, t: dict[str, Any], steps: Any = None) -> tuple[Any, Any]:
+def _loss(
+    model: Any, t: dict[str, Any], steps: Any = None, group_weight: float = 0.0, group_steps: Any = None
+) -> tuple[Any, Any]:
     """The summed M-step MSE of a batch and each step's. ``steps`` (M,): how many windows
     reach each step in the whole batch when ``t`` is one shard of it (each step's mean is then
-    over the whole batch, and the shards' losses add up to the batch's)."""
+    over the whole batch, and the shards' losses add up to the batch's). ``group_weight`` > 0
+    adds that weight times :func:`_group_error` (``group_steps``: its counts in the whole
+    batch, as ``steps``)."""
     if "mask" in t:  # roll out only as far as the batch's longest window
         m = max(1, int(t["mask"].sum(1).max()))
         t = {**t, "gripper": t["gripper"][:, : m + 1], "action": t["action"][:, :m], "target": t["target"][:, :m]}
@@ -154,7 +183,42 @@ def _loss(model: Any, t: dict[str, Any], steps: Any = None) -> tuple[Any, Any]:
         per_step = (err * mask).sum(0) / count.clamp(min=1.0)
     else:
         per_step = err.sum(0) / (err.shape[0] if steps is None else steps[: err.shape[1]])
-    return per_step.sum(), per_step
+    loss = per_step.sum()
+    if group_weight > 0 and "group" in t:
+        g_err, g_count = _group_error(pred, t)
+        count = g_count if group_steps is None else group_steps[: g_err.shape[0]]
+        loss = loss + group_weight * (g_err / count.clamp(min=1.0)).sum()
+    return loss, per_step
+
+
+def _group_error(pred: Any, t: dict[str, Any]) -> tuple[Any, Any]:
+    """The error of what sets a group's windows apart (they share an observation and differ by
+    their actions, as the candidates of one planning step do): each prediction and target minus
+    its group's mean at that step, their squared difference averaged over the points. Returns
+    the sum at each step (M,) over the windows whose group has two or more windows at that
+    step, and their number. An error common to a group (a bias the planner's ranking does not
+    see) costs nothing here."""
+    import torch
+
+    group, m = t["group"], pred.shape[1]
+    mask = t["mask"] if "mask" in t else pred.new_ones(pred.shape[:2])
+    sel = group >= 0
+    if not bool(sel.any()):
+        zero = pred.new_zeros(m)
+        return zero, zero
+    _, inv = torch.unique(group[sel], return_inverse=True)
+    p, y, w = pred[sel], t["target"][sel], mask[sel]
+    n = int(inv.max()) + 1
+    count = w.new_zeros(n, m).index_add_(0, inv, w)  # (G, M) windows reaching each step
+    wide = w[:, :, None, None]
+
+    def centred(x: Any) -> Any:
+        mean = x.new_zeros(n, *x.shape[1:]).index_add_(0, inv, x * wide) / count.clamp(min=1.0)[:, :, None, None]
+        return x - mean[inv]
+
+    valid = w * (count[inv] >= 2).to(w.dtype)
+    err = ((centred(p) - centred(y)) ** 2).mean(dim=(2, 3)) * valid
+    return err.sum(0), valid.sum(0)
 
 
 class ShardedStep:
@@ -162,13 +226,28 @@ class ShardedStep:
     torch thread: on a CPU, with this model's many small operations, two shards on two cores
     train about 1.7x faster than two intra-op threads on one batch (docs/BENCHMARKS.md). The
     shards' gradients add up to the whole batch's (summation order aside), and the same
-    batches are drawn whatever the number of shards."""
+    batches are drawn whatever the number of shards. A group's windows (``batch["group"]``)
+    stay in one shard; ``group_weight`` weighs their :func:`_group_error`."""
 
-    def __init__(self, model: Any, opt: Any, shards: int) -> None:
+    def __init__(self, model: Any, opt: Any, shards: int, group_weight: float = 0.0) -> None:
         from concurrent.futures import ThreadPoolExecutor
 
         self.model, self.opt, self.shards = model, opt, max(1, int(shards))
+        self.group_weight = float(group_weight)
         self.pool = ThreadPoolExecutor(self.shards) if self.shards > 1 else None
+
+    def _parts(self, batch: dict[str, np.ndarray]) -> list[dict[str, np.ndarray]]:
+        n = len(batch["points"])
+        if "group" not in batch:
+            return [{k: v[r :: self.shards] for k, v in batch.items()} for r in range(min(self.shards, n))]
+        group = batch["group"]
+        lone, grouped = np.flatnonzero(group < 0), np.flatnonzero(group >= 0)
+        _, first, inv = np.unique(group[grouped], return_index=True, return_inverse=True)
+        shard = np.empty(n, np.int64)
+        shard[lone] = np.arange(len(lone)) % self.shards
+        shard[grouped] = np.argsort(np.argsort(first))[inv] % self.shards  # whole groups, in turn
+        parts = [np.flatnonzero(shard == r) for r in range(self.shards)]
+        return [{k: v[idx] for k, v in batch.items()} for idx in parts if len(idx)]
 
     def __call__(self, batch: dict[str, np.ndarray], device: Any) -> float:
         """Forward, backward and step on ``batch`` (numpy, as ``Windows.sample`` gives it);
@@ -178,10 +257,17 @@ class ShardedStep:
         n = len(batch["points"])
         steps = batch["mask"].sum(0) if "mask" in batch else np.full(batch["action"].shape[1], float(n))
         steps_t = torch.as_tensor(np.asarray(steps, np.float32), device=device)
-        parts = [{k: v[r :: self.shards] for k, v in batch.items()} for r in range(min(self.shards, n))]
+        group_t = None
+        if self.group_weight > 0 and "group" in batch:
+            whole = to_tensors({k: batch[k] for k in ("group", "mask") if k in batch}, device)
+            mask = whole.get("mask", torch.ones(n, batch["action"].shape[1], device=device))
+            count = torch.zeros(int(batch["group"].max()) + 2, mask.shape[1], device=device)
+            count.index_add_(0, whole["group"] + 1, mask)  # row 0: the lone windows
+            group_t = (mask * (count[whole["group"] + 1] >= 2) * (whole["group"] >= 0)[:, None]).sum(0)
+        parts = self._parts(batch)
 
         def run(part: dict[str, np.ndarray]) -> float:
-            loss, _ = _loss(self.model, to_tensors(part, device), steps_t)
+            loss, _ = _loss(self.model, to_tensors(part, device), steps_t, self.group_weight, group_t)
             loss.backward()
             return float(loss.detach())
 
@@ -218,6 +304,34 @@ def evaluate_loss(
     return total / count, (steps / count).tolist() if steps is not None else []
 
 
+def evaluate_group_loss(model: Any, windows: Any, groups: np.ndarray, device: Any, limit: int = 200) -> float | None:
+    """The mean :func:`_group_error` (summed over the steps) of at most ``limit`` of the groups
+    of ``windows`` (spread evenly; ``groups``: :meth:`Windows.groups`), or None without groups."""
+    import torch
+
+    ids = np.unique(groups[groups >= 0])
+    if len(ids) == 0:
+        return None
+    ids = ids[np.linspace(0, len(ids) - 1, min(limit, len(ids))).round().astype(np.int64)]
+    total, count = 0.0, None
+    model.eval()
+    with torch.no_grad():
+        for chunk in np.array_split(ids, max(1, len(ids) // 8)):
+            rows = np.flatnonzero(np.isin(groups, chunk))
+            t = to_tensors({**windows.sample(rows), "group": groups[rows]}, device)
+            err, n = _group_error(model.forward_batch(t), t)
+            total = err if isinstance(total, float) else total + err
+            count = n if count is None else count + n
+    return float((total / count.clamp(min=1.0)).sum())
+
+
+def _group_members(groups: np.ndarray) -> list[np.ndarray]:
+    order = np.argsort(groups, kind="stable")
+    ids, starts = np.unique(groups[order], return_index=True)
+    split = np.split(order, starts[1:])
+    return [rows for gid, rows in zip(ids, split) if gid >= 0]
+
+
 def train(cfg: TrainConfig) -> dict[str, Any]:
     """Trains a model as ``cfg`` says; returns the training record (also in ``model.json``)."""
     import torch
@@ -226,6 +340,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     from halffold.data.windows import Windows
     from halffold.learn.model import AdaFoldModel, load, model_config, save
 
+    if not (math.isfinite(cfg.group_loss) and cfg.group_loss >= 0):
+        raise ValueError(f"group_loss must be a finite weight >= 0, got {cfg.group_loss}")
+    if cfg.group_batch < 1:
+        raise ValueError(f"group_batch must be >= 1, got {cfg.group_batch}")
     threads = cfg.threads or min(2, os.cpu_count() or 1)
     # On a CPU the threads run shards of each batch (one torch thread each); on a GPU one batch.
     shards = threads if device_is_cpu(cfg.device) else 1
@@ -264,7 +382,17 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     wtrain.precompute_graphs(model)  # ball queries once per frame, not per batch
     wval.precompute_graphs(model)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    train_step = ShardedStep(model, opt, shards)
+    train_step = ShardedStep(model, opt, shards, group_weight=cfg.group_loss)
+    members: list[np.ndarray] = []
+    if cfg.group_loss > 0:
+        members = _group_members(wtrain.groups())
+        if not members:
+            raise ValueError(
+                "group_loss needs windows that share an observation: data of `halffold collect --branches`"
+            )
+    val_groups = wval.groups()  # with branches in the validation data, their group error is recorded
+    if not (val_groups >= 0).any():
+        val_groups = None
     out.mkdir(parents=True, exist_ok=True)
     rank_steps = _load_rank_steps(cfg) if cfg.rank_every else None
     writer = None
@@ -319,7 +447,15 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         bar = bar_cls(total=per_epoch, unit="sample", desc=f"epoch {epoch}", leave=False) if bar_cls else None
         for i in range(0, per_epoch, cfg.batch):
             sel = perm[i : i + cfg.batch]
-            loss = train_step(augment(wtrain.sample(sel), rng, cfg.augment), device)
+            batch = wtrain.sample(sel)
+            if members:  # whole groups beside the batch's lone windows
+                picked = rng.choice(len(members), min(cfg.group_batch, len(members)), replace=False)
+                rows = [members[g] for g in picked]
+                more = wtrain.sample(np.concatenate(rows))
+                batch = {k: np.concatenate([v, more[k]]) for k, v in batch.items()}
+                ids = [np.full(len(sel), -1)] + [np.full(len(r), g) for g, r in zip(picked, rows)]
+                batch["group"] = np.concatenate(ids)
+            loss = train_step(augment(batch, rng, cfg.augment), device)
             seen += len(sel)
             run += loss * len(sel)
             step += 1
@@ -341,6 +477,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             "samples_per_s": seen / train_time,
             "minutes": (time.perf_counter() - start) / 60,
         }
+        if val_groups is not None:
+            entry["val_group"] = evaluate_group_loss(model, wval, val_groups, device)
         if rank_steps is not None and (epoch + 1) % cfg.rank_every == 0:
             from halffold.learn import ranking
 
@@ -356,14 +494,19 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             writer.add_scalar("loss/train", entry["train_loss"], epoch)
             writer.add_scalar("loss/val", val, epoch)
             writer.add_scalar("speed/samples_per_s", entry["samples_per_s"], epoch)
+        # The best epoch by the training objective on the validation set: with a group loss, its term too.
+        score = val if not members or entry.get("val_group") is None else val + cfg.group_loss * entry["val_group"]
+        group_note = "" if entry.get("val_group") is None else f"  val group {entry['val_group']:.3e}"
+        if writer is not None and entry.get("val_group") is not None:
+            writer.add_scalar("loss/val_group", entry["val_group"], epoch)
         print(
-            f"epoch {epoch:3d}  train {entry['train_loss']:.3e}  val {val:.3e}  "
+            f"epoch {epoch:3d}  train {entry['train_loss']:.3e}  val {val:.3e}{group_note}  "
             f"({entry['samples_per_s']:.0f} samples/s, {entry['minutes']:.1f} min)",
             flush=True,
         )
-        if val < best:
-            best, bad = val, 0
-            record["best"] = {"epoch": epoch, "val_loss": val, "val_steps": val_steps}
+        if score < best:
+            best, bad = score, 0
+            record["best"] = {"epoch": epoch, "val_loss": val, "val_steps": val_steps, "val_score": score}
             save(model, out / "model.safetensors", extra=record)
         else:
             bad += 1
