@@ -90,8 +90,11 @@ class Windows:
             with np.load(path) as f:
                 self.graphs = {name: f[name] for name in f.files}
             return
-        graph = model.frame_graphs(torch.as_tensor(frames))
-        self.graphs = {name: field.numpy() for name, field in zip(graph._fields, graph)}
+        # A branch of `collect --branches` repeats its parent's first frames: each distinct frame once.
+        rows = frames.reshape(len(frames), -1)
+        _, first, inverse = np.unique(rows.view(np.dtype((np.void, rows.strides[0]))).ravel(), True, True)
+        graph = model.frame_graphs(torch.as_tensor(frames[first]))
+        self.graphs = {name: field.numpy()[inverse.ravel()] for name, field in zip(graph._fields, graph)}
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(".tmp.npz")
