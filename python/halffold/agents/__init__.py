@@ -125,11 +125,14 @@ class MppiAgent(PlannerAgent):
     the simulator's particles, as on a real robot.
 
     ``env`` is read at each reset for the fold's geometry (start, place, workspace); the model sees
-    only what the agent is given (obs, info)."""
+    only what the agent is given (obs, info). ``on_plan``, when set, is called at each planned
+    step with ``(obs, info, actions, lengths)``, the candidates before they are scored (e.g.
+    ``collect --branches`` runs some of them in the simulator)."""
 
     def __init__(self, env: Any, model: Model, *, seed: int = 0, **settings: Any) -> None:
         super().__init__(env, seed=seed, **settings)
         self.model = model
+        self.on_plan: Callable[[Any, dict[str, Any], np.ndarray, np.ndarray], None] | None = None
         #: The t = 0 bottom half (B, 3) and hull (V, 2) the cost scores against.
         self.bottom = np.zeros((0, 3), np.float32)
         self.hull = np.zeros((0, 2), np.float32)
@@ -148,7 +151,9 @@ class MppiAgent(PlannerAgent):
             if a is None:
                 a = p.straight_step(gripper)
         else:
-            actions, paths, _lengths, _h = p.ask(gripper)
+            actions, paths, lengths, _h = p.ask(gripper)
+            if self.on_plan is not None:
+                self.on_plan(obs, info, actions, lengths)
             upper = np.ascontiguousarray(self.model(obs, info, actions, paths), dtype=np.float32)
             costs = p.cost(upper, self.bottom, self.hull)
             a = p.tell(costs)

@@ -410,27 +410,25 @@ def _branch_every_plan(
     branches: int,
     seed: list[int],
 ) -> None:
-    """Wraps ``agent``'s model so that each of its calls (a planned control step) also runs
-    ``branches`` of the candidates it scores on ``scratch`` from ``env``'s state, appending
-    each as a trajectory to ``out`` (see :func:`collect`)."""
+    """Hooks ``agent``'s planner so that each planned control step also runs ``branches`` of
+    the candidates it is about to score on ``scratch`` from ``env``'s state, appending each as a
+    trajectory to ``out`` (see :func:`collect`)."""
     planner = getattr(agent, "mppi", None)
-    if planner is None or not callable(getattr(planner, "model", None)):
+    if planner is None or not hasattr(planner, "on_plan"):
         raise ValueError(
             f"branches needs a policy that plans with a Python model (adafold, adafold-ol, adafold-nl); "
             f"{policy!r} does not"
         )
-    model, core, v = planner.model, env.unwrapped.core, float(env.unwrapped.action_norm)
+    core, v = env.unwrapped.core, float(env.unwrapped.action_norm)
 
-    def model_and_branches(obs: Any, info: dict[str, Any], actions: np.ndarray, paths: np.ndarray) -> Any:
+    def run_branches(obs: Any, info: dict[str, Any], actions: np.ndarray, lengths: np.ndarray) -> None:
         t = len(buf["actions"])
         state = bytes(core.snapshot())
-        lengths = np.count_nonzero(np.any(actions != 0.0, axis=2), axis=1)
         pick = np.random.default_rng([*seed, t]).choice(len(actions), min(branches, len(actions)), replace=False)
         for n in np.sort(pick):
             out.append(_branch(scratch, state, buf, actions[n, : lengths[n]], planner, v))
-        return model(obs, info, actions, paths)
 
-    planner.model = model_and_branches
+    planner.on_plan = run_branches
 
 
 def _branch(
