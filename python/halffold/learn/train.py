@@ -120,8 +120,8 @@ def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment
     n = b = batch["points"].shape[0]  # windows, draws
     each = np.arange(n)
     if "group" in batch:  # one draw per group, one per lone window
-        key = np.where(batch["group"] >= 0, batch["group"], -1 - each)
-        _, first, each = np.unique(key, return_index=True, return_inverse=True)
+        owner = np.where(batch["group"] >= 0, batch["group"], -1 - each)
+        _, first, each = np.unique(owner, return_index=True, return_inverse=True)
         each = np.argsort(np.argsort(first))[each]  # draws in order of first appearance
         b = len(first)
     th = np.deg2rad(rng.uniform(-aug.rotation, aug.rotation, b))
@@ -313,15 +313,15 @@ def evaluate_group_loss(model: Any, windows: Any, groups: np.ndarray, device: An
     if len(ids) == 0:
         return None
     ids = ids[np.linspace(0, len(ids) - 1, min(limit, len(ids))).round().astype(np.int64)]
-    total, count = 0.0, None
+    total: Any = 0.0
+    count: Any = 0.0
     model.eval()
     with torch.no_grad():
         for chunk in np.array_split(ids, max(1, len(ids) // 8)):
             rows = np.flatnonzero(np.isin(groups, chunk))
             t = to_tensors({**windows.sample(rows), "group": groups[rows]}, device)
             err, n = _group_error(model.forward_batch(t), t)
-            total = err if isinstance(total, float) else total + err
-            count = n if count is None else count + n
+            total, count = total + err, count + n
     return float((total / count.clamp(min=1.0)).sum())
 
 
@@ -390,8 +390,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             raise ValueError(
                 "group_loss needs windows that share an observation: data of `halffold collect --branches`"
             )
-    val_groups = wval.groups()  # with branches in the validation data, their group error is recorded
-    if not (val_groups >= 0).any():
+    val_groups: np.ndarray | None = wval.groups()  # with branches in the validation data, their group error is recorded
+    if val_groups is not None and not (val_groups >= 0).any():
         val_groups = None
     out.mkdir(parents=True, exist_ok=True)
     rank_steps = _load_rank_steps(cfg) if cfg.rank_every else None
@@ -469,7 +469,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         train_time = time.perf_counter() - t0
         torch.set_num_threads(threads)  # validation and ranking: one batch, every thread
         val, val_steps = evaluate_loss(model, wval, 64, device, limit=cfg.val_samples)
-        entry = {
+        entry: dict[str, Any] = {
             "epoch": epoch,
             "train_loss": run / max(1, seen),
             "val_loss": val,
