@@ -20,6 +20,7 @@ from halffold.learn.model import AdaFoldModel, model_config, save  # noqa: E402
 from halffold.learn.train import (  # noqa: E402
     Augment,
     ShardedStep,
+    Terms,
     TrainConfig,
     _group_error,
     _loss,
@@ -121,7 +122,7 @@ def test_shards_keep_groups_whole_and_give_the_batchs_gradient(branches: dict[st
     rows = np.concatenate([np.flatnonzero(groups == -1)[:5], np.flatnonzero(groups == 0), np.flatnonzero(groups == 1)])
     batch = {**w.sample(rows), "group": groups[rows]}
     model.zero_grad()
-    loss, _ = _loss(model, to_tensors(batch, "cpu"), group_weight=10.0)
+    loss, _ = _loss(model, to_tensors(batch, "cpu"), terms=Terms(group=10.0))
     plain, _ = _loss(model, to_tensors(batch, "cpu"))
     assert float(loss.detach()) > float(plain.detach())  # the group term adds
     loss.backward()

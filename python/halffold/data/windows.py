@@ -46,7 +46,8 @@ class Windows:
     ``sample(idx)`` returns numpy arrays: ``hist_points`` (B, K+1, P', 3), ``hist_gripper``
     (B, K+1, 3), ``hist_action`` (B, K+1, 3), ``points`` (B, P', 3) (frame t), ``gripper`` (B,
     M+1, 3), ``action`` (B, M, 3), ``target`` (B, M, P', 3), ``mask`` (B, M) (1 where the
-    target is a real frame), ``traj`` (B,)."""
+    target is a real frame), ``cloth`` (B, 2) (the trajectory's elastic and bending stiffness),
+    ``traj`` (B,)."""
 
     def __init__(
         self, data: Trajectories, horizon: int = 3, history: int = 3, labels: bool = True, to_end: bool = False
@@ -162,5 +163,6 @@ class Windows:
             "action": d.action[fut[:, :-1]].astype(np.float32),
             "target": d.points[fut[:, 1:, None], sel[:, None, :]].astype(np.float32),
             "mask": mask,
+            "cloth": np.stack([d.elastic[traj], d.bending[traj]], axis=1).astype(np.float32),
             "traj": traj,
         }

@@ -44,6 +44,7 @@ def _train(args: argparse.Namespace) -> int:
         rank_steps=args.rank_steps,
         group_loss=args.group_loss,
         group_batch=args.group_batch,
+        cloth_loss=args.cloth_loss,
         model={"graph_refresh": args.graph_refresh} if args.graph_refresh is not None else {},
     )
     record = train(cfg)
@@ -169,6 +170,14 @@ def add_commands(sub: Any) -> None:
         metavar="W",
         help="weight of the loss on what sets apart windows from one observation (a trajectory of "
         "`collect --branches` and its branches: the candidates of one planning step); default: 0, none",
+    )
+    t.add_argument(
+        "--cloth-loss",
+        type=float,
+        default=0.0,
+        metavar="W",
+        help="weight of a loss that reads the cloth's (elastic, bending) from z through a linear head, so that z "
+        "must carry the cloth (random cloths in the data: `collect --randomize`); default: 0, none",
     )
     t.add_argument(
         "--group-batch", type=int, default=2, help="with --group-loss, whole groups added to each batch (default: 2)"

@@ -83,6 +83,8 @@ _COMMON: dict[str, Any] = {
     # Recompute the neighbour graph from the predicted cloud every this many steps of a rollout
     # (0: the observed frame's graph for the whole rollout, as the first shipped models did).
     "graph_refresh": 0,
+    # A linear read-out of the cloth from z (trained by `halffold train --cloth-loss` only).
+    "cloth_head": False,
 }
 
 
@@ -243,6 +245,9 @@ class AdaFoldModel(nn.Module):
         self.config = cfg
         self.forward_model = ForwardModel(cfg)
         self.adaptation = AdaptationModule(cfg) if cfg["adaptation"] else None
+        #: A linear read-out of the cloth from z, trained only by ``halffold train --cloth-loss``
+        #: (an objective that needs the cloth in z); the planner never uses it.
+        self.cloth_head = nn.Linear(self.z_dim, 2) if cfg.get("cloth_head") and self.adaptation else None
 
     @property
     def z_dim(self) -> int:
@@ -319,17 +324,13 @@ class AdaFoldModel(nn.Module):
     def forward_batch(self, batch: Mapping[str, Tensor]) -> Tensor:
         """:meth:`forward` on a batch of ``Windows.sample`` (as tensors), with the graphs it
         carries: the predicted (B, M, P, 3)."""
+        return self.forward_batch_z(batch)[0]
+
+    def forward_batch_z(self, batch: Mapping[str, Tensor]) -> tuple[Tensor, Tensor | None]:
+        """:meth:`forward_batch` and the z it planned with (None without adaptation)."""
         t = batch
-        return self(
-            t["hist_points"],
-            t["hist_gripper"],
-            t["hist_action"],
-            t["points"],
-            t["gripper"],
-            t["action"],
-            Graph.from_batch(t, "hist_"),
-            Graph.from_batch(t),
-        )
+        z = self.encode_batch(t)
+        return self.unroll(t["points"], t["gripper"], t["action"], z, Graph.from_batch(t)), z
 
     def encode_batch(self, batch: Mapping[str, Tensor]) -> Tensor | None:
         """:meth:`encode` on a batch of ``Windows.sample`` (as tensors)."""

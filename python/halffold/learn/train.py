@@ -96,6 +96,9 @@ class TrainConfig:
     group_loss: float = 0.0
     #: With ``group_loss``, this many whole groups are added to each batch.
     group_batch: int = 2
+    #: Weight of the cloth loss: the model's cloth head reads (elastic, bending) from z, and its
+    #: MSE (on the normalised values) is added, so that z must carry the cloth; 0: none.
+    cloth_loss: float = 0.0
 
 
 def device_is_cpu(device: Any) -> bool:
@@ -163,19 +166,35 @@ def to_tensors(batch: dict[str, np.ndarray], device: Any) -> dict[str, Any]:
     return {k: torch.as_tensor(v, device=device) for k, v in batch.items() if k != "traj"}
 
 
-def _loss(
-    model: Any, t: dict[str, Any], steps: Any = None, group_weight: float = 0.0, group_steps: Any = None
-) -> tuple[Any, Any]:
+#: The cloth's stiffnesses as the cloth loss sees them: (value - 60) / 40, [-1, 1] over the
+#: randomisation range [20, 100] of ``collect --randomize``.
+CLOTH_CENTRE, CLOTH_SCALE = 60.0, 40.0
+
+
+@dataclass
+class Terms:
+    """The loss's terms beyond the M-step MSE, with their counts over the whole batch (a shard's
+    terms then add up to the batch's): ``group`` weighs :func:`_group_error` (``group_steps``
+    (M,): its counts), ``cloth`` the MSE of the model's cloth head on z (``windows``: the batch's
+    size)."""
+
+    group: float = 0.0
+    group_steps: Any = None
+    cloth: float = 0.0
+    windows: int | None = None
+
+
+def _loss(model: Any, t: dict[str, Any], steps: Any = None, terms: Terms | None = None) -> tuple[Any, Any]:
     """The summed M-step MSE of a batch and each step's. ``steps`` (M,): how many windows
     reach each step in the whole batch when ``t`` is one shard of it (each step's mean is then
-    over the whole batch, and the shards' losses add up to the batch's). ``group_weight`` > 0
-    adds that weight times :func:`_group_error` (``group_steps``: its counts in the whole
-    batch, as ``steps``)."""
+    over the whole batch, and the shards' losses add up to the batch's). ``terms`` adds the
+    group and cloth losses (:class:`Terms`)."""
+    terms = terms or Terms()
     if "mask" in t:  # roll out only as far as the batch's longest window
         m = max(1, int(t["mask"].sum(1).max()))
         t = {**t, "gripper": t["gripper"][:, : m + 1], "action": t["action"][:, :m], "target": t["target"][:, :m]}
         t["mask"] = t["mask"][:, :m]
-    pred = model.forward_batch(t)
+    pred, z = model.forward_batch_z(t)
     err = ((pred - t["target"]) ** 2).mean(dim=(2, 3))  # (B, M)
     if "mask" in t:  # windows run to the trajectory's end: steps past it do not count
         mask = t["mask"]
@@ -184,10 +203,16 @@ def _loss(
     else:
         per_step = err.sum(0) / (err.shape[0] if steps is None else steps[: err.shape[1]])
     loss = per_step.sum()
-    if group_weight > 0 and "group" in t:
+    if terms.group > 0 and "group" in t:
         g_err, g_count = _group_error(pred, t)
-        count = g_count if group_steps is None else group_steps[: g_err.shape[0]]
-        loss = loss + group_weight * (g_err / count.clamp(min=1.0)).sum()
+        count = g_count if terms.group_steps is None else terms.group_steps[: g_err.shape[0]]
+        loss = loss + terms.group * (g_err / count.clamp(min=1.0)).sum()
+    if terms.cloth > 0:
+        if z is None or model.cloth_head is None or "cloth" not in t:
+            raise ValueError("the cloth loss needs a model with adaptation and a cloth head, and windows' cloths")
+        truth = (t["cloth"] - CLOTH_CENTRE) / CLOTH_SCALE
+        n = len(truth) if terms.windows is None else terms.windows
+        loss = loss + terms.cloth * ((model.cloth_head(z) - truth) ** 2).mean(1).sum() / n
     return loss, per_step
 
 
@@ -227,13 +252,13 @@ class ShardedStep:
     train about 1.7x faster than two intra-op threads on one batch (docs/BENCHMARKS.md). The
     shards' gradients add up to the whole batch's (summation order aside), and the same
     batches are drawn whatever the number of shards. A group's windows (``batch["group"]``)
-    stay in one shard; ``group_weight`` weighs their :func:`_group_error`."""
+    stay in one shard; ``group_weight`` and ``cloth_weight`` weigh the :class:`Terms`."""
 
-    def __init__(self, model: Any, opt: Any, shards: int, group_weight: float = 0.0) -> None:
+    def __init__(self, model: Any, opt: Any, shards: int, group_weight: float = 0.0, cloth_weight: float = 0.0) -> None:
         from concurrent.futures import ThreadPoolExecutor
 
         self.model, self.opt, self.shards = model, opt, max(1, int(shards))
-        self.group_weight = float(group_weight)
+        self.group_weight, self.cloth_weight = float(group_weight), float(cloth_weight)
         self.pool = ThreadPoolExecutor(self.shards) if self.shards > 1 else None
 
     def _parts(self, batch: dict[str, np.ndarray]) -> list[dict[str, np.ndarray]]:
@@ -264,10 +289,11 @@ class ShardedStep:
             count = torch.zeros(int(batch["group"].max()) + 2, mask.shape[1], device=device)
             count.index_add_(0, whole["group"] + 1, mask)  # row 0: the lone windows
             group_t = (mask * (count[whole["group"] + 1] >= 2) * (whole["group"] >= 0)[:, None]).sum(0)
+        terms = Terms(group=self.group_weight, group_steps=group_t, cloth=self.cloth_weight, windows=n)
         parts = self._parts(batch)
 
         def run(part: dict[str, np.ndarray]) -> float:
-            loss, _ = _loss(self.model, to_tensors(part, device), steps_t, self.group_weight, group_t)
+            loss, _ = _loss(self.model, to_tensors(part, device), steps_t, terms)
             loss.backward()
             return float(loss.detach())
 
@@ -342,6 +368,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
 
     if not (math.isfinite(cfg.group_loss) and cfg.group_loss >= 0):
         raise ValueError(f"group_loss must be a finite weight >= 0, got {cfg.group_loss}")
+    if not (math.isfinite(cfg.cloth_loss) and cfg.cloth_loss >= 0):
+        raise ValueError(f"cloth_loss must be a finite weight >= 0, got {cfg.cloth_loss}")
+    if cfg.cloth_loss > 0 and not cfg.adaptation:
+        raise ValueError("cloth_loss reads the cloth from z: it needs the adaptation module (no --no-adaptation)")
     if cfg.group_batch < 1:
         raise ValueError(f"group_batch must be >= 1, got {cfg.group_batch}")
     threads = cfg.threads or min(2, os.cpu_count() or 1)
@@ -379,10 +409,15 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         )
         mcfg["num_points"] = wtrain.num_points
         model = AdaFoldModel(mcfg).to(device)
+    if cfg.cloth_loss > 0 and model.cloth_head is None:
+        if model.adaptation is None:
+            raise ValueError(f"cloth_loss needs a model with adaptation; {cfg.init} has none")
+        model.config["cloth_head"] = True
+        model.cloth_head = torch.nn.Linear(model.z_dim, 2).to(device)
     wtrain.precompute_graphs(model)  # ball queries once per frame, not per batch
     wval.precompute_graphs(model)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    train_step = ShardedStep(model, opt, shards, group_weight=cfg.group_loss)
+    train_step = ShardedStep(model, opt, shards, group_weight=cfg.group_loss, cloth_weight=cfg.cloth_loss)
     members: list[np.ndarray] = []
     if cfg.group_loss > 0:
         members = _group_members(wtrain.groups())

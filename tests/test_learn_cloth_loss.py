@@ -1,0 +1,83 @@
+"""The cloth loss: a linear head reads the cloth's (elastic, bending) from z, and its error trains
+the adaptation module only, so that z must carry the cloth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("h5py")
+
+from halffold.data.collect import collect  # noqa: E402
+from halffold.data.schema import Trajectories  # noqa: E402
+from halffold.data.windows import Windows  # noqa: E402
+from halffold.learn.model import AdaFoldModel, load, model_config  # noqa: E402
+from halffold.learn.train import CLOTH_CENTRE, CLOTH_SCALE, Terms, TrainConfig, _loss, to_tensors, train  # noqa: E402
+
+CLOTH = {"resolution": 9}
+TINY = {"sa1": [8, 8], "sa2": [8, 8], "global": [16], "fp3": [8], "fp2": [8], "fp1": [8], "head": [8]}
+TINY.update({"rnn": 8, "z_mlp": 8, "z_dim": 4})
+
+
+@pytest.fixture(scope="module")
+def cloths(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("cloths")
+    collect(d / "train.h5", 4, seed=0, cloth=CLOTH, randomize=True, progress=False)
+    collect(d / "val.h5", 2, seed=500, cloth=CLOTH, randomize=True, progress=False)
+    return {"train": d / "train.h5", "val": d / "val.h5", "dir": d}
+
+
+def test_the_cloth_loss_trains_z_and_not_the_forward_model(cloths: dict[str, Path]) -> None:
+    data = Trajectories.load(cloths["train"])
+    assert len(set(data.elastic.tolist())) == 4  # four cloths
+    w = Windows(data, 3, 3)
+    batch = to_tensors(w.sample(np.arange(0, len(w), 3)), "cpu")
+    assert torch.equal(batch["cloth"][:, 0], torch.as_tensor(data.elastic[w.index[::3, 0]], dtype=torch.float32))
+    torch.manual_seed(0)
+    cfg = model_config("small", **TINY, cloth_head=True)
+    cfg["num_points"] = 40
+    model = AdaFoldModel(cfg)
+    plain, _ = _loss(model, batch)
+    both, _ = _loss(model, batch, terms=Terms(cloth=2.0))
+    with torch.no_grad():
+        z = model.encode_batch(batch)
+        truth = (batch["cloth"] - CLOTH_CENTRE) / CLOTH_SCALE
+        head = ((model.cloth_head(z) - truth) ** 2).mean()
+    assert float((both - plain).detach()) == pytest.approx(2.0 * float(head), rel=1e-5)
+    grads = []
+    for loss in (plain, both):
+        model.zero_grad()
+        loss.backward()
+        grads.append({n: p.grad.clone() for n, p in model.named_parameters() if p.grad is not None})
+    # the forward model gets the same gradient with or without the cloth term; z's module does not
+    forward = [n for n in grads[0] if n.startswith("forward_model.")]
+    assert forward and all(torch.allclose(grads[0][n], grads[1][n], rtol=1e-5, atol=1e-9) for n in forward)
+    adaptation = [n for n in grads[0] if n.startswith("adaptation.")]
+    assert any(not torch.allclose(grads[0][n], grads[1][n], rtol=1e-3, atol=1e-7) for n in adaptation)
+    assert "cloth_head.weight" in grads[1] and "cloth_head.weight" not in grads[0]
+
+
+def test_training_with_the_cloth_loss_keeps_the_head(cloths: dict[str, Path]) -> None:
+    torch.set_num_threads(1)
+    cfg = TrainConfig(
+        data=str(cloths["train"]),
+        val_data=str(cloths["val"]),
+        out=str(cloths["dir"] / "run"),
+        epochs=2,
+        samples_per_epoch=16,
+        batch=8,
+        threads=1,
+        progress=False,
+        model=dict(TINY),
+        cloth_loss=1.0,
+    )
+    train(cfg)
+    model = load(cloths["dir"] / "run" / "model.safetensors")
+    assert model.config["cloth_head"] and model.cloth_head is not None
+    with pytest.raises(ValueError, match="adaptation"):
+        train(TrainConfig(**{**cfg.__dict__, "adaptation": False}))
+    with pytest.raises(ValueError, match="cloth_loss must be"):
+        train(TrainConfig(**{**cfg.__dict__, "cloth_loss": float("nan")}))
