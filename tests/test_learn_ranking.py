@@ -85,6 +85,18 @@ def test_windows_to_the_end_mask_the_steps_past_it(tiny_data: dict[str, Path]) -
     assert not b["action"][0, 1:].any()
 
 
+def test_validation_takes_batches_whose_windows_all_end_early(tiny_data: dict[str, Path]) -> None:
+    from halffold.learn.model import AdaFoldModel, model_config
+    from halffold.learn.train import evaluate_loss
+
+    w = Windows(Trajectories.load(tiny_data["val"]), horizon=18, history=3, to_end=True)
+    cfg = model_config("small", **TINY)
+    cfg["num_points"] = w.num_points
+    torch.manual_seed(0)
+    loss, steps = evaluate_loss(AdaFoldModel(cfg), w, batch=2, device="cpu")  # the last batches roll out 1-2 steps
+    assert np.isfinite(loss) and len(steps) == 18 and steps[0] > 0
+
+
 def _config(tiny_data: dict[str, Path], out: Path, epochs: int, **kw: object) -> TrainConfig:
     return TrainConfig(
         data=str(tiny_data["train"]),

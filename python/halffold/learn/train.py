@@ -325,7 +325,9 @@ def evaluate_loss(
             sel = idx[i : i + batch]
             loss, per = _loss(model, to_tensors(windows.sample(sel), device))
             total += float(loss) * len(sel)
-            steps = per.cpu().numpy() * len(sel) if steps is None else steps + per.cpu().numpy() * len(sel)
+            # a batch whose windows all end early rolls out fewer steps: none of them reach the rest
+            part = np.pad(per.cpu().numpy(), (0, windows.M - len(per))) * len(sel)
+            steps = part if steps is None else steps + part
             count += len(sel)
     return total / count, (steps / count).tolist() if steps is not None else []
 
