@@ -32,6 +32,20 @@ def _graph_cache(cache: str | Path | None, frames: np.ndarray, config: dict[str,
     return Path(cache) / "graphs" / f"{h.hexdigest()[:32]}.npz"
 
 
+def _distinct_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first index of each distinct row of ``x`` (compared byte for byte over all but the
+    first axis), and each row's index into them."""
+    rows = np.ascontiguousarray(x).reshape(len(x), -1)
+    _, first, inverse = np.unique(rows.view(np.dtype((np.void, rows.strides[0]))).ravel(), True, True)
+    return first, inverse.ravel()
+
+
+def appearance_ids(keys: np.ndarray) -> np.ndarray:
+    """Each key's id among the distinct keys, numbered 0, 1, ... in order of first appearance."""
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    return np.argsort(np.argsort(first))[inverse.ravel()]
+
+
 class Windows:
     """Training samples cut from :class:`Trajectories`: for each trajectory i and step t with
     ``t + M <= length[i]``, the K + 1 frames of history ``t - K .. t`` (the episode start padded
@@ -92,10 +106,9 @@ class Windows:
                 self.graphs = {name: f[name] for name in f.files}
             return
         # A branch of `collect --branches` repeats its parent's first frames: each distinct frame once.
-        rows = frames.reshape(len(frames), -1)
-        _, first, inverse = np.unique(rows.view(np.dtype((np.void, rows.strides[0]))).ravel(), True, True)
+        first, inverse = _distinct_rows(frames)
         graph = model.frame_graphs(torch.as_tensor(frames[first]))
-        self.graphs = {name: field.numpy()[inverse.ravel()] for name, field in zip(graph._fields, graph)}
+        self.graphs = {name: field.numpy()[inverse] for name, field in zip(graph._fields, graph)}
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(".tmp.npz")
@@ -108,21 +121,19 @@ class Windows:
         they branch off, share an id >= 0 (only the actions ahead differ); -1 for a window with
         no sibling. The ids are consecutive, in order of first appearance."""
         d = self.data
+        out = np.full(len(self.index), -1, np.int64)
+        if len(np.unique(d.seed)) == len(d.seed):
+            return out  # no branches: no two trajectories of one episode
         # A branch copies its parent's frames: it and its parent share the reset seed, and the
         # frames up to its first window byte for byte.
-        values, counts = np.unique(d.seed, return_counts=True)
-        seeds = set(values[counts > 1].tolist())
-        if not seeds:
-            return np.full(len(self.index), -1, np.int64)
-        keys: dict[bytes, list[int]] = {}
-        for row, (i, s, t) in enumerate(self.index):
-            if int(d.seed[i]) in seeds:
-                frame = d.points[s + t]
-                head = np.array([d.seed[i], t], np.int64).tobytes()  # the same episode, the same step
-                keys.setdefault(hashlib.sha1(head + frame.tobytes()).digest(), []).append(row)
-        out = np.full(len(self.index), -1, np.int64)
-        for gid, rows in enumerate(r for r in keys.values() if len(r) > 1):
-            out[rows] = gid
+        _, frame = _distinct_rows(d.points)
+        i, s, t = self.index.T
+        _, key, size = np.unique(
+            np.stack([d.seed[i], t, frame[s + t]], 1), axis=0, return_inverse=True, return_counts=True
+        )
+        key = key.ravel()
+        shared = size[key] > 1
+        out[shared] = appearance_ids(key[shared])
         return out
 
     def __len__(self) -> int:

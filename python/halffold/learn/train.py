@@ -122,11 +122,11 @@ def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment
     share their transform and their noise, so that they still differ by their actions only."""
     n = b = batch["points"].shape[0]  # windows, draws
     each = np.arange(n)
-    if "group" in batch:  # one draw per group, one per lone window
-        owner = np.where(batch["group"] >= 0, batch["group"], -1 - each)
-        _, first, each = np.unique(owner, return_index=True, return_inverse=True)
-        each = np.argsort(np.argsort(first))[each]  # draws in order of first appearance
-        b = len(first)
+    if "group" in batch:  # one draw per group, one per lone window, in order of first appearance
+        from halffold.data.windows import appearance_ids
+
+        each = appearance_ids(np.where(batch["group"] >= 0, batch["group"], -1 - each))
+        b = int(each.max()) + 1
     th = np.deg2rad(rng.uniform(-aug.rotation, aug.rotation, b))
     c, s = np.cos(th), np.sin(th)
     rot = np.zeros((b, 3, 3), np.float32)
@@ -223,27 +223,32 @@ def _group_error(pred: Any, t: dict[str, Any]) -> tuple[Any, Any]:
     the sum at each step (M,) over the windows whose group has two or more windows at that
     step, and their number. An error common to a group (a bias the planner's ranking does not
     see) costs nothing here."""
-    import torch
-
-    group, m = t["group"], pred.shape[1]
     mask = t["mask"] if "mask" in t else pred.new_ones(pred.shape[:2])
-    sel = group >= 0
+    sel, inv, count, valid = _grouped(t["group"], mask)
     if not bool(sel.any()):
-        zero = pred.new_zeros(m)
+        zero = pred.new_zeros(pred.shape[1])
         return zero, zero
-    _, inv = torch.unique(group[sel], return_inverse=True)
-    p, y, w = pred[sel], t["target"][sel], mask[sel]
-    n = int(inv.max()) + 1
-    count = w.new_zeros(n, m).index_add_(0, inv, w)  # (G, M) windows reaching each step
-    wide = w[:, :, None, None]
+    p, y, wide = pred[sel], t["target"][sel], mask[sel][:, :, None, None]
 
     def centred(x: Any) -> Any:
-        mean = x.new_zeros(n, *x.shape[1:]).index_add_(0, inv, x * wide) / count.clamp(min=1.0)[:, :, None, None]
-        return x - mean[inv]
+        mean = x.new_zeros(count.shape[0], *x.shape[1:]).index_add_(0, inv, x * wide)
+        return x - (mean / count.clamp(min=1.0)[:, :, None, None])[inv]
 
-    valid = w * (count[inv] >= 2).to(w.dtype)
     err = ((centred(p) - centred(y)) ** 2).mean(dim=(2, 3)) * valid
     return err.sum(0), valid.sum(0)
+
+
+def _grouped(group: Any, mask: Any) -> tuple[Any, Any, Any, Any]:
+    """The windows of a group (``group`` >= 0, a tensor) among a batch's: which they are, their
+    group's index, each group's number of windows at each step (G, M) (``mask`` (B, M)), and
+    where a window counts (two or more of its group reach that step)."""
+    import torch
+
+    sel = group >= 0
+    _, inv = torch.unique(group[sel], return_inverse=True)
+    w = mask[sel]
+    count = w.new_zeros(int(inv.max()) + 1 if len(inv) else 0, w.shape[1]).index_add_(0, inv, w)
+    return sel, inv, count, w * (count[inv] >= 2).to(w.dtype)
 
 
 class ShardedStep:
@@ -265,12 +270,13 @@ class ShardedStep:
         n = len(batch["points"])
         if "group" not in batch:
             return [{k: v[r :: self.shards] for k, v in batch.items()} for r in range(min(self.shards, n))]
+        from halffold.data.windows import appearance_ids
+
         group = batch["group"]
         lone, grouped = np.flatnonzero(group < 0), np.flatnonzero(group >= 0)
-        _, first, inv = np.unique(group[grouped], return_index=True, return_inverse=True)
         shard = np.empty(n, np.int64)
         shard[lone] = np.arange(len(lone)) % self.shards
-        shard[grouped] = np.argsort(np.argsort(first))[inv] % self.shards  # whole groups, in turn
+        shard[grouped] = appearance_ids(group[grouped]) % self.shards  # whole groups, in turn
         parts = [np.flatnonzero(shard == r) for r in range(self.shards)]
         return [{k: v[idx] for k, v in batch.items()} for idx in parts if len(idx)]
 
@@ -286,9 +292,7 @@ class ShardedStep:
         if self.group_weight > 0 and "group" in batch:
             whole = to_tensors({k: batch[k] for k in ("group", "mask") if k in batch}, device)
             mask = whole.get("mask", torch.ones(n, batch["action"].shape[1], device=device))
-            count = torch.zeros(int(batch["group"].max()) + 2, mask.shape[1], device=device)
-            count.index_add_(0, whole["group"] + 1, mask)  # row 0: the lone windows
-            group_t = (mask * (count[whole["group"] + 1] >= 2) * (whole["group"] >= 0)[:, None]).sum(0)
+            group_t = _grouped(whole["group"], mask)[3].sum(0)
         terms = Terms(group=self.group_weight, group_steps=group_t, cloth=self.cloth_weight, windows=n)
         parts = self._parts(batch)
 
@@ -427,9 +431,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             raise ValueError(
                 "group_loss needs windows that share an observation: data of `halffold collect --branches`"
             )
-    val_groups: np.ndarray | None = wval.groups()  # with branches in the validation data, their group error is recorded
-    if val_groups is not None and not (val_groups >= 0).any():
-        val_groups = None
+    val_groups = wval.groups()  # with branches in the validation data, their group error is recorded
     out.mkdir(parents=True, exist_ok=True)
     rank_steps = _load_rank_steps(cfg) if cfg.rank_every else None
     writer = None
@@ -514,7 +516,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             "samples_per_s": seen / train_time,
             "minutes": (time.perf_counter() - start) / 60,
         }
-        if val_groups is not None:
+        if (val_groups >= 0).any():
             entry["val_group"] = evaluate_group_loss(model, wval, val_groups, device)
         if rank_steps is not None and (epoch + 1) % cfg.rank_every == 0:
             from halffold.learn import ranking
