@@ -8,6 +8,21 @@ import halffold  # noqa: F401  (registers HalfFold-v0)
 import numpy as np
 import pytest
 
+#: The settings of a tiny AdaFold model (a few hundred weights): tests train and plan with it in seconds.
+TINY = {"sa1": [8, 8], "sa2": [8, 8], "global": [16], "fp3": [8], "fp2": [8], "fp1": [8], "head": [8]}
+TINY.update({"rnn": 8, "z_mlp": 8, "z_dim": 4})
+
+
+def tiny_model(seed: int = 0, num_points: int = 40, **settings: Any) -> Any:
+    """A freshly initialised tiny ``AdaFoldModel`` (torch seeded with ``seed``) for clouds of ``num_points``."""
+    import torch
+    from halffold.learn.model import AdaFoldModel, model_config
+
+    torch.manual_seed(seed)
+    cfg = model_config("small", **{**TINY, **settings})
+    cfg["num_points"] = num_points
+    return AdaFoldModel(cfg)
+
 
 @pytest.fixture(autouse=True, scope="session")
 def _private_cache(tmp_path_factory: pytest.TempPathFactory) -> None:

@@ -11,15 +11,14 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("h5py")
 
+from conftest import TINY, tiny_model  # noqa: E402
 from halffold.data.collect import collect  # noqa: E402
 from halffold.data.schema import Trajectories  # noqa: E402
 from halffold.data.windows import Windows  # noqa: E402
-from halffold.learn.model import AdaFoldModel, load, model_config  # noqa: E402
+from halffold.learn.model import load  # noqa: E402
 from halffold.learn.train import CLOTH_CENTRE, CLOTH_SCALE, Terms, TrainConfig, _loss, to_tensors, train  # noqa: E402
 
 CLOTH = {"resolution": 9}
-TINY = {"sa1": [8, 8], "sa2": [8, 8], "global": [16], "fp3": [8], "fp2": [8], "fp1": [8], "head": [8]}
-TINY.update({"rnn": 8, "z_mlp": 8, "z_dim": 4})
 
 
 @pytest.fixture(scope="module")
@@ -36,10 +35,7 @@ def test_the_cloth_loss_trains_z_and_not_the_forward_model(cloths: dict[str, Pat
     w = Windows(data, 3, 3)
     batch = to_tensors(w.sample(np.arange(0, len(w), 3)), "cpu")
     assert torch.equal(batch["cloth"][:, 0], torch.as_tensor(data.elastic[w.index[::3, 0]], dtype=torch.float32))
-    torch.manual_seed(0)
-    cfg = model_config("small", **TINY, cloth_head=True)
-    cfg["num_points"] = 40
-    model = AdaFoldModel(cfg)
+    model = tiny_model(0, cloth_head=True)
     plain, _ = _loss(model, batch)
     both, _ = _loss(model, batch, terms=Terms(cloth=2.0))
     with torch.no_grad():

@@ -13,10 +13,11 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("h5py")
 
+from conftest import TINY, tiny_model  # noqa: E402
 from halffold.data.collect import collect  # noqa: E402
 from halffold.data.schema import Trajectories  # noqa: E402
 from halffold.data.windows import Windows  # noqa: E402
-from halffold.learn.model import AdaFoldModel, model_config, save  # noqa: E402
+from halffold.learn.model import AdaFoldModel, save  # noqa: E402
 from halffold.learn.train import (  # noqa: E402
     Augment,
     ShardedStep,
@@ -30,15 +31,10 @@ from halffold.learn.train import (  # noqa: E402
 )
 
 CLOTH = {"resolution": 9}
-TINY = {"sa1": [8, 8], "sa2": [8, 8], "global": [16], "fp3": [8], "fp2": [8], "fp1": [8], "head": [8]}
-TINY.update({"rnn": 8, "z_mlp": 8, "z_dim": 4})
 
 
 def _model(seed: int = 0) -> AdaFoldModel:
-    torch.manual_seed(seed)
-    cfg = model_config("small", **TINY)
-    cfg["num_points"] = 40
-    return AdaFoldModel(cfg)
+    return tiny_model(seed)
 
 
 @pytest.fixture(scope="module")

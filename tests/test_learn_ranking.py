@@ -14,6 +14,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("h5py")
 pytest.importorskip("safetensors")
 
+from conftest import TINY  # noqa: E402
 from halffold.agents import t0_reference  # noqa: E402
 from halffold.data.collect import collect  # noqa: E402
 from halffold.data.schema import Trajectories  # noqa: E402
@@ -24,8 +25,6 @@ from halffold.learn.model import load  # noqa: E402
 from halffold.learn.train import Augment, TrainConfig, train  # noqa: E402
 
 CLOTH = {"resolution": 9}
-TINY = {"sa1": [8, 8], "sa2": [8, 8], "global": [16], "fp3": [8], "fp2": [8], "fp1": [8], "head": [8]}
-TINY.update({"rnn": 8, "z_mlp": 8, "z_dim": 4})
 
 
 @pytest.fixture(scope="module")
