@@ -3,7 +3,7 @@
 #
 #   make bench  # the main job: every agent of the paper's Table I on the quick preset of the frozen suite
 #   make demo   # creates .venv, installs what it needs, builds the package, folds two cloths
-#   make test   # the same set-up, then lint, cargo test --workspace, pytest tests/ and the stub check
+#   make test   # the same set-up, then lint, cargo test --workspace --release, pytest tests/ and the stub check
 #   make wheel  # the wheel that installs without Rust (abi3, manylinux2014 on Linux) and the sdist, in dist/
 #
 # Variables: PYTHON (the interpreter that makes .venv, default python3), VENV (default .venv),
@@ -19,7 +19,7 @@ PIP := $(PY) -m pip
 DEPS_STAMP := $(VENV)/.halffold-deps
 # What `make wheel` needs (no torch): the release workflow installs only these.
 WHEEL_DEPS := maturin ziglang twine
-DEPS := numpy gymnasium stable-baselines3 pytest maturin tqdm imageio pillow mypy ruff h5py safetensors tensorboard matplotlib ray \
+DEPS := numpy gymnasium stable-baselines3 pytest pytest-xdist maturin tqdm imageio pillow mypy ruff h5py safetensors tensorboard matplotlib ray \
 	selenium $(WHEEL_DEPS)
 WHEEL_STAMP := $(VENV)/.halffold-wheel-deps
 # One wheel per platform for every CPython >= 3.10 (the crate builds for the stable ABI, abi3-py310).
@@ -72,11 +72,15 @@ develop: $(DEPS_STAMP)
 demo: develop
 	$(VENV)/bin/halffold demo
 
-cargo-test: $(DEPS_STAMP)
-	cargo test --workspace
+# --release: the libraries `make develop` built are reused (python/Cargo.toml unifies the features), so only
+# the test binaries are compiled; a debug build of rapier beside it would take longer than the tests.
+cargo-test: develop
+	cargo test --workspace --release
 
+# One worker per core, each taking whole files (a file's fixtures are built once); the wheel's build
+# (tests/test_wheel.py) then runs beside the rest of the suite instead of before it.
 pytest: develop
-	$(PY) -m pytest tests/ -q
+	$(PY) -m pytest tests/ -q -n auto --dist loadfile
 
 stubtest: develop
 	$(PY) -m mypy.stubtest halffold._core --allowlist .ci/stubtest-allowlist

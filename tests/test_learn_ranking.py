@@ -63,6 +63,8 @@ def test_recorded_steps_rescore_as_they_were_scored(
         assert r["spearman"] == pytest.approx(ranking.step_metrics(s.model_cost, s)["spearman"], abs=1e-6)
     unchanged = ranking.summarize(ranking.score(None, back))  # the cost's model-free part alone
     assert unchanged["all"]["steps"] == 3 and -1.0 <= unchanged["all"]["spearman"] <= 1.0
+    table = ranking.markdown(ranking.rescore(load_model(None), tmp_path / "steps.npz"), "rescored")
+    assert "nan" not in table and table.count("—") == 3  # saved steps keep no simulated end states: no RMSE
 
 
 @pytest.fixture(scope="module")

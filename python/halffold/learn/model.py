@@ -249,6 +249,16 @@ class AdaFoldModel(nn.Module):
         #: (an objective that needs the cloth in z); the planner never uses it.
         self.cloth_head = nn.Linear(self.z_dim, 2) if cfg.get("cloth_head") and self.adaptation else None
 
+    def add_cloth_head(self) -> nn.Linear:
+        """Gives a model built without one (e.g. an ``--init`` checkpoint) a fresh cloth head, kept in its config."""
+        if self.adaptation is None:
+            raise ValueError("a cloth head reads z: this model has no adaptation module")
+        if self.cloth_head is None:
+            self.config["cloth_head"] = True
+            device = next(self.parameters()).device
+            self.cloth_head = nn.Linear(self.z_dim, 2).to(device)
+        return self.cloth_head
+
     @property
     def z_dim(self) -> int:
         return int(self.config["z_dim"])

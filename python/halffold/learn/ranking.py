@@ -21,6 +21,7 @@ the cheap form used as a validation metric during training.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -299,6 +300,11 @@ def rescore(model: Any, path: str | Path) -> dict[str, Any]:
     return {"summary": summarize(rows), "folds": [], "steps": rows}
 
 
+def _cell(value: float, fmt: str) -> str:
+    """A table cell; "—" where nothing was measured (a rescore has no simulated end states)."""
+    return "—" if math.isnan(value) else fmt.format(value)
+
+
 def markdown(result: dict[str, Any], title: str) -> str:
     """The benchmark's table for docs/BENCHMARKS.md."""
     lines = [
@@ -306,10 +312,14 @@ def markdown(result: dict[str, Any], title: str) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for part, m in result["summary"].items():
-        lines.append(
-            f"| {part} | {int(m['steps'])} | {m['spearman']:.2f} | {100 * m['top10']:.0f}% | {m['regret']:.3f} | "
-            f"{m['rmse_mm']:.1f} | {m['iou_bias']:+.3f} |"
-        )
+        cells = [
+            _cell(m["spearman"], "{:.2f}"),
+            _cell(100 * m["top10"], "{:.0f}%"),
+            _cell(m["regret"], "{:.3f}"),
+            _cell(m["rmse_mm"], "{:.1f}"),
+            _cell(m["iou_bias"], "{:+.3f}"),
+        ]
+        lines.append(f"| {part} | {int(m['steps'])} | " + " | ".join(cells) + " |")
     ious = [f["final_iou"] for f in result["folds"]]
     if ious:
         lines.append("")

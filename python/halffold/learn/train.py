@@ -415,11 +415,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         )
         mcfg["num_points"] = wtrain.num_points
         model = AdaFoldModel(mcfg).to(device)
-    if cfg.cloth_loss > 0 and model.cloth_head is None:
+    if cfg.cloth_loss > 0:
         if model.adaptation is None:
-            raise ValueError(f"cloth_loss needs a model with adaptation; {cfg.init} has none")
-        model.config["cloth_head"] = True
-        model.cloth_head = torch.nn.Linear(model.z_dim, 2).to(device)
+            raise ValueError(f"cloth_loss needs a model with adaptation; {cfg.init or 'this config'} has none")
+        model.add_cloth_head()
     wtrain.precompute_graphs(model)  # ball queries once per frame, not per batch
     wval.precompute_graphs(model)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
