@@ -40,7 +40,7 @@ def test_leaderboard_regenerates_from_the_published_records_byte_for_byte(tmp_pa
 
 def test_every_published_record_carries_its_row() -> None:
     paths = sorted(RESULTS.glob("*/records/*/*/*.json"))
-    assert len(paths) == 1052  # 972 of round 2, and the 40 folds each of adafold,model=small-v2 and multi-cloth
+    assert len(paths) == 1092  # 972 of round 2; 40 folds each of small-v2 (sim, camera) and multi-cloth (sim)
     for path in paths:
         r = records.read(path)
         assert {"name", "paper", "checkpoint", "git_commit", "env_version", "halffold", "machine"} <= set(r), path
