@@ -94,8 +94,12 @@ def test_validation_takes_batches_whose_windows_all_end_early(tiny_data: dict[st
     cfg = model_config("small", **TINY)
     cfg["num_points"] = w.num_points
     torch.manual_seed(0)
-    loss, steps = evaluate_loss(AdaFoldModel(cfg), w, batch=2, device="cpu")  # the last batches roll out 1-2 steps
+    model = AdaFoldModel(cfg)
+    loss, steps = evaluate_loss(model, w, batch=2, device="cpu")  # the last batches roll out 1-2 steps
     assert np.isfinite(loss) and len(steps) == 18 and steps[0] > 0
+    # each step's error is over the windows that reach it, however they are batched
+    _, whole = evaluate_loss(model, w, batch=len(w), device="cpu")
+    np.testing.assert_allclose(steps, whole, rtol=1e-4)
 
 
 def _config(tiny_data: dict[str, Path], out: Path, epochs: int, **kw: object) -> TrainConfig:

@@ -317,23 +317,28 @@ class ShardedStep:
 def evaluate_loss(
     model: Any, windows: Any, batch: int, device: Any, limit: int | None = None
 ) -> tuple[float, list[float]]:
-    """Mean summed M-step MSE (and per step) over ``windows`` (no augmentation)."""
+    """Mean summed M-step MSE over ``windows`` (no augmentation; each batch's loss as training sees it,
+    weighted by its size) and each step's MSE over the windows that reach that step."""
     import torch
 
     n = len(windows) if limit is None else min(limit, len(windows))
     idx = np.linspace(0, len(windows) - 1, n).round().astype(np.int64) if n < len(windows) else np.arange(n)
-    total, steps, count = 0.0, None, 0
+    total = 0.0
+    steps, reach = np.zeros(windows.M), np.zeros(windows.M)
     model.eval()
     with torch.no_grad():
         for i in range(0, n, batch):
             sel = idx[i : i + batch]
-            loss, per = _loss(model, to_tensors(windows.sample(sel), device))
+            sample = windows.sample(sel)
+            loss, per = _loss(model, to_tensors(sample, device))
             total += float(loss) * len(sel)
-            # a batch whose windows all end early rolls out fewer steps: none of them reach the rest
-            part = np.pad(per.cpu().numpy(), (0, windows.M - len(per))) * len(sel)
-            steps = part if steps is None else steps + part
-            count += len(sel)
-    return total / count, (steps / count).tolist() if steps is not None else []
+            # windows that end early do not reach the later steps (a batch of them rolls out fewer)
+            here = sample["mask"].sum(0) if "mask" in sample else np.full(windows.M, len(sel))
+            steps[: len(per)] += per.cpu().numpy() * here[: len(per)]
+            reach += here
+    if n == 0:
+        return math.nan, []
+    return total / n, np.divide(steps, reach, out=np.zeros_like(steps), where=reach > 0).tolist()
 
 
 def evaluate_group_loss(model: Any, windows: Any, groups: np.ndarray, device: Any, limit: int = 200) -> float | None:
