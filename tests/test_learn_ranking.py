@@ -14,7 +14,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("h5py")
 pytest.importorskip("safetensors")
 
-from conftest import TINY  # noqa: E402
+from conftest import TINY, tiny_model  # noqa: E402
 from halffold.agents import t0_reference  # noqa: E402
 from halffold.data.collect import collect  # noqa: E402
 from halffold.data.schema import Trajectories  # noqa: E402
@@ -87,14 +87,10 @@ def test_windows_to_the_end_mask_the_steps_past_it(tiny_data: dict[str, Path]) -
 
 
 def test_validation_takes_batches_whose_windows_all_end_early(tiny_data: dict[str, Path]) -> None:
-    from halffold.learn.model import AdaFoldModel, model_config
     from halffold.learn.train import evaluate_loss
 
     w = Windows(Trajectories.load(tiny_data["val"]), horizon=18, history=3, to_end=True)
-    cfg = model_config("small", **TINY)
-    cfg["num_points"] = w.num_points
-    torch.manual_seed(0)
-    model = AdaFoldModel(cfg)
+    model = tiny_model(0, num_points=w.num_points)
     loss, steps = evaluate_loss(model, w, batch=2, device="cpu")  # the last batches roll out 1-2 steps
     assert np.isfinite(loss) and len(steps) == 18 and steps[0] > 0
     # each step's error is over the windows that reach it, however they are batched

@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from halffold.data.windows import appearance_ids
+
 __all__ = [
     "TrainConfig",
     "Augment",
@@ -123,8 +125,6 @@ def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment
     n = b = batch["points"].shape[0]  # windows, draws
     each = np.arange(n)
     if "group" in batch:  # one draw per group, one per lone window, in order of first appearance
-        from halffold.data.windows import appearance_ids
-
         each = appearance_ids(np.where(batch["group"] >= 0, batch["group"], -1 - each))
         b = int(each.max()) + 1
     th = np.deg2rad(rng.uniform(-aug.rotation, aug.rotation, b))
@@ -270,8 +270,6 @@ class ShardedStep:
         n = len(batch["points"])
         if "group" not in batch:
             return [{k: v[r :: self.shards] for k, v in batch.items()} for r in range(min(self.shards, n))]
-        from halffold.data.windows import appearance_ids
-
         group = batch["group"]
         lone, grouped = np.flatnonzero(group < 0), np.flatnonzero(group >= 0)
         shard = np.empty(n, np.int64)
@@ -333,7 +331,7 @@ def evaluate_loss(
             loss, per = _loss(model, to_tensors(sample, device))
             total += float(loss) * len(sel)
             # windows that end early do not reach the later steps (a batch of them rolls out fewer)
-            here = sample["mask"].sum(0) if "mask" in sample else np.full(windows.M, len(sel))
+            here = sample["mask"].sum(0)
             steps[: len(per)] += per.cpu().numpy() * here[: len(per)]
             reach += here
     if n == 0:
