@@ -90,6 +90,11 @@ def _bench(args: argparse.Namespace) -> int:
         ok, lines = check.check(args.check, rerun=args.rerun, entries=entries)
         print("\n".join(lines))
         return 0 if ok else 1
+    if args.merge is not None:
+        return _merge(args.merge, out, args.note)
+    if args.note is not None:
+        print("halffold bench: --note goes with --merge SRC (it is stamped on the merged records)", file=sys.stderr)
+        return 2
     preset = runner.PRESETS[args.preset]
     specs = list(args.agents) if args.agents else list(preset["agents"])
     specs += [name for name in entries if name not in {s.split(",")[0] for s in specs}]
@@ -143,6 +148,22 @@ def _bench(args: argparse.Namespace) -> int:
     paths = summary.write_summary(out, plot=not args.no_plot)
     print(paths["md"].read_text())
     print(f"{len(left)} folds in {wall:.1f} s -> " + ", ".join(str(p) for p in paths.values()), file=sys.stderr)
+    return 0
+
+
+def _merge(src: str, out: Path, note: str | None) -> int:
+    from halffold.bench.merge import MergeError, merge
+
+    try:
+        done = merge(src, out, note=note)
+    except MergeError as err:
+        print(f"halffold bench --merge: {err}", file=sys.stderr)
+        return 1
+    print(
+        f"{done['copied']} records merged into {out} ({done['unchanged']} already there); "
+        f"agents added: {', '.join(done['agents']) or 'none'}; commands added: {len(done['commands'])}",
+        file=sys.stderr,
+    )
     return 0
 
 
@@ -211,6 +232,14 @@ def add_commands(sub: Any) -> None:
         help="with --check: run the first N folds of every agent again and compare bit for bit (a learned agent "
         "measured on another CPU is reported as not reproducible on this CPU, not as wrong)",
     )
+    b.add_argument(
+        "--merge",
+        default=None,
+        metavar="SRC",
+        help="only merge the results directory SRC (a finished run's OUT) into --out: checked against the frozen "
+        "suite, records copied (never over different ones), agents and commands added to bench.json",
+    )
+    b.add_argument("--note", default=None, help="with --merge: what the merged row's numbers mean, kept in each record")
     b.add_argument("--no-plot", action="store_true", help="skip the PNG (no matplotlib needed)")
     b.add_argument(
         "--gif",
