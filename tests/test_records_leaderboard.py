@@ -40,7 +40,7 @@ def test_leaderboard_regenerates_from_the_published_records_byte_for_byte(tmp_pa
 
 def test_every_published_record_carries_its_row() -> None:
     paths = sorted(RESULTS.glob("*/records/*/*/*.json"))
-    assert len(paths) == 1092  # 972 of round 2; 40 folds each of small-v2 (sim, camera) and multi-cloth (sim)
+    assert len(paths) == 1172  # 972 of round 2; 40 folds each of small-v2, small-v3 (sim, camera) and multi-cloth (sim)
     for path in paths:
         r = records.read(path)
         assert {"name", "paper", "checkpoint", "git_commit", "env_version", "halffold", "machine"} <= set(r), path
@@ -58,8 +58,9 @@ def test_every_published_record_carries_its_row() -> None:
 
 
 def test_the_shipped_checkpoints_are_the_recorded_ones() -> None:
-    for label in ("adafold", "adafold-nl", "ddpg-critic"):
-        record = records.read(RESULTS / "table1" / "records" / "sim" / label / "train-00.json")
+    shipped = [f"adafold,model={name}" for name in ("small-v2", "small-v3", "multi-cloth")]
+    for label in ("adafold", "adafold-nl", "ddpg-critic", *shipped):
+        record = records.read(RESULTS / "table1" / "records" / "sim" / records.slug(label) / "train-00.json")
         now = runner.describe(runner.parse_agent(label))["checkpoint"]
         assert now == record["checkpoint"], label
 

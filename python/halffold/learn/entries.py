@@ -17,12 +17,14 @@ __all__ = ["CHECKPOINTS", "checkpoint_path", "ADAFOLD", "ADAFOLD_OL", "ADAFOLD_N
 #: The checkpoints shipped inside the package: ``small`` (``halffold train --size small`` on the
 #: paper's dataset, the Table I row), ``small-nl`` (with ``--no-labels``), ``small-v2`` (``small``
 #: fine-tuned with windows to the trajectory's end on the paper's dataset and on-policy data of the
-#: tuned fixed shape, docs/BENCHMARKS.md "The ranking benchmark"), ``multi-cloth`` (``small-v2``
-#: fine-tuned the same way on random cloths as well: ``collect --randomize``, beyond the paper's
-#: one-cloth protocol). ``model=NAME`` picks one.
+#: tuned fixed shape, docs/BENCHMARKS.md "The ranking benchmark"), ``small-v3`` (``small-v2``
+#: fine-tuned with the group loss on AdaFold's own candidates as well: ``collect --policy adafold
+#: --branches 8``, ``train --group-loss 3``), ``multi-cloth`` (``small-v2`` fine-tuned the same way
+#: on random cloths as well: ``collect --randomize``, beyond the paper's one-cloth protocol).
+#: ``model=NAME`` picks one.
 CHECKPOINTS: dict[str, Path] = {
     name: Path(__file__).resolve().parent / "checkpoints" / f"{name}.safetensors"
-    for name in ("small", "small-nl", "small-v2", "multi-cloth")
+    for name in ("small", "small-nl", "small-v2", "small-v3", "multi-cloth")
 }
 
 
