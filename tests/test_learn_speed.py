@@ -123,7 +123,7 @@ def test_a_compiled_forward_model_predicts_what_the_eager_one_does() -> None:
     assert torch.allclose(eager, got, atol=1e-6)
 
 
-def test_compile_takes_a_boolean() -> None:
+def test_boolean_settings_are_read_not_taken_for_true() -> None:
     import gymnasium as gym
     import halffold  # noqa: F401
     from halffold.learn.agents import AdaFold
@@ -131,3 +131,9 @@ def test_compile_takes_a_boolean() -> None:
     env = gym.make("HalfFold-v0")
     with pytest.raises(ValueError, match="compile must be true or false"):
         AdaFold(env, _model(), compile="fast")
+    # An agent spec's string booleans are read, not taken for true because they are not empty.
+    agent = AdaFold(env, _model(), zero_z="False", open_loop="false")
+    assert agent.zero_z is False and agent.config["open_loop"] is False
+    assert AdaFold(env, _model(), zero_z="True", open_loop=1).config["open_loop"] is True
+    with pytest.raises(ValueError, match="zero_z must be true or false"):
+        AdaFold(env, _model(), zero_z="no")

@@ -85,11 +85,12 @@ def _resample(points: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def _flag(value: Any) -> bool:
-    """A boolean setting, also as an agent spec writes it (``compile=1``, ``compile=true``)."""
+def _flag(name: str, value: Any) -> bool:
+    """A boolean setting, also as an agent spec writes it (``compile=1``, ``zero_z=False``): a
+    string is read, never taken for true because it is not empty."""
     if isinstance(value, str):
         if value.lower() not in ("0", "1", "true", "false"):
-            raise ValueError(f"compile must be true or false (or 1 / 0), got {value!r}")
+            raise ValueError(f"{name} must be true or false (or 1 / 0), got {value!r}")
         return value.lower() in ("1", "true")
     return bool(value)
 
@@ -137,10 +138,10 @@ class AdaFold:
         self.obs_mode = getattr(getattr(env, "unwrapped", env), "obs_mode", None) or "particles"
         self.history_length = int(self.model.config["history"])
         self.num_points = int(self.model.config.get("num_points", 0)) or None
-        self.zero_z = bool(zero_z)
+        self.zero_z = _flag("zero_z", zero_z)
         # dynamic shapes: the number of candidates still moving changes from step to step
-        self._forward = torch.compile(self.model.forward_model, dynamic=True) if _flag(compile) else None
-        self.mppi = MppiAgent(env, self._predict, seed=seed, open_loop=open_loop, **settings)
+        self._forward = torch.compile(self.model.forward_model, dynamic=True) if _flag("compile", compile) else None
+        self.mppi = MppiAgent(env, self._predict, seed=seed, open_loop=_flag("open_loop", open_loop), **settings)
         self.config = self.mppi.config
         self._frames: list[tuple[np.ndarray, np.ndarray]] = []
         self._actions: list[np.ndarray] = []
