@@ -88,9 +88,11 @@ stubtest: develop
 typecheck: develop
 	$(PY) -m mypy python/halffold --exclude 'python/halffold/(agents|baselines)/'
 
-# Formatting and lint are checked, not applied, by `make test` (`make fmt` applies them).
+# Formatting and lint are checked, not applied, by `make test` (`make fmt` applies them); so is the feature
+# unification that lets cargo-test reuse develop's libraries.
 lint: $(DEPS_STAMP)
 	cargo fmt --all --check
+	$(PY) .ci/check-feature-unification.py
 	$(VENV)/bin/ruff check python tests bench
 	$(VENV)/bin/ruff format --check python tests bench
 
