@@ -3,6 +3,7 @@ t = 0 references read from the observation (never the simulator's particles in c
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -131,6 +132,16 @@ def test_a_resumed_run_ends_where_an_unbroken_one_does(tiny_data: dict[str, Path
         assert torch.equal(x, y), name
     meta = json.loads((d / "broken" / "model.json").read_text())
     assert len(meta["history"]) == 3
+
+
+def test_a_sitting_that_changes_settings_is_recorded(tiny_data: dict[str, Path]) -> None:
+    torch.set_num_threads(1)
+    out = tiny_data["dir"] / "lower-lr"
+    train(_config(tiny_data, out, 1))
+    record = train(dataclasses.replace(_config(tiny_data, out, 2, resume=True), lr=1e-3))
+    assert record["sittings"] == [{"epoch": 1, "changed": {"epochs": [1, 2], "lr": [3e-3, 1e-3]}}]
+    assert [h["lr"] for h in record["history"]] == [3e-3, 1e-3]  # the resumed epochs ran at the new lr
+    assert json.loads((out / "model.json").read_text())["sittings"] == record["sittings"]
 
 
 def test_resume_without_a_run_says_so(tiny_data: dict[str, Path]) -> None:

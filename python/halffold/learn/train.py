@@ -471,6 +471,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             state["step"],
             state["elapsed"],
         )
+        # A sitting may change settings (a lower lr, a longer budget): the record says what and from when.
+        now = {**asdict(cfg), "threads": threads, "shards": shards}
+        derived = {"resume", "val_samples"}  # the record's val_samples is the count of windows, not the limit
+        was = record["train"]
+        changed = {k: [was.get(k), v] for k, v in now.items() if k not in derived and was.get(k, v) != v}
+        record.setdefault("sittings", []).append({"epoch": first_epoch, "changed": changed})
         print(f"resuming {out} at epoch {first_epoch} ({elapsed / 60:.1f} min trained)", flush=True)
     start = time.perf_counter() - elapsed
     per_epoch = len(wtrain) if cfg.samples_per_epoch is None else min(cfg.samples_per_epoch, len(wtrain))
@@ -517,6 +523,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             "val_steps": val_steps,
             "samples_per_s": seen / train_time,
             "minutes": (time.perf_counter() - start) / 60,
+            "lr": opt.param_groups[0]["lr"],
         }
         if (val_groups >= 0).any():
             entry["val_group"] = evaluate_group_loss(model, wval, val_groups, device)
