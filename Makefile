@@ -3,7 +3,7 @@
 #
 #   make bench  # the main job: every agent of the paper's Table I on the quick preset of the frozen suite
 #   make demo   # creates .venv, installs what it needs, builds the package, folds two cloths
-#   make test   # the same set-up, then lint, cargo test --workspace --release, pytest tests/ and the stub check
+#   make test   # the same set-up, then lint, cargo test --workspace --release, pytest tests/, the stub and type checks
 #   make wheel  # the wheel that installs without Rust (abi3, manylinux2014 on Linux) and the sdist, in dist/
 #
 # Variables: PYTHON (the interpreter that makes .venv, default python3), VENV (default .venv),
@@ -39,7 +39,7 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 
 help:
 	@echo "make demo      set up .venv, build, run 'halffold demo' (GIFs in out/)"
-	@echo "make test      set up .venv, build, lint, cargo test --workspace, pytest tests/, stubtest"
+	@echo "make test      set up .venv, build, lint, cargo test --workspace, pytest tests/, stubtest, mypy"
 	@echo "make fmt       format the Rust (cargo fmt) and Python (ruff format, ruff check --fix) sources"
 	@echo "make bench     the benchmark's quick preset: every agent on 12 folds (out/bench/summary.md, GIFs)"
 	@echo "make bench-env the Python env speed benchmark (bench/bench_env.py)"
@@ -101,7 +101,7 @@ fmt: $(DEPS_STAMP)
 	$(VENV)/bin/ruff check --fix python tests bench
 	$(VENV)/bin/ruff format python tests bench
 
-test: lint develop cargo-test pytest stubtest
+test: lint develop cargo-test pytest stubtest typecheck
 
 bench: develop
 	$(VENV)/bin/halffold bench --preset quick --out out/bench --gif

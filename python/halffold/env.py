@@ -238,6 +238,7 @@ class HalfFoldEnv(gym.Env[Any, np.ndarray]):
     max_steps: int
     action_norm: float
     _camera: bool
+    _config: EnvConfig
 
     def __init__(
         self,

@@ -19,7 +19,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from halffold import _core
-from halffold.config import PerceptionConfig, to_json
+from halffold.config import EnvConfig, PerceptionConfig, to_json
 from halffold.env import check_render_mode, check_seed, describe_core, env_args
 from halffold.exceptions import ConfigError
 from halffold.render import annotate
@@ -72,6 +72,7 @@ class HalfFoldVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
     max_steps: int
     action_norm: float
     _camera: bool
+    _config: EnvConfig
 
     def __init__(
         self,

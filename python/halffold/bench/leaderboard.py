@@ -109,7 +109,7 @@ def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str
     for rank, (label, rs) in enumerate(rows, 1):
         name = display_name(rs[0])
         key = paper_key(rs[0])
-        cells = paper.TABLE1.get(key or "", {})
+        ref = paper.TABLE1.get(key or "", {})
         groups = {g: [r["final_iou"] for r in rs if r["group"] == g] for g in ("training", "random")}
         every = [r["final_iou"] for r in rs]
         if key is not None:
@@ -119,9 +119,9 @@ def _table1(recs: list[dict[str, Any]], track: str) -> tuple[list[str], dict[str
             name,
             f"`{label}`",
             _cell(groups["training"]),
-            "{:.2f} ± {:.2f}".format(*cells["training"]) if cells else "",
+            "{:.2f} ± {:.2f}".format(*ref["training"]) if ref else "",
             _cell(groups["random"]),
-            "{:.2f} ± {:.2f}".format(*cells["random"]) if cells else "",
+            "{:.2f} ± {:.2f}".format(*ref["random"]) if ref else "",
             _cell(every),
             f"{success_rate(every):.0%}",
             f"{sum(r['planning_s_per_step'] for r in rs) / len(rs):.3g}",

@@ -114,13 +114,13 @@ def _tables(collected: list[tuple[Path, list[dict[str, Any]], dict[str, Any]]]) 
         counts = {g: sum(f["group"] == g for f in folds) for g in groups}
         table_rows = []
         for rank, (label, rs) in enumerate(complete, 1):
-            name, key = display_name(rs[0]), paper_key(rs[0])
-            ref = paper.TABLE1.get(key or "", {}) if kind == "table1" else {}
+            name, row_paper = display_name(rs[0]), paper_key(rs[0])
+            ref = paper.TABLE1.get(row_paper or "", {}) if kind == "table1" else {}
             table_rows.append(
                 {
                     "rank": rank,
                     "name": name,
-                    "paper_key": key,
+                    "paper_key": row_paper,
                     "label": label,
                     "groups": {
                         g: _stat_cell([r["final_iou"] for r in rs if r["group"] == g], ref.get(g)) for g in groups

@@ -21,7 +21,7 @@ import json
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -318,7 +318,7 @@ def _sample(
         elif any(ended):
             # Clear NEXT_STEP autoreset of finished slots so they do not step into new episodes unseen.
             pass
-    env_config = envs._config
+    env_config = dict(envs._config)
     envs.close()
     if cams is not None:
         cams.close()
@@ -347,11 +347,13 @@ def _sample_policy(
 
     import halffold  # noqa: F401  (registers HalfFold-v0)
     from halffold.agents.registry import resolve
+    from halffold.env import HalfFoldEnv
 
     first, count = span
     env = gym.make("HalfFold-v0", **kwargs)
     scratch = gym.make("HalfFold-v0", **kwargs) if branches else None
-    v = float(env.unwrapped.action_norm)
+    base = cast(HalfFoldEnv, env.unwrapped)
+    v = float(base.action_norm)
     order = []
     for k in range(first, first + count):
         agent = resolve(policy).factory(env, k, **dict(config))
@@ -386,7 +388,7 @@ def _sample_policy(
         order += branched
         if bar is not None:
             bar.update(1)
-    env_config = dict(env.unwrapped._config)
+    env_config = dict(base._config)
     env.close()
     return env_config, v, order
 

@@ -112,7 +112,7 @@ class Windows:
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(".tmp.npz")
-            np.savez(tmp, **self.graphs)
+            np.savez(tmp, **self.graphs)  # type: ignore[arg-type]  # numpy stubs: a key could be allow_pickle
             tmp.replace(path)  # whole or absent, even with two runs at once
 
     def groups(self) -> np.ndarray:

@@ -344,7 +344,7 @@ def save_steps(steps: list[Step], path: str | Path) -> Path:
             arrays[f"{i}.{key}"] = np.asarray(getattr(s, key))
         meta.append({"fold": s.fold, "t": s.t, "horizon": s.horizon, "cost": s.cost})
     arrays["meta"] = np.array(json.dumps(meta))
-    np.savez_compressed(path, **arrays)
+    np.savez_compressed(path, **arrays)  # type: ignore[arg-type]  # numpy stubs: a key could be allow_pickle
     return path
 
 

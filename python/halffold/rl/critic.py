@@ -12,7 +12,7 @@ action (in [-1, 1] units).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import torch as th
 from gymnasium import spaces
@@ -54,7 +54,8 @@ class PerPointCritic(BaseModel):
     ) -> None:
         super().__init__(observation_space, action_space)
         self.n_critics = n_critics
-        self.max_steps = float(observation_space["step"].n - 1)
+        step_space = cast(spaces.Dict, observation_space)["step"]
+        self.max_steps = float(cast(spaces.Discrete, step_space).n - 1)
         self.q_networks = th.nn.ModuleList([_PointNetQ(hidden) for _ in range(n_critics)])
 
     def point_inputs(self, obs: dict[str, th.Tensor], actions: th.Tensor) -> th.Tensor:
