@@ -40,7 +40,9 @@ def test_leaderboard_regenerates_from_the_published_records_byte_for_byte(tmp_pa
 
 def test_every_published_record_carries_its_row() -> None:
     paths = sorted(RESULTS.glob("*/records/*/*/*.json"))
-    assert len(paths) == 1172  # 972 of round 2; 40 folds each of small-v2, small-v3 (sim, camera) and multi-cloth (sim)
+    assert (
+        len(paths) == 1252
+    )  # 972 of round 2; 40 folds each of small-v2, small-v3, small-v3 with covariance 0.111 (sim, camera) and multi-cloth (sim)
     for path in paths:
         r = records.read(path)
         assert {"name", "paper", "checkpoint", "git_commit", "env_version", "halffold", "machine"} <= set(r), path
@@ -55,6 +57,17 @@ def test_every_published_record_carries_its_row() -> None:
             assert r["checkpoint"] is None
         if r["entry"] == "ddpg-critic":  # only the paper's variant stands for its row
             assert (r["paper"] == "DDPG-Critic") == ("select" not in r["agent_config"]), path
+
+
+def test_no_two_rows_of_a_track_share_a_name() -> None:
+    names: dict[tuple[str, str], set[str]] = {}
+    for r in records.iter_records(RESULTS / "table1"):
+        names.setdefault((r["track"], r["name"]), set()).add(r["agent"])
+    shared = {key: labels for key, labels in names.items() if len(labels) > 1}
+    assert not shared, shared
+    # a variant is named by its every setting
+    spec = runner.parse_agent("adafold,model=small-v3,covariance=0.111")
+    assert runner.describe(spec, files=False)["name"] == "AdaFold (model=small-v3, covariance=0.111)"
 
 
 def test_the_shipped_checkpoints_are_the_recorded_ones() -> None:

@@ -14,7 +14,8 @@ agent's display name), ``paper`` (the row of the paper's Table I it stands for, 
 ``note``, what a row's numbers mean (the leaderboard prints it under its table). Records of schema 1
 are still read. The published ones in ``bench/results`` were written before ``name``, ``paper``,
 ``checkpoint`` and ``git_commit``, and carry them filled in after the run (their ``backfilled``
-says which and from where).
+says which and from where; so do those of ``adafold,model=small-v3,covariance=0.111``, whose
+``name`` was rewritten when variants began to be named by their every setting).
 """
 
 from __future__ import annotations

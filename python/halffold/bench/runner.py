@@ -226,8 +226,9 @@ def describe(spec: AgentSpec, *, files: bool = True) -> dict[str, Any]:
     if spec.entry in NOT_THE_PAPERS:
         key, papers = NOT_THE_PAPERS[spec.entry]
         value = spec.config.get(key, papers)
-        if value != papers:
-            paper, name = None, f"{name} ({key}={value})"
+        if value != papers:  # a variant: named by its every setting, so that two variants never share a name
+            settings = ", ".join(f"{k}={v}" for k, v in spec.config.items())
+            paper, name = None, f"{name} ({settings})"
     where = _checkpoint_path(spec.entry, spec.config)
     checkpoint = None
     if where is not None:
