@@ -19,15 +19,11 @@ import argparse
 import numpy as np
 
 
-def _weights(cost: np.ndarray, lam: float) -> np.ndarray:
-    c = np.asarray(cost, np.float64)
-    w = np.exp(-(c - c.min()) / lam)
-    return w / w.sum()
-
-
 def _pick_gain(steps: list, costs: list[np.ndarray], lam: float) -> float:
+    from halffold.agents import mppi_weights  # the planner's own weights (Eq. 3)
+
     gains = [
-        float(_weights(c, lam) @ s.sim_final_iou - s.sim_final_iou.mean()) for s, c in zip(steps, costs) if s.t > 0
+        float(mppi_weights(c, lam) @ s.sim_final_iou - s.sim_final_iou.mean()) for s, c in zip(steps, costs) if s.t > 0
     ]
     return float(np.mean(gains))
 

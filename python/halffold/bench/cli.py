@@ -52,11 +52,12 @@ def _manifest(
     several runs, so every command and agent is kept."""
     from halffold import _core
     from halffold.bench import suite
+    from halffold.bench.leaderboard import commands_of
 
     path = out / "bench.json"
     manifest: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
     command = _command(args)
-    commands = [c for c in manifest.get("commands", [manifest.get("command")]) if c and c != command]
+    commands = [c for c in commands_of(manifest) if c != command]
     known = {a["label"]: a for a in manifest.get("agents", [])}
     known.update({a.label: a.as_dict() for a in agents})
     manifest.update(

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from halffold.bench import check, records
+from halffold.bench.leaderboard import commands_of
 
 __all__ = ["MergeError", "merge"]
 
@@ -36,10 +37,6 @@ def _manifest(directory: Path) -> dict[str, Any]:
     if not isinstance(manifest, dict):
         raise MergeError(f"{path}: a manifest is a JSON object")
     return manifest
-
-
-def _commands(manifest: dict[str, Any]) -> list[str]:
-    return [c for c in manifest.get("commands", [manifest.get("command")]) if c]
 
 
 def _out_of(command: str) -> str | None:
@@ -73,23 +70,24 @@ def merge(src: str | Path, dest: str | Path, *, note: str | None = None) -> dict
             record = {**record, "note": note}
         path = records.record_path(dest, record["track"], record["agent"], record["fold"])
         if path.exists():
-            if records.read(path) == record:
+            there = records.read(path)
+            if there == record:
                 unchanged += 1
                 continue
             raise MergeError(
                 f"{path}: already there with other content; remove it first to replace the record "
-                f"(final IoU there {records.read(path)['final_iou']!r}, in {src} {record['final_iou']!r})"
+                f"(final IoU there {there['final_iou']!r}, in {src} {record['final_iou']!r})"
             )
         planned.append((path, record))
     for _, record in planned:
         records.write(dest, record)
 
-    out = next((o for o in map(_out_of, _commands(ours)) if o), str(dest))
+    out = next((o for o in map(_out_of, commands_of(ours)) if o), str(dest))
     known = {a["label"] for a in ours.get("agents", [])}
     agents = [a for a in theirs.get("agents", []) if a["label"] not in known]
-    commands = [c for c in (_with_out(c, out) for c in _commands(theirs)) if c not in _commands(ours)]
+    commands = [c for c in (_with_out(c, out) for c in commands_of(theirs)) if c not in commands_of(ours)]
     ours["agents"] = [*ours.get("agents", []), *agents]
-    ours["commands"] = [*_commands(ours), *commands]
+    ours["commands"] = [*commands_of(ours), *commands]
     (dest / "bench.json").write_text(json.dumps(ours, indent=1) + "\n")
     return {
         "copied": len(planned),

@@ -27,7 +27,7 @@ from typing import Any
 
 from halffold import _core
 from halffold.bench import paper, records, runner, suite
-from halffold.bench.leaderboard import collect, display_name, order_checks, paper_key, ranked
+from halffold.bench.leaderboard import collect, commands_of, display_name, order_checks, paper_key, ranked
 from halffold.bench.summary import GROUP_TITLES, rows
 from halffold.stats import stats
 
@@ -41,10 +41,6 @@ _FIGURES = {
     "horizon": "Final IoU against the planner's horizon H.",
 }
 REPOSITORY = "https://github.com/halffold/halffold"
-
-
-def _commands(manifest: dict[str, Any]) -> list[str]:
-    return [c for c in manifest.get("commands", [manifest.get("command", "")]) if c]
 
 
 def _ran(command: str, label: str, track: str) -> bool:
@@ -100,7 +96,7 @@ def _tables(collected: list[tuple[Path, list[dict[str, Any]], dict[str, Any]]]) 
             key = (r["track"], r["agent"])
             if str(d) not in sources.setdefault(key, []):
                 sources[key].append(str(d))
-                ran = [c for c in _commands(manifest) if _ran(c, r["agent"], r["track"])]
+                ran = [c for c in commands_of(manifest) if _ran(c, r["agent"], r["track"])]
                 commands.setdefault(key, []).extend(ran or [f"(records in {d})"])
     every = [r for _, recs, _ in collected for r in recs]
     tables = []
@@ -475,7 +471,7 @@ def _page(tables: list[dict[str, Any]], dirs: list[str], manifests: list[dict[st
         for src, caption in figures
     )
     runs = "".join(
-        f"<h3><code>{_e(d)}</code></h3><pre><code>{_e(chr(10).join(_commands(m)))}</code></pre>"
+        f"<h3><code>{_e(d)}</code></h3><pre><code>{_e(chr(10).join(commands_of(m)))}</code></pre>"
         for d, m in zip(dirs, manifests)
     )
     nav = "".join(f'<a href="#track-{_e(t["track"])}">{_e(_track_title(t))}</a>' for t in tables)
