@@ -113,7 +113,7 @@ def main() -> None:
         from halffold.data.collect import collect
         from halffold.data.schema import Trajectories
         from halffold.data.windows import Windows
-        from halffold.learn.train import Augment, ShardedStep, augment
+        from halffold.learn.train import Augment, ShardedStep, adam, augment
 
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "bench.h5"
@@ -129,7 +129,7 @@ def main() -> None:
             model = make_model().train()
             w = Windows(data)
             w.precompute_graphs(model)
-            step = ShardedStep(model, torch.optim.Adam(model.parameters(), lr=1e-3), shards)
+            step = ShardedStep(model, adam(model.parameters(), 1e-3, args.device), shards)
 
             def one(w: Windows = w, step: Any = step) -> None:
                 step(augment(w.sample(rng.integers(0, len(w), 32)), rng, Augment()), args.device)

@@ -69,6 +69,24 @@ def test_no_two_rows_of_a_track_share_a_name() -> None:
     assert runner.describe(spec, files=False)["name"] == "AdaFold (model=small-v3, covariance=0.111)"
 
 
+def test_a_planner_setting_makes_a_variant_a_budget_does_not() -> None:
+    def row(label: str) -> tuple[str, str | None]:
+        about = runner.describe(runner.parse_agent(label), files=False)
+        return about["name"], about["paper"]
+
+    # another exploration than the paper's is not the paper's AdaFold, whatever the model
+    assert row("adafold,covariance=0.111") == ("AdaFold (covariance=0.111)", None)
+    assert row("adafold-ol,beta=0") == ("AdaFold-OL (beta=0)", None)
+    assert row("adafold,candidates=30,w2=0") == ("AdaFold (candidates=30, w2=0)", None)
+    # the paper's agent with another budget, or its own model named, still is
+    assert row("adafold,candidates=30") == ("AdaFold", "AdaFold")
+    assert row("adafold,model=small,threads=2,compile=true") == ("AdaFold", "AdaFold")
+    assert row("adafold-nl,model=small-nl") == ("AdaFold-NL", "AdaFold-NL")
+    assert row("adafold-nl,model=small")[1] is None
+    assert row("ddpg-critic,select=sequence") == ("DDPG-Critic", "DDPG-Critic")
+    assert row("triangular") == ("Triangular", "Triangular")
+
+
 def test_the_shipped_checkpoints_are_the_recorded_ones() -> None:
     shipped = [f"adafold,model={name}" for name in ("small-v2", "small-v3", "multi-cloth")]
     for label in ("adafold", "adafold-nl", "ddpg-critic", *shipped):

@@ -32,6 +32,7 @@ __all__ = [
     "TrainConfig",
     "Augment",
     "ShardedStep",
+    "adam",
     "augment",
     "train",
     "split_by_seed",
@@ -107,6 +108,16 @@ def device_is_cpu(device: Any) -> bool:
     return str(device).split(":")[0] == "cpu"
 
 
+def adam(params: Any, lr: float, device: Any) -> Any:
+    """Adam as training runs it: the fused kernel (one pass over all parameters) where torch has
+    one, 6x faster than its loop over the small model's 72 tensors on a CPU (2 ms against 11 a
+    step); the same update up to rounding, and as deterministic."""
+    import torch
+
+    fused = str(device).split(":")[0] in ("cpu", "cuda")
+    return torch.optim.Adam(params, lr=lr, fused=fused or None)
+
+
 def split_by_seed(data: Any, fraction: float) -> tuple[np.ndarray, np.ndarray]:
     """Indices (train, validation) of a file's trajectories: the ``fraction`` with the highest
     reset seeds validate (a seed range of their own)."""
@@ -137,14 +148,15 @@ def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment
     lin = (rot * scale[:, None, None]).astype(np.float32)[each]  # (B, 3, 3)
     shift = shift[each]
 
-    def pos(x: np.ndarray) -> np.ndarray:  # (B, ..., 3): about the origin (the cloth's centre), z up
-        shape = x.shape
-        flat = x.reshape(n, -1, 3)
-        return (np.einsum("bij,bnj->bni", lin, flat) + shift[:, None]).reshape(shape).astype(np.float32)
+    lin_t = np.ascontiguousarray(lin.transpose(0, 2, 1))  # row vectors: x @ lin^T
 
-    def vec(x: np.ndarray) -> np.ndarray:
-        shape = x.shape
-        return np.einsum("bij,bnj->bni", lin, x.reshape(n, -1, 3)).reshape(shape).astype(np.float32)
+    def vec(x: np.ndarray) -> np.ndarray:  # (B, ..., 3); a batched matmul, ~10x einsum's speed here
+        return np.matmul(x.reshape(n, -1, 3).astype(np.float32, copy=False), lin_t).reshape(x.shape)
+
+    def pos(x: np.ndarray) -> np.ndarray:  # about the origin (the cloth's centre), z up
+        out = vec(x)
+        out.reshape(n, -1, 3)[...] += shift[:, None]
+        return out
 
     out = dict(batch)
     for key in ("hist_points", "hist_gripper", "points", "gripper", "target"):
@@ -153,9 +165,8 @@ def augment(batch: dict[str, np.ndarray], rng: np.random.Generator, aug: Augment
         out[key] = vec(batch[key])
     if aug.noise > 0:
         hist, cur = out["hist_points"].shape[1:], out["points"].shape[1:]
-        out["hist_points"] = out["hist_points"] + rng.normal(0, aug.noise, (b, *hist)).astype(np.float32)[each]
-        noise = rng.normal(0, aug.noise, (b, *cur)).astype(np.float32)[each]
-        out["points"] = out["points"] + noise
+        out["hist_points"] += (aug.noise * rng.standard_normal((b, *hist), np.float32))[each]
+        out["points"] += (aug.noise * rng.standard_normal((b, *cur), np.float32))[each]
         out["hist_points"][:, -1] = out["points"]  # frame t is the same observation in both
     return out
 
@@ -424,7 +435,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         model.add_cloth_head()
     wtrain.precompute_graphs(model)  # ball queries once per frame, not per batch
     wval.precompute_graphs(model)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    opt = adam(model.parameters(), cfg.lr, device)
     train_step = ShardedStep(model, opt, shards, group_weight=cfg.group_loss, cloth_weight=cfg.cloth_loss)
     members: list[np.ndarray] = []
     if cfg.group_loss > 0:
