@@ -48,8 +48,8 @@ def main() -> None:
     uppers, costs = [], []
     for name in tqdm(args.models, desc="models", unit="model"):
         model = load_model(name)
-        uppers.append([ranking._predict(model, s).cpu().numpy() for s in steps])
-        costs.append([ranking._model_cost(u, s) for u, s in zip(uppers[-1], steps)])
+        uppers.append([ranking.predict(model, s) for s in steps])
+        costs.append([ranking.candidate_costs(u, s) for u, s in zip(uppers[-1], steps)])
     rows: dict[str, list[np.ndarray]] = dict(zip(args.models, costs))
     for spec in args.ensemble:
         members = [int(i) for i in spec.split(",")]
@@ -57,7 +57,7 @@ def main() -> None:
         rows[f"mean cost of {label}"] = [np.mean([costs[i][k] for i in members], 0) for k in range(len(steps))]
         if args.states:
             rows[f"mean cloud of {label}"] = [
-                ranking._model_cost(np.mean([uppers[i][k] for i in members], 0), s) for k, s in enumerate(steps)
+                ranking.candidate_costs(np.mean([uppers[i][k] for i in members], 0), s) for k, s in enumerate(steps)
             ]
     rows["the simulator's own cost"] = [s.sim_cost for s in steps]
     lams = [float(x) for x in args.temperatures.split(",")]

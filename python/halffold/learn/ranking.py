@@ -32,6 +32,9 @@ import numpy as np
 __all__ = [
     "FOLDS",
     "Step",
+    "predict",
+    "candidate_costs",
+    "step_metrics",
     "record",
     "score",
     "summarize",
@@ -91,8 +94,9 @@ def _spearman(a: np.ndarray, b: np.ndarray) -> float:
     return float((ra * rb).sum() / denom) if denom > 0 else 0.0
 
 
-def _predict(model: Any, step: Step, device: str = "cpu") -> Any:
-    """The model's predicted upper halves (N, L, P', 3) for the step's candidates (a torch tensor)."""
+def predict(model: Any, step: Step, device: str = "cpu") -> np.ndarray:
+    """The model's predicted upper halves (N, L, P', 3) for the step's candidates, from the step's
+    recorded history."""
     import torch
 
     with torch.no_grad():
@@ -104,7 +108,7 @@ def _predict(model: Any, step: Step, device: str = "cpu") -> Any:
                 torch.as_tensor(step.hist_gripper, device=dev)[None],
                 torch.as_tensor(step.hist_action, device=dev)[None],
             )
-        return model.predict_candidates(
+        upper = model.predict_candidates(
             torch.as_tensor(step.hist_points[-1], device=dev),
             torch.as_tensor(step.hist_gripper[-1], device=dev),
             torch.as_tensor(step.actions, device=dev),
@@ -112,9 +116,12 @@ def _predict(model: Any, step: Step, device: str = "cpu") -> Any:
             torch.as_tensor(step.lengths, device=dev),
             z,
         )
+        return upper.cpu().numpy()
 
 
-def _model_cost(upper: np.ndarray, step: Step) -> np.ndarray:
+def candidate_costs(upper: np.ndarray, step: Step) -> np.ndarray:
+    """The planner's cost (N,) of the step's candidates given their predicted upper halves
+    (N, L, P', 3), e.g. :func:`predict`'s, or a mean of several models' (an ensemble)."""
     from halffold.agents import batch_cost
 
     return batch_cost(upper, step.paths, step.lengths, step.horizon, step.bottom, step.hull, **step.cost)
@@ -256,8 +263,8 @@ def score(model: Any, steps: list[Step], *, device: str = "cpu") -> list[dict[st
             n, steps_ = step.actions.shape[:2]
             upper = np.broadcast_to(step.hist_points[-1], (n, steps_, *step.hist_points.shape[1:])).copy()
         else:
-            upper = _predict(model, step, device).cpu().numpy()
-        cost = _model_cost(upper, step)
+            upper = predict(model, step, device)
+        cost = candidate_costs(upper, step)
         out.append({"t": step.t, **step_metrics(cost, step), **_end_metrics(upper, step)})
     return out
 
