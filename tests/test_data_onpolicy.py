@@ -32,6 +32,26 @@ def test_a_policys_trajectories_replay_and_carry_its_noise(tmp_path: Path) -> No
     assert Path(again["path"]).read_bytes() == Path(noisy["path"]).read_bytes()
 
 
+def test_a_pool_of_processes_writes_the_same_file_and_moves_the_bar_per_trajectory(tmp_path: Path) -> None:
+    from tqdm import tqdm
+
+    one = collect(tmp_path / "one.h5", 3, seed=5, cloth=CLOTH, policy="tuned-shape", noise=0.3, progress=False)
+    seen: list[float] = []
+    update = tqdm.update
+
+    def counted(bar: tqdm, n: float = 1) -> bool | None:
+        seen.append(n)
+        return update(bar, n)
+
+    tqdm.update = counted  # type: ignore[method-assign]
+    try:
+        pool = collect(tmp_path / "pool.h5", 3, seed=5, cloth=CLOTH, policy="tuned-shape", noise=0.3, jobs=2)
+    finally:
+        tqdm.update = update  # type: ignore[method-assign]
+    assert Path(pool["path"]).read_bytes() == Path(one["path"]).read_bytes()
+    assert seen == [1, 1, 1]
+
+
 def test_an_unknown_policy_names_the_known_ones(tmp_path: Path) -> None:
     with pytest.raises(KeyError, match="tuned-shape"):
         collect(tmp_path / "x.h5", 1, policy="nonsense", progress=False)

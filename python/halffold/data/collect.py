@@ -121,8 +121,10 @@ def collect(
     else:
         from halffold import parallel
 
-        if ray is None:  # a local pool: no span bigger than a fair share of the jobs
-            chunk = min(chunk, -(-trajectories // max(1, jobs)))
+        if ray is None:
+            # a local pool: one trajectory a task (seconds to minutes each), so that the pool
+            # stays balanced and the bar moves with every trajectory
+            chunk = 1
         spans = [(first, min(chunk, trajectories - first)) for first in range(0, trajectories, chunk)]
         order = []
         for result in parallel.imap(sample, spans, ray=ray, jobs=jobs):
