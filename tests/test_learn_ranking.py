@@ -142,6 +142,11 @@ def test_a_sitting_that_changes_settings_is_recorded(tiny_data: dict[str, Path])
     assert record["sittings"] == [{"epoch": 1, "changed": {"epochs": [1, 2], "lr": [3e-3, 1e-3]}}]
     assert [h["lr"] for h in record["history"]] == [3e-3, 1e-3]  # the resumed epochs ran at the new lr
     assert json.loads((out / "model.json").read_text())["sittings"] == record["sittings"]
+    # each sitting against the last one's settings; the limit on validation windows is a setting
+    # like any other, the windows' count is beside it
+    again = train(dataclasses.replace(_config(tiny_data, out, 3, resume=True), lr=1e-3, val_samples=8))
+    assert again["sittings"][-1] == {"epoch": 2, "changed": {"epochs": [2, 3], "val_samples": [None, 8]}}
+    assert again["train"]["val_windows"] > 8
 
 
 def test_resume_without_a_run_says_so(tiny_data: dict[str, Path]) -> None:

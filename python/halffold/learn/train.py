@@ -462,8 +462,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             "shards": shards,
             "train_trajectories": len(train_data),
             "val_trajectories": len(val_data),
-            "train_samples": len(wtrain),
-            "val_samples": len(wval),
+            "train_windows": len(wtrain),
+            "val_windows": len(wval),
             "train_seeds": [int(train_data.seed.min()), int(train_data.seed.max())],
             "val_seeds": [int(val_data.seed.min()), int(val_data.seed.max())],
             "parameters": int(sum(p.numel() for p in model.parameters())),
@@ -484,8 +484,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         )
         # A sitting may change settings (a lower lr, a longer budget): the record says what and from when.
         now = {**asdict(cfg), "threads": threads, "shards": shards}
-        derived = {"resume", "val_samples"}  # the record's val_samples is the count of windows, not the limit
-        was = record["train"]
+        was = dict(record["train"])  # the settings as the last sitting left them
+        for sitting in record.get("sittings", []):
+            was.update({k: new for k, (_, new) in sitting["changed"].items()})
+        derived = {"resume"}
+        if "val_windows" not in was:  # records before val_windows held the count of windows in val_samples
+            derived.add("val_samples")
         changed = {k: [was.get(k), v] for k, v in now.items() if k not in derived and was.get(k, v) != v}
         record.setdefault("sittings", []).append({"epoch": first_epoch, "changed": changed})
         print(f"resuming {out} at epoch {first_epoch} ({elapsed / 60:.1f} min trained)", flush=True)
