@@ -4,6 +4,7 @@ exploration noise) in the one schema the model trains on."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -32,10 +33,10 @@ def test_a_policys_trajectories_replay_and_carry_its_noise(tmp_path: Path) -> No
     assert Path(again["path"]).read_bytes() == Path(noisy["path"]).read_bytes()
 
 
-def test_a_pool_of_processes_writes_the_same_file_and_moves_the_bar_per_trajectory(tmp_path: Path) -> None:
+def _bar_updates(run: Any) -> list[float]:
+    """What ``run()`` adds to its progress bars, update by update."""
     from tqdm import tqdm
 
-    one = collect(tmp_path / "one.h5", 3, seed=5, cloth=CLOTH, policy="tuned-shape", noise=0.3, progress=False)
     seen: list[float] = []
     update = tqdm.update
 
@@ -45,11 +46,17 @@ def test_a_pool_of_processes_writes_the_same_file_and_moves_the_bar_per_trajecto
 
     tqdm.update = counted  # type: ignore[method-assign]
     try:
-        pool = collect(tmp_path / "pool.h5", 3, seed=5, cloth=CLOTH, policy="tuned-shape", noise=0.3, jobs=2)
+        run()
     finally:
         tqdm.update = update  # type: ignore[method-assign]
-    assert Path(pool["path"]).read_bytes() == Path(one["path"]).read_bytes()
-    assert seen == [1, 1, 1]
+    return seen
+
+
+def test_a_pool_of_processes_writes_the_same_file_and_moves_the_bar_per_trajectory(tmp_path: Path) -> None:
+    opts = dict(seed=5, cloth=CLOTH, policy="tuned-shape", noise=0.3)
+    one = collect(tmp_path / "one.h5", 3, progress=False, **opts)
+    assert _bar_updates(lambda: collect(tmp_path / "pool.h5", 3, jobs=2, **opts)) == [1, 1, 1]
+    assert (tmp_path / "pool.h5").read_bytes() == Path(one["path"]).read_bytes()
 
 
 def test_an_unknown_policy_names_the_known_ones(tmp_path: Path) -> None:
@@ -69,6 +76,13 @@ def tiny_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     model = AdaFoldModel(model_config("small", **tiny, rnn=8, z_mlp=8, z_dim=4))
     path, _ = save(model, tmp_path_factory.mktemp("model") / "tiny.safetensors")
     return path
+
+
+def test_a_pools_bar_counts_trajectories_not_their_branches(tmp_path: Path, tiny_model: Path) -> None:
+    config = {"model": str(tiny_model), "candidates": 6, "horizon": 3}
+    opts = dict(seed=3, cloth=CLOTH, policy="adafold", policy_config=config, branches=2, jobs=2)
+    assert _bar_updates(lambda: collect(tmp_path / "b.h5", 2, **opts)) == [1, 1]
+    assert len(Trajectories.load(tmp_path / "b.h5").seed) > 2  # the branches are there
 
 
 def test_branches_are_the_planners_candidates_run_from_the_true_state(tmp_path: Path, tiny_model: Path) -> None:

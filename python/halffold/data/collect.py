@@ -130,8 +130,8 @@ def collect(
         for result in parallel.imap(sample, spans, ray=ray, jobs=jobs):
             env_config, v, part = result  # the same config and norm in every chunk
             order += part
-            if bar is not None:
-                bar.update(len(part))
+            if bar is not None:  # trajectories, not the branches that follow each
+                bar.update(sum("first_window" not in b for b in part))
     if bar is not None:
         bar.close()
     elapsed = time.perf_counter() - t0
