@@ -4,6 +4,7 @@ gradient, and the compiled forward model predicts what the eager one does."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +72,16 @@ def test_the_graphs_are_kept_for_the_next_run_on_the_same_data(tmp_path: Path, w
     Windows(windows.data, 3, 3).precompute_graphs(AdaFoldModel(cfg), cache=tmp_path)
     Windows(windows.data.subset(np.arange(2)), 3, 3).precompute_graphs(model, cache=tmp_path)
     assert len(list((tmp_path / "graphs").glob("*.npz"))) == 3
+    # a mix of files reads each file's graphs: adding a file to a mix builds that file's only
+    joined = Trajectories.concat([windows.data, windows.data.subset(np.arange(2))])
+    assert joined.parts == (len(windows.data.points), int(windows.data.length[:2].sum()) + 2)
+    mixed, fresh = Windows(joined, 3, 3), Windows(dataclasses.replace(joined, parts=None), 3, 3)
+    mixed.precompute_graphs(model, cache=tmp_path)
+    assert len(list((tmp_path / "graphs").glob("*.npz"))) == 3
+    fresh.precompute_graphs(model, cache=None)
+    assert mixed.graphs is not None and fresh.graphs is not None
+    for name in fresh.graphs:
+        assert np.array_equal(mixed.graphs[name], fresh.graphs[name]), name
 
 
 def _grads(model: AdaFoldModel) -> list[torch.Tensor]:

@@ -64,7 +64,8 @@ class Trajectories:
     ``labels`` (N, P), ``place`` (N, 3), ``elastic``/``bending`` (N,), ``seed`` (N,),
     ``final_iou`` (N,), ``first_window`` (N,): the first step of the trajectory that starts a
     training window (0, except for a branch of ``collect --branches``, whose frames before the
-    step it leaves its parent are the parent's, there as its history), ``attrs``."""
+    step it leaves its parent are the parent's, there as its history), ``attrs``; ``parts``:
+    the number of frames of each file :meth:`concat` joined, in order (None: one file)."""
 
     points: np.ndarray
     gripper: np.ndarray
@@ -81,6 +82,7 @@ class Trajectories:
     final_iou: np.ndarray
     first_window: np.ndarray
     attrs: dict[str, Any]
+    parts: tuple[int, ...] | None = None
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectories:
@@ -135,6 +137,7 @@ class Trajectories:
             **{k: cat([getattr(p, k) for p in parts]) for k in (*FRAME_FIELDS, "length", *TRAJ_FIELDS)},
             start=cat([p.start + o for p, o in zip(parts, offsets)]),
             attrs=attrs,
+            parts=tuple(n for p in parts for n in (p.parts or (len(p.points),))),
         )
 
     def subset(self, index: Sequence[int] | np.ndarray) -> Trajectories:

@@ -32,6 +32,26 @@ def _graph_cache(cache: str | Path | None, frames: np.ndarray, config: dict[str,
     return Path(cache) / "graphs" / f"{h.hexdigest()[:32]}.npz"
 
 
+def _frame_graphs(model: Any, frames: np.ndarray, cache: str | Path | None) -> dict[str, np.ndarray]:
+    """The graph of each of ``frames`` (F, P, 3) for ``model``, from ``cache`` or built (and kept)."""
+    import torch
+
+    path = _graph_cache(cache, frames, model.config)
+    if path is not None and path.exists():
+        with np.load(path) as f:
+            return {name: f[name] for name in f.files}
+    # A branch of `collect --branches` repeats its parent's first frames: each distinct frame once.
+    first, inverse = _distinct_rows(frames)
+    graph = model.frame_graphs(torch.as_tensor(frames[first]))
+    graphs = {name: field.numpy()[inverse] for name, field in zip(graph._fields, graph)}
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, **graphs)  # type: ignore[arg-type]  # numpy stubs: a key could be allow_pickle
+        tmp.replace(path)  # whole or absent, even with two runs at once
+    return graphs
+
+
 def _distinct_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The first index of each distinct row of ``x`` (compared byte for byte over all but the
     first axis), and each row's index into them."""
@@ -92,28 +112,16 @@ class Windows:
 
         A graph depends on the frames and the model's graph settings only, not its weights: it
         is kept in ``cache`` (a folder; ``"default"``: ``$HALFFOLD_CACHE`` or
-        ``~/.cache/halffold``, under ``graphs/``; None: not kept), named by a hash of both, and
-        read from there by the next run on the same data."""
-        import torch
-
+        ``~/.cache/halffold``, under ``graphs/``; None: not kept), named by a hash of both, one
+        file per data file joined (``Trajectories.parts``), and read from there by the next run
+        on the same data (or on a mix that adds a file: only the new file's graphs are built)."""
         sel = self.select[0]
         if not (self.select == sel).all():
             return  # one selection per file geometry; otherwise each batch computes its own
         frames = np.ascontiguousarray(self.data.points[:, sel])
-        path = _graph_cache(cache, frames, model.config)
-        if path is not None and path.exists():
-            with np.load(path) as f:
-                self.graphs = {name: f[name] for name in f.files}
-            return
-        # A branch of `collect --branches` repeats its parent's first frames: each distinct frame once.
-        first, inverse = _distinct_rows(frames)
-        graph = model.frame_graphs(torch.as_tensor(frames[first]))
-        self.graphs = {name: field.numpy()[inverse] for name, field in zip(graph._fields, graph)}
-        if path is not None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(".tmp.npz")
-            np.savez(tmp, **self.graphs)  # type: ignore[arg-type]  # numpy stubs: a key could be allow_pickle
-            tmp.replace(path)  # whole or absent, even with two runs at once
+        bounds = np.cumsum([0, *(self.data.parts or (len(frames),))])
+        parts = [_frame_graphs(model, frames[lo:hi], cache) for lo, hi in zip(bounds[:-1], bounds[1:])]
+        self.graphs = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
 
     def groups(self) -> np.ndarray:
         """Each window's group (B,): the windows that start from the same frame after the same
