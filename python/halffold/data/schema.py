@@ -104,11 +104,9 @@ class Trajectories:
                 raise DatasetError(f"{path}: schema version {int(f.attrs['version'])} is newer than {VERSION}")
             try:
                 fr, tr = f["frames"], f["traj"]
-                return cls(
-                    **{k: fr[k][()] for k in FRAME_FIELDS},
-                    **{k: _read(tr, k) for k in ("start", "length", *TRAJ_FIELDS)},
-                    attrs={k: f.attrs[k] for k in f.attrs},
-                )
+                arrays: dict[str, Any] = {k: fr[k][()] for k in FRAME_FIELDS}
+                arrays.update({k: _read(tr, k) for k in ("start", "length", *TRAJ_FIELDS)})
+                return cls(**arrays, attrs={k: f.attrs[k] for k in f.attrs})
             except (KeyError, OSError) as err:
                 raise DatasetError(f"{path}: a damaged dataset ({err})") from err
 
