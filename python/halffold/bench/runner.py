@@ -176,15 +176,15 @@ def _settings_of(label: str) -> dict[str, Any]:
 
 #: Display names of the agents the paper has no row for.
 NAMES = {"oracle": "AdaFold-Oracle", "tuned-shape": "best fixed shape (tuned on the training cloth)"}
+#: The shipped checkpoint each learned agent loads when its config names none.
+_SHIPPED = {"adafold": "small", "adafold-ol": "small", "adafold-nl": "small-nl"}
 #: The paper's agents as the paper ran them: each setting's value in the paper's protocol (the
 #: shipped model the protocol trained, DDPG-Critic's sequence selection). Any other setting, or
 #: another value, makes a variant (its own row, named by its settings), except the compute
 #: budget (:data:`BUDGET`): ``adafold,covariance=0.111`` is not the paper's AdaFold.
 PAPERS_SETTINGS: dict[str, dict[str, Any]] = {
     "ddpg-critic": {"select": "sequence"},
-    "adafold": {"model": "small"},
-    "adafold-ol": {"model": "small"},
-    "adafold-nl": {"model": "small-nl"},
+    **{entry: {"model": model} for entry, model in _SHIPPED.items()},
 }
 #: Settings that change what an agent is given, not what it is: the number of candidates (the
 #: quick and generalization presets run the paper's AdaFold with 30), torch's threads and
@@ -199,10 +199,6 @@ def is_variant(entry: str, config: dict[str, Any]) -> bool:
     if papers is None:
         return False
     return any(k not in BUDGET and papers.get(k, object()) != v for k, v in config.items())
-
-
-#: The shipped checkpoint each learned agent loads when its config names none.
-_SHIPPED = {"adafold": "small", "adafold-ol": "small", "adafold-nl": "small-nl"}
 
 
 def _checkpoint_path(entry: str, config: dict[str, Any]) -> tuple[str, Path] | None:
