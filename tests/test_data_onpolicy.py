@@ -33,7 +33,7 @@ def test_a_policys_trajectories_replay_and_carry_its_noise(tmp_path: Path) -> No
     assert Path(again["path"]).read_bytes() == Path(noisy["path"]).read_bytes()
 
 
-def _bar_updates(run: Any) -> list[float]:
+def _bar_updates(monkeypatch: pytest.MonkeyPatch, run: Any) -> list[float]:
     """What ``run()`` adds to its progress bars, update by update."""
     from tqdm import tqdm
 
@@ -44,18 +44,18 @@ def _bar_updates(run: Any) -> list[float]:
         seen.append(n)
         return update(bar, n)
 
-    tqdm.update = counted  # type: ignore[method-assign]
-    try:
+    with monkeypatch.context() as m:
+        m.setattr(tqdm, "update", counted)
         run()
-    finally:
-        tqdm.update = update  # type: ignore[method-assign]
     return seen
 
 
-def test_a_pool_of_processes_writes_the_same_file_and_moves_the_bar_per_trajectory(tmp_path: Path) -> None:
+def test_a_pool_of_processes_writes_the_same_file_and_moves_the_bar_per_trajectory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     opts = dict(seed=5, cloth=CLOTH, policy="tuned-shape", noise=0.3)
     one = collect(tmp_path / "one.h5", 3, progress=False, **opts)
-    assert _bar_updates(lambda: collect(tmp_path / "pool.h5", 3, jobs=2, **opts)) == [1, 1, 1]
+    assert _bar_updates(monkeypatch, lambda: collect(tmp_path / "pool.h5", 3, jobs=2, **opts)) == [1, 1, 1]
     assert (tmp_path / "pool.h5").read_bytes() == Path(one["path"]).read_bytes()
 
 
@@ -78,10 +78,12 @@ def tiny_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-def test_a_pools_bar_counts_trajectories_not_their_branches(tmp_path: Path, tiny_model: Path) -> None:
+def test_a_pools_bar_counts_trajectories_not_their_branches(
+    tmp_path: Path, tiny_model: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     config = {"model": str(tiny_model), "candidates": 6, "horizon": 3}
     opts = dict(seed=3, cloth=CLOTH, policy="adafold", policy_config=config, branches=2, jobs=2)
-    assert _bar_updates(lambda: collect(tmp_path / "b.h5", 2, **opts)) == [1, 1]
+    assert _bar_updates(monkeypatch, lambda: collect(tmp_path / "b.h5", 2, **opts)) == [1, 1]
     assert len(Trajectories.load(tmp_path / "b.h5").seed) > 2  # the branches are there
 
 

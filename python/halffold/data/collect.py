@@ -127,11 +127,11 @@ def collect(
             chunk = 1
         spans = [(first, min(chunk, trajectories - first)) for first in range(0, trajectories, chunk)]
         order = []
-        for result in parallel.imap(sample, spans, ray=ray, jobs=jobs):
+        for (_, count), result in zip(spans, parallel.imap(sample, spans, ray=ray, jobs=jobs)):
             env_config, v, part = result  # the same config and norm in every chunk
-            order += part
-            if bar is not None:  # trajectories, not the branches that follow each
-                bar.update(sum("first_window" not in b for b in part))
+            order += part  # the span's trajectories, each followed by its branches
+            if bar is not None:
+                bar.update(count)
     if bar is not None:
         bar.close()
     elapsed = time.perf_counter() - t0

@@ -114,8 +114,7 @@ def adam(params: Any, lr: float, device: Any) -> Any:
     step); the same update up to rounding, and as deterministic."""
     import torch
 
-    fused = str(device).split(":")[0] in ("cpu", "cuda")
-    return torch.optim.Adam(params, lr=lr, fused=fused or None)
+    return torch.optim.Adam(params, lr=lr, fused=torch.device(device).type in ("cpu", "cuda") or None)
 
 
 def split_by_seed(data: Any, fraction: float) -> tuple[np.ndarray, np.ndarray]:
