@@ -155,3 +155,46 @@ def test_the_shipped_checkpoint_loads_and_plans_one_step() -> None:
     agent.reset(obs, info)
     a = agent.act(obs, info)
     assert a.shape == (3,) and np.isfinite(a).all() and 0.0 < np.linalg.norm(a) <= 1.0 + 1e-5
+
+
+def test_an_ensemble_plans_on_the_mean_of_its_members_costs(runs: dict[str, Path]) -> None:
+    env = gym.make("HalfFold-v0", cloth=CLOTH)
+    other = load(runs["labels"])
+    gen = torch.Generator().manual_seed(1)
+    with torch.no_grad():
+        for p in other.parameters():
+            p.add_(0.3 * torch.randn(p.shape, generator=gen))
+    ensemble = AdaFold(env, [runs["labels"], other], seed=0, candidates=8, threads=1)
+    alone = [AdaFold(env, m, seed=0, candidates=8, threads=1) for m in (runs["labels"], other)]
+    obs, info = env.reset(seed=0)
+    for agent in (ensemble, *alone):
+        agent.reset(obs, info)
+    p = ensemble.mppi.planner
+    actions, paths, _lengths, _h = p.ask(np.asarray(info["gripper"], np.float32))
+    upper = ensemble._predict(obs, info, actions, paths)
+    assert upper.shape[0] == 2  # one prediction per member, each with its own z
+    for member, agent in zip(upper, alone):
+        np.testing.assert_array_equal(member, agent._predict(obs, info, actions, paths))
+    costs = [p.cost(member, ensemble.mppi.bottom, ensemble.mppi.hull) for member in upper]
+    np.testing.assert_allclose(ensemble.mppi.cost(upper), (costs[0] + costs[1]) / 2, rtol=1e-6)
+    assert not np.allclose(costs[0], costs[1])
+    # an ensemble of one model twice plans exactly as the model alone
+    twice = AdaFold(env, f"{runs['labels']}+{runs['labels']}", seed=0, candidates=8, threads=1)
+    once = AdaFold(env, runs["labels"], seed=0, candidates=8, threads=1)
+    np.testing.assert_array_equal(rollout(env, twice, seed=0).actions, rollout(env, once, seed=0).actions)
+
+
+def test_an_ensemble_setting_names_a_missing_member(runs: dict[str, Path]) -> None:
+    from halffold.agents.registry import AgentUnavailable
+    from halffold.learn.entries import ADAFOLD, members
+
+    assert members(f"small-v3+{runs['labels']}") == ["small-v3", str(runs["labels"])]
+    assert members(str(runs["labels"])) == [str(runs["labels"])]
+    missing = f"{runs['labels']}+no/such/model.safetensors"
+    assert "no/such/model.safetensors is missing" in ADAFOLD.unavailable({"model": missing})
+    with pytest.raises(AgentUnavailable, match="no/such"):
+        ADAFOLD.factory(gym.make("HalfFold-v0", cloth=CLOTH), 0, model=missing)
+    assert "no empty member" in ADAFOLD.unavailable({"model": "small-v3+"})
+    env = gym.make("HalfFold-v0", cloth=CLOTH)
+    with pytest.raises(ValueError, match="labels=True"):
+        AdaFold(env, [runs["labels"], runs["nolabels"]])

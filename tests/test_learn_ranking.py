@@ -68,6 +68,17 @@ def test_recorded_steps_rescore_as_they_were_scored(
     assert "nan" not in table and table.count("—") == 3  # saved steps keep no simulated end states: no RMSE
 
 
+def test_an_ensemble_rescores_on_its_members_mean_cost(shipped_steps: tuple[list[ranking.Step], list]) -> None:
+    step = shipped_steps[0][1]
+    a, b = load_model("small"), load_model("small-v2")
+    upper = ranking.predict([a, b], step)
+    assert upper.shape[0] == 2
+    costs = [ranking.candidate_costs(ranking.predict(m, step), step) for m in (a, b)]
+    np.testing.assert_allclose(ranking.candidate_costs(upper, step), (costs[0] + costs[1]) / 2, rtol=1e-6)
+    # one model twice ranks exactly as the model alone
+    assert ranking.score([a, a], [step]) == ranking.score(a, [step])
+
+
 @pytest.fixture(scope="module")
 def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     d = tmp_path_factory.mktemp("rank")

@@ -90,7 +90,8 @@ class OracleAgent(RustAgent):
 
 #: A Python model for :class:`MppiAgent`: ``model(obs, info, actions, paths)`` with ``actions``
 #: and ``paths`` (N, L, 3) in metres (the candidates and their gripper positions) returns the
-#: predicted upper half after each action, (N, L, P, 3) float32.
+#: predicted upper half after each action, (N, L, P, 3) float32; an ensemble returns one
+#: prediction per member, (E, N, L, P, 3), and the planner weighs the mean of their costs.
 Model = Callable[[Any, dict[str, Any], np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -155,9 +156,17 @@ class MppiAgent(PlannerAgent):
             if self.on_plan is not None:
                 self.on_plan(obs, info, actions, lengths)
             upper = np.ascontiguousarray(self.model(obs, info, actions, paths), dtype=np.float32)
-            costs = p.cost(upper, self.bottom, self.hull)
-            a = p.tell(costs)
+            a = p.tell(self.cost(upper))
         return self._units(a)
+
+    def cost(self, upper: np.ndarray) -> np.ndarray:
+        """The paper's cost of each candidate (N,) from the predicted upper half (N, L, P, 3), or
+        the mean of an ensemble's costs from (E, N, L, P, 3): averaging costs, not clouds, keeps
+        each member's fold sharp where their mean cloud would blur it."""
+        if upper.ndim == 5:
+            costs = [self.planner.cost(member, self.bottom, self.hull) for member in upper]
+            return np.mean(costs, axis=0, dtype=np.float64).astype(np.float32)
+        return self.planner.cost(upper, self.bottom, self.hull)
 
 
 def t0_reference(obs: Any, info: dict[str, Any], env: Any) -> tuple[np.ndarray, np.ndarray]:

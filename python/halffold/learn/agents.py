@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from halffold.agents import MppiAgent, core_env
-from halffold.learn.entries import CHECKPOINTS, checkpoint_path
+from halffold.learn.entries import CHECKPOINTS, checkpoint_path, members
 
 __all__ = ["AdaFold", "AdaFoldOL", "AdaFoldNL", "SHIPPED", "shipped_checkpoint", "load_model"]
 
@@ -100,7 +100,10 @@ class AdaFold:
 
     ``env``: the env it acts on (read at reset for the fold's geometry, as
     :class:`~halffold.agents.MppiAgent` does; the model sees only the observations).
-    ``model``: an ``AdaFoldModel``, a checkpoint path, or None for the shipped ``small``.
+    ``model``: an ``AdaFoldModel``, a checkpoint path, or None for the shipped ``small``; or an
+    ensemble (a list, or names joined by ``+``: ``model="small-v3+runs/a/model.safetensors"``),
+    whose members each predict every candidate with their own z, the planner weighing the mean of
+    their costs (:meth:`~halffold.agents.MppiAgent.cost`; E times the model's time per step).
     ``seed`` seeds the planner; ``device`` ``"cpu"`` or ``"cuda"``; ``threads`` sets torch's
     intra-op threads (None leaves torch's setting; on a 2-core machine shared with other jobs
     one thread can be much faster than two, see docs/BENCHMARKS.md); ``compile=True`` runs the
@@ -131,16 +134,23 @@ class AdaFold:
         if threads is not None:
             torch.set_num_threads(int(threads))
         self.device = torch.device(device)
-        self.model = load_model(model, default=self.default_checkpoint, device=device)
-        if bool(self.model.config.get("labels", True)) != self.labels:
-            raise ValueError(f"{type(self).__name__} needs a model trained with labels={self.labels}")
+        self.models = [load_model(m, default=self.default_checkpoint, device=device) for m in members(model)]
+        self.model = self.models[0]
+        for m in self.models:
+            if bool(m.config.get("labels", True)) != self.labels:
+                raise ValueError(f"{type(self).__name__} needs a model trained with labels={self.labels}")
+        for key in ("history", "num_points"):
+            values = {m.config.get(key) for m in self.models}
+            if len(values) > 1:
+                raise ValueError(f"an ensemble's models must share their {key}, got {sorted(map(str, values))}")
         self._env = core_env(env)
         self.obs_mode = getattr(getattr(env, "unwrapped", env), "obs_mode", None) or "particles"
         self.history_length = int(self.model.config["history"])
         self.num_points = int(self.model.config.get("num_points", 0)) or None
         self.zero_z = _flag("zero_z", zero_z)
         # dynamic shapes: the number of candidates still moving changes from step to step
-        self._forward = torch.compile(self.model.forward_model, dynamic=True) if _flag("compile", compile) else None
+        compiled = _flag("compile", compile)
+        self._forwards = [torch.compile(m.forward_model, dynamic=True) if compiled else None for m in self.models]
         self.mppi = MppiAgent(env, self._predict, seed=seed, open_loop=_flag("open_loop", open_loop), **settings)
         self.config = self.mppi.config
         self._frames: list[tuple[np.ndarray, np.ndarray]] = []
@@ -202,13 +212,13 @@ class AdaFold:
                 act[j] = self._actions[t + k]
         return pts, grip, act
 
-    def encode(self) -> Any:
-        """z from :meth:`history`."""
+    def encode(self, model: Any = None) -> Any:
+        """z of ``model`` (default: the first member) from :meth:`history`."""
         import torch
 
         pts, grip, act = self.history()
         dev = self.device
-        return self.model.encode(
+        return (model or self.model).encode(
             torch.as_tensor(pts, device=dev)[None],
             torch.as_tensor(grip, device=dev)[None],
             torch.as_tensor(act, device=dev)[None],
@@ -220,26 +230,22 @@ class AdaFold:
         import torch
 
         start = time.perf_counter()
+        pos, grip = self._frames[-1]
+        lengths = np.count_nonzero(np.any(actions != 0.0, axis=2), axis=1)
+        dev = self.device
+        inputs = [torch.as_tensor(x, device=dev) for x in (pos, grip, actions, paths, lengths)]
+        uppers = []
         with torch.no_grad():
-            z = self.encode() if self.model.adaptation is not None else None
-            if z is not None and self.zero_z:
-                z = torch.zeros_like(z)
-            self._z = z
-            pos, grip = self._frames[-1]
-            lengths = np.count_nonzero(np.any(actions != 0.0, axis=2), axis=1)
-            dev = self.device
-            out = self.model.predict_candidates(
-                torch.as_tensor(pos, device=dev),
-                torch.as_tensor(grip, device=dev),
-                torch.as_tensor(actions, device=dev),
-                torch.as_tensor(paths, device=dev),
-                torch.as_tensor(lengths, device=dev),
-                z,
-                forward=self._forward,
-            )
-            upper = self._upper(out).cpu().numpy()
+            for model, forward in zip(self.models, self._forwards):
+                z = self.encode(model) if model.adaptation is not None else None
+                if z is not None and self.zero_z:
+                    z = torch.zeros_like(z)
+                if model is self.model:
+                    self._z = z  # the first member's, as a single model's
+                out = model.predict_candidates(*inputs, z, forward=forward)
+                uppers.append(self._upper(out).cpu().numpy())
         self.model_seconds.append(time.perf_counter() - start)
-        return upper
+        return uppers[0] if len(uppers) == 1 else np.stack(uppers)
 
     def _upper(self, predicted: Any) -> Any:
         return predicted

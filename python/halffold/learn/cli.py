@@ -64,11 +64,13 @@ def _rank(args: argparse.Namespace) -> int:
 
     from halffold.learn import ranking
     from halffold.learn.agents import load_model
+    from halffold.learn.entries import members
 
     torch.set_num_threads(args.threads)
     if args.floor and not args.rescore:
         raise ValueError("--floor scores recorded steps: give them with --rescore FILE")
-    model = None if args.floor else load_model(args.model)
+    models = [] if args.floor else [load_model(m) for m in members(args.model)]
+    model = None if args.floor else models[0] if len(models) == 1 else models
     title = args.title or ("the cloth left unchanged (no model)" if args.floor else args.model or "shipped small")
     if args.rescore:
         result = ranking.rescore(model, args.rescore)
@@ -194,7 +196,9 @@ def add_commands(sub: Any) -> None:
         "control step, scores the planner's candidates with the model and with the simulator (from the true "
         "state): Spearman, top-10%% hit rate, regret, end-state RMSE and IoU bias, at t = 0 and t > 0.",
     )
-    r.add_argument("--model", default=None, help="checkpoint (default: the shipped small)")
+    r.add_argument(
+        "--model", default=None, help="checkpoint, or several joined by + (an ensemble; default: the shipped small)"
+    )
     r.add_argument("--candidates", type=int, default=100, help="N (default: %(default)s)")
     r.add_argument("--folds", type=int, default=None, help="only the first FOLDS of the frozen list")
     r.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s)")

@@ -12,7 +12,7 @@ from typing import Any
 
 from halffold.agents.registry import AgentUnavailable, Entry
 
-__all__ = ["CHECKPOINTS", "checkpoint_path", "ADAFOLD", "ADAFOLD_OL", "ADAFOLD_NL"]
+__all__ = ["CHECKPOINTS", "checkpoint_path", "members", "ADAFOLD", "ADAFOLD_OL", "ADAFOLD_NL"]
 
 #: The checkpoints shipped inside the package: ``small`` (``halffold train --size small`` on the
 #: paper's dataset, the Table I row), ``small-nl`` (with ``--no-labels``), ``small-v2`` (``small``
@@ -35,8 +35,24 @@ def checkpoint_path(model: Any, default: str) -> Path:
     return CHECKPOINTS.get(str(model), Path(str(model)))
 
 
-def _checkpoint(config: dict[str, Any], default: str) -> Path:
-    return checkpoint_path(config.get("model"), default)
+def members(model: Any) -> list[Any]:
+    """The models of a ``model`` setting: one model, a list of them (an ensemble), or a string
+    naming several joined by ``+`` (``small-v3+runs/a/model.safetensors``), each a shipped name
+    or a path; a string that names an existing file is one path, ``+`` or not."""
+    if isinstance(model, (list, tuple)):
+        if not model:
+            raise ValueError("an ensemble needs at least one model")
+        return list(model)
+    if isinstance(model, str) and "+" in model and not Path(model).exists():
+        parts = model.split("+")
+        if not all(parts):
+            raise ValueError(f"model {model!r}: an ensemble is NAME+NAME+..., with no empty member")
+        return parts
+    return [model]
+
+
+def _checkpoints(config: dict[str, Any], default: str) -> list[Path]:
+    return [checkpoint_path(m, default) for m in members(config.get("model"))]
 
 
 def _check(name: str, default: str) -> Callable[[dict[str, Any]], str | None]:
@@ -45,12 +61,16 @@ def _check(name: str, default: str) -> Callable[[dict[str, Any]], str | None]:
             import torch  # noqa: F401
         except ImportError as err:
             return f"{name} needs the learn extra: pip install halffold[learn] ({err})"
-        path = _checkpoint(config, default)
-        if not path.exists():
-            return (
-                f"{name} needs a trained checkpoint and {path} is missing: train one with "
-                f"`halffold train` and pass it with --agents '{name},model=PATH'"
-            )
+        try:
+            paths = _checkpoints(config, default)
+        except ValueError as err:
+            return str(err)
+        for path in paths:
+            if not path.exists():
+                return (
+                    f"{name} needs a trained checkpoint and {path} is missing: train one with "
+                    f"`halffold train` and pass it with --agents '{name},model=PATH'"
+                )
         return None
 
     return check
@@ -67,7 +87,8 @@ def _factory(name: str, cls: str, default: str) -> Callable[..., Any]:
         # threads made a fold ~4x costlier in CPU on the shared 2-core machine (same results).
         config.setdefault("threads", 1)
         if config.get("model") is not None:
-            config["model"] = str(checkpoint_path(config["model"], default))
+            paths = [str(checkpoint_path(m, default)) for m in members(config["model"])]
+            config["model"] = paths[0] if len(paths) == 1 else paths
         return getattr(agents, cls)(env, seed=seed, **config)
 
     return factory
@@ -77,7 +98,7 @@ def _entry(name: str, cls: str, default: str, row: str) -> Entry:
     return Entry(
         name,
         _factory(name, cls, default),
-        description=f"{row}: MPPI on the learned model (settings: model=PATH, candidates, threads, ...)",
+        description=f"{row}: MPPI on the learned model (settings: model=PATH or PATH+PATH, candidates, threads, ...)",
         paper=row,
         check=_check(name, default),
     )

@@ -96,8 +96,11 @@ def _spearman(a: np.ndarray, b: np.ndarray) -> float:
 
 def predict(model: Any, step: Step, device: str = "cpu") -> np.ndarray:
     """The model's predicted upper halves (N, L, P', 3) for the step's candidates, from the step's
-    recorded history."""
+    recorded history; a list of models (an ensemble): one per member, (E, N, L, P', 3)."""
     import torch
+
+    if isinstance(model, (list, tuple)):
+        return np.stack([predict(m, step, device) for m in model])
 
     with torch.no_grad():
         dev = torch.device(device)
@@ -121,16 +124,23 @@ def predict(model: Any, step: Step, device: str = "cpu") -> np.ndarray:
 
 def candidate_costs(upper: np.ndarray, step: Step) -> np.ndarray:
     """The planner's cost (N,) of the step's candidates given their predicted upper halves
-    (N, L, P', 3), e.g. :func:`predict`'s, or a mean of several models' (an ensemble)."""
+    (N, L, P', 3), e.g. :func:`predict`'s; from an ensemble's (E, N, L, P', 3), the mean of its
+    members' costs, as the planner weighs them (:meth:`halffold.agents.MppiAgent.cost`)."""
     from halffold.agents import batch_cost
 
+    if upper.ndim == 5:
+        costs = [candidate_costs(member, step) for member in upper]
+        return np.mean(costs, axis=0, dtype=np.float64).astype(np.float32)
     return batch_cost(upper, step.paths, step.lengths, step.horizon, step.bottom, step.hull, **step.cost)
 
 
 def _end_metrics(upper: np.ndarray, step: Step) -> dict[str, float]:
-    """End-state RMSE (mm) and IoU bias of the predicted upper halves against the simulated ones."""
+    """End-state RMSE (mm) and IoU bias of the predicted upper halves against the simulated ones
+    (an ensemble's: of its members' mean cloud)."""
     from halffold import _core
 
+    if upper.ndim == 5:
+        upper = upper.mean(0)
     n = len(step.lengths)
     end = upper[np.arange(n), np.asarray(step.lengths) - 1]  # (N, P', 3)
     out: dict[str, float] = {}
@@ -187,7 +197,7 @@ class _Recorder:
             sim_final_iou=np.asarray(sim_iou),
             sim_end_upper=np.asarray(positions)[:, self.labels == 1] if keep else None,
         )
-        step.model_cost = np.asarray(p.cost(upper, step.bottom, step.hull))
+        step.model_cost = np.asarray(mppi.cost(upper))
         step.extra.update(_end_metrics(upper, step))
         self.steps.append(step)
         return upper
@@ -204,7 +214,7 @@ def record(
     obs_mode: str = "particles",
     **settings: Any,
 ) -> tuple[list[Step], list[dict[str, Any]]]:
-    """Runs AdaFold with ``model`` (an ``AdaFoldModel`` or a checkpoint path) on ``folds`` (default
+    """Runs AdaFold with ``model`` (an ``AdaFoldModel``, a checkpoint path, or a list: an ensemble) on ``folds`` (default
     :data:`FOLDS`) and records every control step: the candidates, the model's costs and the
     simulator's verdict. Returns the steps and one row per fold (``final_iou``, ``seconds``)."""
     import gymnasium as gym
