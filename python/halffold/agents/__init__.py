@@ -164,8 +164,8 @@ class MppiAgent(PlannerAgent):
         the mean of an ensemble's costs from (E, N, L, P, 3): averaging costs, not clouds, keeps
         each member's fold sharp where their mean cloud would blur it."""
         if upper.ndim == 5:
-            costs = [self.planner.cost(member, self.bottom, self.hull) for member in upper]
-            return np.mean(costs, axis=0, dtype=np.float64).astype(np.float32)
+            costs = np.stack([self.planner.cost(member, self.bottom, self.hull) for member in upper])
+            return costs.mean(axis=0, dtype=np.float64).astype(np.float32)
         return self.planner.cost(upper, self.bottom, self.hull)
 
 

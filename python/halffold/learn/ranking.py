@@ -129,8 +129,8 @@ def candidate_costs(upper: np.ndarray, step: Step) -> np.ndarray:
     from halffold.agents import batch_cost
 
     if upper.ndim == 5:
-        costs = [candidate_costs(member, step) for member in upper]
-        return np.mean(costs, axis=0, dtype=np.float64).astype(np.float32)
+        costs = np.stack([candidate_costs(member, step) for member in upper])
+        return costs.mean(axis=0, dtype=np.float64).astype(np.float32)
     return batch_cost(upper, step.paths, step.lengths, step.horizon, step.bottom, step.hull, **step.cost)
 
 
