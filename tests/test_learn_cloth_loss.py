@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -15,7 +16,8 @@ from conftest import TINY, tiny_model  # noqa: E402
 from halffold.data.collect import collect  # noqa: E402
 from halffold.data.schema import Trajectories  # noqa: E402
 from halffold.data.windows import Windows  # noqa: E402
-from halffold.learn.model import load  # noqa: E402
+from halffold.learn.agents import AdaFold  # noqa: E402
+from halffold.learn.model import load, save  # noqa: E402
 from halffold.learn.train import CLOTH_CENTRE, CLOTH_SCALE, Terms, TrainConfig, _loss, to_tensors, train  # noqa: E402
 
 CLOTH = {"resolution": 9}
@@ -77,3 +79,30 @@ def test_training_with_the_cloth_loss_keeps_the_head(cloths: dict[str, Path]) ->
         train(TrainConfig(**{**cfg.__dict__, "adaptation": False}))
     with pytest.raises(ValueError, match="cloth_loss must be"):
         train(TrainConfig(**{**cfg.__dict__, "cloth_loss": float("nan")}))
+
+
+def test_motion_features_add_to_z_and_start_from_the_same_z(cloths: dict[str, Path]) -> None:
+    w = Windows(Trajectories.load(cloths["train"]), 3, 3)
+    batch = to_tensors(w.sample(np.arange(0, len(w), 2)), "cpu")
+    model = tiny_model(0)
+    with torch.no_grad():
+        before = model.encode_batch(batch)
+        model.add_motion()  # zero weights: the same z
+        np.testing.assert_allclose(model.encode_batch(batch).numpy(), before.numpy(), rtol=1e-6, atol=1e-7)
+        model.adaptation.sa1.first_feat.weight[:, -3:].normal_()
+        moved = model.encode_batch(batch)
+        # the motion features see the order of the points across frames: shuffling the earlier
+        # frames' points (the same shapes) changes z, where a model without them would not notice
+        shuffled = dict(batch)
+        perm = torch.randperm(batch["hist_points"].shape[2], generator=torch.Generator().manual_seed(0))
+        shuffled["hist_points"] = batch["hist_points"].clone()
+        shuffled["hist_points"][:, :-1] = batch["hist_points"][:, :-1, perm]
+        assert not torch.allclose(model.encode_batch(shuffled), moved, atol=1e-4)
+    assert model.config["z_motion"]
+    path, _ = save(model, cloths["dir"] / "motion.safetensors")
+    again = load(path)
+    with torch.no_grad():
+        np.testing.assert_array_equal(again.encode_batch(batch).numpy(), moved.numpy())
+    env = gym.make("HalfFold-v0", cloth=CLOTH, obs_mode="camera")
+    with pytest.raises(ValueError, match="z_motion"):
+        AdaFold(env, again)

@@ -145,6 +145,12 @@ class AdaFold:
                 raise ValueError(f"an ensemble's models must share their {key}, got {sorted(map(str, values))}")
         self._env = core_env(env)
         self.obs_mode = getattr(getattr(env, "unwrapped", env), "obs_mode", None) or "particles"
+        if self.obs_mode.startswith("camera") and any(m.config.get("z_motion") for m in self.models):
+            raise ValueError(
+                "this model's g_ψ reads each point's motion between frames (z_motion), which needs the same "
+                f"points in every frame; obs_mode={self.obs_mode!r} resamples the camera cloud each frame: "
+                "plan with obs_mode='particles' or with a model trained without --z-motion"
+            )
         self.history_length = int(self.model.config["history"])
         self.num_points = int(self.model.config.get("num_points", 0)) or None
         self.zero_z = _flag("zero_z", zero_z)

@@ -45,7 +45,10 @@ def _train(args: argparse.Namespace) -> int:
         group_loss=args.group_loss,
         group_batch=args.group_batch,
         cloth_loss=args.cloth_loss,
-        model={"graph_refresh": args.graph_refresh} if args.graph_refresh is not None else {},
+        model={
+            **({"graph_refresh": args.graph_refresh} if args.graph_refresh is not None else {}),
+            **({"z_motion": True} if args.z_motion else {}),
+        },
     )
     record = train(cfg)
     best = record.get("best", {})
@@ -160,6 +163,12 @@ def add_commands(sub: Any) -> None:
         default=None,
         metavar="R",
         help="recompute the neighbour graph from the predicted cloud every R steps of a rollout (0: never)",
+    )
+    t.add_argument(
+        "--z-motion",
+        action="store_true",
+        help="g_ψ also sees each point's motion since the previous frame (tracked points: the particle "
+        "observations; with --init, added with zero weights)",
     )
     t.add_argument("--val-samples", type=int, default=None, help="validate on at most this many windows")
     t.add_argument("--init", default=None, metavar="CKPT", help="start from this checkpoint's weights and config")

@@ -85,6 +85,9 @@ _COMMON: dict[str, Any] = {
     "graph_refresh": 0,
     # A linear read-out of the cloth from z (trained by `halffold train --cloth-loss` only).
     "cloth_head": False,
+    # g_ψ also sees each tracked point's motion since the previous frame (needs the points in the
+    # same order in every frame: particles, not camera clouds).
+    "z_motion": False,
 }
 
 
@@ -128,6 +131,7 @@ class Graph(NamedTuple):
 
 
 _POS_SCALE = 10.0  # metres -> decimetres: the cloth's coordinates become O(1)
+_MOTION_SCALE = 100.0  # metres -> centimetres: a point moves ~1 cm per step
 
 
 def _centres(sa1: SetAbstraction, sa2: SetAbstraction, pos: Tensor) -> tuple[Tensor, Tensor]:
@@ -209,7 +213,11 @@ class AdaptationModule(nn.Module):
         super().__init__()
         self.v = float(cfg["action_norm"])
         k, (r1, r2), (q1, q2) = int(cfg["k"]), cfg["radii"], cfg["ratios"]
-        self.sa1 = SetAbstraction(q1, r1, k, 6, cfg["sa1"])
+        #: Whether each point's motion since the previous frame is one of its features: a set
+        #: abstraction of one frame sees shapes, not how each point moved, and the cloth's
+        #: stiffness shows in the motion (bench/cloth_identifiability.py).
+        self.motion = bool(cfg.get("z_motion", False))
+        self.sa1 = SetAbstraction(q1, r1, k, 9 if self.motion else 6, cfg["sa1"])
         self.sample_bias = nn.Linear(6, cfg["sa1"][0])
         self.sa2 = SetAbstraction(q2, r2, k, self.sa1.out_features, cfg["sa2"])
         self.glob = GlobalAbstraction(self.sa2.out_features, cfg["global"])
@@ -225,7 +233,11 @@ class AdaptationModule(nn.Module):
         pos = points.reshape(b * f, p, 3)
         g = gripper.reshape(b * f, 3)
         s = _POS_SCALE
-        point = torch.cat([(pos - g.unsqueeze(1)) * s, pos * s], dim=-1)
+        features = [(pos - g.unsqueeze(1)) * s, pos * s]
+        if self.motion:  # the first frame (and the padding copies of frame 0) did not move
+            moved = points - torch.cat([points[:, :1], points[:, :-1]], dim=1)
+            features.append(moved.reshape(b * f, p, 3) * _MOTION_SCALE)
+        point = torch.cat(features, dim=-1)
         sample = torch.cat([g * s, action.reshape(b * f, 3) / self.v], dim=-1)
         flat = graph.flatten() if graph is not None else None
         c1, c2, nb1, nb2 = (None,) * 4 if flat is None else (flat.c1, flat.c2, flat.nb1, flat.nb2)
@@ -248,6 +260,22 @@ class AdaFoldModel(nn.Module):
         #: A linear read-out of the cloth from z, trained only by ``halffold train --cloth-loss``
         #: (an objective that needs the cloth in z); the planner never uses it.
         self.cloth_head = nn.Linear(self.z_dim, 2) if cfg.get("cloth_head") and self.adaptation else None
+
+    def add_motion(self) -> None:
+        """Gives g_ψ of a model built without them (an ``--init`` checkpoint) the points' motion as
+        features, with zero weights: the same z until training moves them; kept in its config."""
+        if self.adaptation is None:
+            raise ValueError("the motion features are g_ψ's: this model has no adaptation module")
+        if self.adaptation.motion:
+            return
+        old = self.adaptation.sa1.first_feat
+        new = nn.Linear(old.in_features + 3, old.out_features, bias=False).to(old.weight.device)
+        with torch.no_grad():
+            new.weight.zero_()
+            new.weight[:, : old.in_features] = old.weight
+        self.adaptation.sa1.first_feat = new
+        self.adaptation.motion = True
+        self.config["z_motion"] = True
 
     def add_cloth_head(self) -> nn.Linear:
         """Gives a model built without one (e.g. an ``--init`` checkpoint) a fresh cloth head, kept in its config."""

@@ -416,6 +416,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     out = Path(cfg.out)
     if cfg.init:
         model = load(cfg.init, device=device)
+        if cfg.model.get("z_motion") and model.adaptation is not None:
+            model.add_motion()
         model.config.update(cfg.model)
     else:
         mcfg = model_config(

@@ -1,0 +1,144 @@
+"""How much of the cloth can any z hold? An upper bound for AdaFold's adaptation module.
+
+The position loss never asked g_ψ for the cloth, and z did not learn it (``halffold probe``). This
+script asks directly: g_ψ's own architecture (a fresh one, the model's size), trained on nothing but
+the cloth, reads the normalised (elastic, bending) from K + 1 frames of history, and is scored (R²)
+on the windows of held-out trajectories on other cloths. Beside it, a ridge regression on the raw
+history (the upper half relative to the gripper, and the actions): the linear floor.
+
+    python bench/cloth_identifiability.py --data data/cloths.h5 --val data/cloths_val.h5 --history 3 --minutes 12
+
+If g_ψ trained for the cloth alone cannot read it, no weighting of a cloth term beside the position
+loss will make z hold it: the history does not carry it. Windows whose history reaches before the
+episode's start are left out (their padded frames say nothing about the cloth).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+
+def full_history(windows: object) -> np.ndarray:
+    """Indices of the windows whose K + 1 frames are all real (t >= K)."""
+    return np.flatnonzero(windows.index[:, 2] >= windows.K)  # type: ignore[attr-defined]
+
+
+def r2(pred: np.ndarray, truth: np.ndarray) -> list[float]:
+    """R² per column."""
+    resid = ((pred - truth) ** 2).sum(0)
+    total = ((truth - truth.mean(0)) ** 2).sum(0)
+    return [float(v) for v in 1.0 - resid / np.maximum(total, 1e-12)]
+
+
+def raw_features(windows: object, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The history as one vector per window (upper half minus gripper, actions), and the cloth."""
+    s = windows.sample(idx)  # type: ignore[attr-defined]
+    rel = s["hist_points"] - s["hist_gripper"][:, :, None]
+    x = np.concatenate([rel.reshape(len(idx), -1), s["hist_action"].reshape(len(idx), -1)], axis=1)
+    return x.astype(np.float64), s["cloth"].astype(np.float64)
+
+
+def ridge(train: tuple[np.ndarray, np.ndarray], test: tuple[np.ndarray, np.ndarray], alpha: float) -> list[float]:
+    (xa, ya), (xb, yb) = train, test
+    mu, sd = xa.mean(0), xa.std(0) + 1e-9
+    a, b = (xa - mu) / sd, (xb - mu) / sd
+    w = np.linalg.solve(a.T @ a + alpha * len(a) * np.eye(a.shape[1]), a.T @ (ya - ya.mean(0)))
+    return r2(b @ w + ya.mean(0), yb)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--data", nargs="+", default=["data/cloths.h5"], help="training files (random cloths)")
+    parser.add_argument("--val", default="data/cloths_val.h5", help="held-out trajectories on other cloths")
+    parser.add_argument("--history", type=int, default=3, help="K: frames of history before frame t")
+    parser.add_argument("--minutes", type=float, default=12.0, help="training budget")
+    parser.add_argument("--batch", type=int, default=32)
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument("--motion", action="store_true", help="g_ψ with each point's motion as a feature (z_motion)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", help="write the result as JSON here")
+    args = parser.parse_args()
+
+    import torch
+    from halffold.data.schema import Trajectories
+    from halffold.data.windows import Windows
+    from halffold.learn.model import AdaFoldModel
+    from halffold.learn.train import CLOTH_CENTRE, CLOTH_SCALE, Augment, adam, augment, to_tensors
+    from tqdm import tqdm
+
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    rng = np.random.default_rng(args.seed)
+    model = AdaFoldModel(size="small", history=args.history, z_motion=args.motion)
+    head = torch.nn.Linear(model.z_dim, 2)
+    train = Windows(Trajectories.concat([Trajectories.load(p) for p in args.data]), 1, args.history)
+    val = Windows(Trajectories.load(args.val), 1, args.history)
+    for w in (train, val):
+        w.precompute_graphs(model)
+    tr_idx, va_idx = full_history(train), full_history(val)
+    n_cloths = len(np.unique(np.stack([val.data.elastic, val.data.bending], 1), axis=0))
+    print(f"{len(tr_idx)} training windows, {len(va_idx)} held-out windows on {n_cloths} cloths")
+
+    result: dict[str, object] = {
+        "history": args.history,
+        "motion": args.motion,
+        "train_windows": len(tr_idx),
+        "val_windows": len(va_idx),
+    }
+    lin_tr = raw_features(train, tr_idx[rng.permutation(len(tr_idx))[:6000]])
+    lin_va = raw_features(val, va_idx)
+    result["ridge_r2"] = {str(a): ridge(lin_tr, lin_va, a) for a in (1e-3, 1e-2, 1e-1)}
+    print("ridge on the raw history, R² (elastic, bending):", result["ridge_r2"])
+
+    def targets(t: dict) -> torch.Tensor:
+        return (t["cloth"] - CLOTH_CENTRE) / CLOTH_SCALE
+
+    def evaluate() -> list[float]:
+        model.eval()
+        preds, truth = [], []
+        with torch.no_grad():
+            for i in range(0, len(va_idx), 128):
+                t = to_tensors(val.sample(va_idx[i : i + 128]), "cpu")
+                preds.append(head(model.encode_batch(t)).numpy())
+                truth.append(targets(t).numpy())
+        model.train()
+        return r2(np.concatenate(preds), np.concatenate(truth))
+
+    params = list(model.adaptation.parameters()) + list(head.parameters())
+    opt = adam(params, args.lr, "cpu")
+    aug = Augment()
+    curve = []
+    start, step, seen = time.monotonic(), 0, 0
+    bar = tqdm(
+        total=int(args.minutes * 60),
+        unit="s",
+        desc=f"g_ψ for the cloth, K={args.history}{', motion' if args.motion else ''}",
+    )
+    while time.monotonic() - start < args.minutes * 60:
+        batch = augment(train.sample(tr_idx[rng.integers(0, len(tr_idx), args.batch)]), rng, aug)
+        t = to_tensors(batch, "cpu")
+        loss = ((head(model.encode_batch(t)) - targets(t)) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        step, seen = step + 1, seen + args.batch
+        if step % 250 == 0:
+            score = evaluate()
+            curve.append({"samples": seen, "train_mse": loss.item(), "val_r2": score})
+            bar.set_postfix(loss=f"{float(loss):.3f}", r2=f"{score[0]:.2f}/{score[1]:.2f}")
+        bar.update(min(int(time.monotonic() - start), bar.total) - bar.n)
+    bar.close()
+    result.update(samples=seen, minutes=args.minutes, curve=curve, gpsi_r2=evaluate())
+    print("g_ψ trained for the cloth alone, held-out R² (elastic, bending):", result["gpsi_r2"])
+    if args.out:
+        with open(args.out, "w") as fh:
+            json.dump(result, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
