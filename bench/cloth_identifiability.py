@@ -60,6 +60,19 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     parser.add_argument("--motion", action="store_true", help="g_ψ with each point's motion as a feature (z_motion)")
+    parser.add_argument(
+        "--encoder",
+        choices=("gpsi", "mlp"),
+        default="gpsi",
+        help="gpsi: AdaFold's g_ψ; mlp: an MLP on the tracked points' history (as the ridge sees it, no rotations)",
+    )
+    parser.add_argument(
+        "--noise",
+        type=float,
+        default=0.0005,
+        help="input noise std (m) in training and for the noisy ridge (default: training's)",
+    )
+    parser.add_argument("--rotation", type=float, default=30.0, help="g_ψ's rotation augmentation (degrees)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", help="write the result as JSON here")
     args = parser.parse_args()
@@ -86,7 +99,10 @@ def main() -> None:
 
     result: dict[str, object] = {
         "history": args.history,
+        "encoder": args.encoder,
         "motion": args.motion,
+        "noise": args.noise,
+        "rotation": args.rotation if args.encoder == "gpsi" else 0.0,
         "train_windows": len(tr_idx),
         "val_windows": len(va_idx),
     }
@@ -94,6 +110,16 @@ def main() -> None:
     lin_va = raw_features(val, va_idx)
     result["ridge_r2"] = {str(a): ridge(lin_tr, lin_va, a) for a in (1e-3, 1e-2, 1e-1)}
     print("ridge on the raw history, R² (elastic, bending):", result["ridge_r2"])
+    # The same with the training's input noise on the points: is what the ridge reads above it?
+    p = (args.history + 1) * train.num_points * 3
+
+    def noisy(xy: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        x = xy[0].copy()
+        x[:, :p] += args.noise * rng.standard_normal((len(x), p))
+        return x, xy[1]
+
+    result["ridge_r2_noisy"] = {str(a): ridge(noisy(lin_tr), noisy(lin_va), a) for a in (1e-3, 1e-2, 1e-1)}
+    print(f"the same, points with noise of {1000 * args.noise:g} mm:", result["ridge_r2_noisy"])
 
     def targets(t: dict) -> torch.Tensor:
         return (t["cloth"] - CLOTH_CENTRE) / CLOTH_SCALE
@@ -104,25 +130,37 @@ def main() -> None:
         with torch.no_grad():
             for i in range(0, len(va_idx), 128):
                 t = to_tensors(val.sample(va_idx[i : i + 128]), "cpu")
-                preds.append(head(model.encode_batch(t)).numpy())
+                preds.append(head(encode(t)).numpy())
                 truth.append(targets(t).numpy())
         model.train()
         return r2(np.concatenate(preds), np.concatenate(truth))
 
+    encode = model.encode_batch
     params = list(model.adaptation.parameters()) + list(head.parameters())
+    aug = Augment(rotation=args.rotation, noise=args.noise)
+    if args.encoder == "mlp":
+        width = (args.history + 1) * (train.num_points + 2) * 3
+        net = torch.nn.Sequential(torch.nn.Linear(width, 256), torch.nn.ReLU(), torch.nn.Linear(256, model.z_dim))
+
+        def encode(t: dict) -> torch.Tensor:
+            rel = t["hist_points"] - t["hist_gripper"][:, :, None]
+            x = torch.cat([rel.flatten(1), t["hist_gripper"].flatten(1), t["hist_action"].flatten(1) / 0.03], 1)
+            return net(x * 10.0)
+
+        params = list(net.parameters()) + list(head.parameters())
+        aug = Augment(rotation=0.0, noise=args.noise)  # an MLP on coordinates is not rotation-invariant
     opt = adam(params, args.lr, "cpu")
-    aug = Augment()
     curve = []
     start, step, seen = time.monotonic(), 0, 0
     bar = tqdm(
         total=int(args.minutes * 60),
         unit="s",
-        desc=f"g_ψ for the cloth, K={args.history}{', motion' if args.motion else ''}",
+        desc=f"{args.encoder} for the cloth, K={args.history}{', motion' if args.motion else ''}",
     )
     while time.monotonic() - start < args.minutes * 60:
         batch = augment(train.sample(tr_idx[rng.integers(0, len(tr_idx), args.batch)]), rng, aug)
         t = to_tensors(batch, "cpu")
-        loss = ((head(model.encode_batch(t)) - targets(t)) ** 2).mean()
+        loss = ((head(encode(t)) - targets(t)) ** 2).mean()
         opt.zero_grad()
         loss.backward()
         opt.step()

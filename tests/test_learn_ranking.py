@@ -231,4 +231,17 @@ def test_a_shipped_model_is_named_by_its_name_and_is_not_the_papers_row() -> Non
     assert v2["paper"] is None and v2["name"] == "AdaFold (model=small-v2)"
     assert v2["checkpoint"]["path"] == "halffold/learn/checkpoints/small-v2.safetensors"
     assert runner.describe(runner.parse_agent("adafold"))["paper"] == "AdaFold"
+    # an ensemble's record names every member and keeps each one's files
+    both = runner.describe(runner.parse_agent("adafold,model=small-v2+small-v3"))
+    assert both["paper"] is None and both["name"] == "AdaFold (model=small-v2+small-v3)"
+    assert (
+        both["checkpoint"]["path"]
+        == "halffold/learn/checkpoints/small-v2.safetensors+halffold/learn/checkpoints/small-v3.safetensors"
+    )
+    assert [(f["member"], f["file"]) for f in both["checkpoint"]["files"]] == [
+        (0, "small-v2.safetensors"),
+        (0, "small-v2.json"),
+        (1, "small-v3.safetensors"),
+        (1, "small-v3.json"),
+    ]
     assert load_model(str(CHECKPOINTS["small-v2"])).config["num_points"] == load_model(None).config["num_points"]

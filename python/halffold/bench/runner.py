@@ -225,6 +225,26 @@ def _checkpoint_path(entry: str, config: dict[str, Any]) -> tuple[str, Path] | N
     return "halffold/" + path.relative_to(root).as_posix(), path
 
 
+def _checkpoint(entry: str, config: dict[str, Any], files: bool) -> dict[str, Any] | None:
+    """A record's ``checkpoint``: the path and files of what the agent loads; for an ensemble
+    (``model=A+B``) the members' paths joined by ``+`` and every member's files, each with its
+    ``member`` index."""
+    model = config.get("model")
+    if entry in _SHIPPED and isinstance(model, str):
+        from halffold.learn.entries import members
+
+        parts = members(model)
+        if len(parts) > 1:
+            wheres = [_checkpoint_path(entry, {**config, "model": m}) for m in parts]
+            found = [w for w in wheres if w is not None]
+            listed = [{"member": i, **f} for i, w in enumerate(found) for f in records.checkpoint_files(w[1])]
+            return {"path": "+".join(w[0] for w in found), "files": listed if files else None}
+    where = _checkpoint_path(entry, config)
+    if where is None:
+        return None
+    return {"path": where[0], "files": records.checkpoint_files(where[1]) if files else None}
+
+
 def describe(spec: AgentSpec, *, files: bool = True) -> dict[str, Any]:
     """What a record says of its agent beyond its spec: ``name``, ``paper`` (the Table I row it
     stands for, or None) and ``checkpoint`` (``{"path", "files": [{"file", "sha256", "bytes"}]}``,
@@ -240,10 +260,8 @@ def describe(spec: AgentSpec, *, files: bool = True) -> dict[str, Any]:
     if is_variant(spec.entry, spec.config):  # named by its every setting: two variants never share a name
         settings = ", ".join(f"{k}={v}" for k, v in spec.config.items())
         paper, name = None, f"{name} ({settings})"
+    checkpoint = _checkpoint(spec.entry, spec.config, files)
     where = _checkpoint_path(spec.entry, spec.config)
-    checkpoint = None
-    if where is not None:
-        checkpoint = {"path": where[0], "files": records.checkpoint_files(where[1]) if files else None}
     if spec.entry == "rl":
         name = "RL (online RL)"
     if spec.entry == "rl" and where is not None and files:
