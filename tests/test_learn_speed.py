@@ -148,3 +148,17 @@ def test_boolean_settings_are_read_not_taken_for_true() -> None:
     assert AdaFold(env, _model(), zero_z="True", open_loop=1).config["open_loop"] is True
     with pytest.raises(ValueError, match="zero_z must be true or false"):
         AdaFold(env, _model(), zero_z="no")
+
+
+def test_halffold_cache_lists_and_clears_the_graphs(
+    windows: Windows, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from halffold.cli import main
+    from halffold.data.windows import cache_dir
+
+    monkeypatch.setenv("HALFFOLD_CACHE", str(tmp_path))
+    Windows(windows.data, 3, 3).precompute_graphs(_model())  # the default cache: $HALFFOLD_CACHE
+    assert len(list(cache_dir().glob("*.npz"))) == 1 and cache_dir() == tmp_path / "graphs"
+    assert main(["cache"]) == 0 and "1 graph files" in capsys.readouterr().out
+    assert main(["cache", "--clear"]) == 0 and "removed 1 graph files" in capsys.readouterr().out
+    assert not list(cache_dir().glob("*.npz"))

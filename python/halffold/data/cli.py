@@ -58,6 +58,23 @@ def _collect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cache(args: argparse.Namespace) -> int:
+    from halffold.data.windows import cache_dir
+
+    folder = cache_dir()
+    entries = sorted(folder.glob("*.npz")) if folder.is_dir() else []
+    size = sum(f.stat().st_size for f in entries)
+    if args.clear:
+        for f in entries:
+            f.unlink()
+        print(f"removed {len(entries)} graph files ({size / 2**20:.1f} MiB) from {folder}")
+    else:
+        print(
+            f"{folder}: {len(entries)} graph files, {size / 2**20:.1f} MiB (rebuilt when needed: --clear removes them)"
+        )
+    return 0
+
+
 def add_commands(sub: Any) -> None:
     """Adds ``collect`` to the ``halffold`` command's subparsers."""
     from halffold import parallel
@@ -127,3 +144,13 @@ def add_commands(sub: Any) -> None:
     )
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(run=_collect)
+
+    k = sub.add_parser(
+        "cache",
+        help="list or clear the cached neighbour graphs of training frames",
+        description="halffold train keeps the neighbour graphs of each data file's frames in $HALFFOLD_CACHE "
+        "(default ~/.cache/halffold)/graphs, so that the next run on the same file skips building them. "
+        "Entries are never removed by training; this lists them, and --clear removes them all.",
+    )
+    k.add_argument("--clear", action="store_true", help="remove every cached graph file")
+    k.set_defaults(run=_cache)

@@ -13,7 +13,7 @@ import numpy as np
 
 from halffold.data.schema import Trajectories
 
-__all__ = ["Windows"]
+__all__ = ["Windows", "cache_dir"]
 
 
 #: Bump when the graph construction changes (farthest points, balls, neighbours).
@@ -21,15 +21,20 @@ GRAPH_VERSION = 1
 _GRAPH_SETTINGS = ("ratios", "radii", "k", "fp_k")
 
 
+def cache_dir() -> Path:
+    """Where the graphs of training frames are kept: ``$HALFFOLD_CACHE`` or ``~/.cache/halffold``,
+    under ``graphs/`` (``halffold cache`` lists or clears it)."""
+    return Path(os.environ.get("HALFFOLD_CACHE") or Path.home() / ".cache" / "halffold") / "graphs"
+
+
 def _graph_cache(cache: str | Path | None, frames: np.ndarray, config: dict[str, Any]) -> Path | None:
     if cache is None:
         return None
-    if cache == "default":
-        cache = Path(os.environ.get("HALFFOLD_CACHE") or Path.home() / ".cache" / "halffold")
+    folder = cache_dir() if cache == "default" else Path(cache) / "graphs"
     settings = json.dumps({k: config[k] for k in _GRAPH_SETTINGS}, sort_keys=True)
     h = hashlib.sha256(f"v{GRAPH_VERSION} {settings} {frames.shape}".encode())
     h.update(frames.tobytes())
-    return Path(cache) / "graphs" / f"{h.hexdigest()[:32]}.npz"
+    return folder / f"{h.hexdigest()[:32]}.npz"
 
 
 def _frame_graphs(model: Any, frames: np.ndarray, cache: str | Path | None) -> dict[str, np.ndarray]:
