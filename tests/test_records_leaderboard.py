@@ -85,6 +85,15 @@ def test_a_planner_setting_makes_a_variant_a_budget_does_not() -> None:
     assert row("adafold-nl,model=small")[1] is None
     assert row("ddpg-critic,select=sequence") == ("DDPG-Critic", "DDPG-Critic")
     assert row("triangular") == ("Triangular", "Triangular")
+    # the rule is the entry's own: a user's agent declares its paper's settings and its budget
+    from halffold.agents import registry
+
+    registry.register("mine", lambda env, seed, **c: None, paper="Mine", papers_settings={"k": 1}, budget={"n"})
+    try:
+        assert row("mine,k=1,n=5") == ("Mine", "Mine")
+        assert row("mine,k=2") == ("Mine (k=2)", None)
+    finally:
+        del registry.AGENTS["mine"]
 
 
 def test_the_shipped_checkpoints_are_the_recorded_ones() -> None:

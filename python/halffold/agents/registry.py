@@ -13,6 +13,11 @@ Adding an agent:
 
 The factory is called once per fold, on a fresh env, with the fold's agent seed.
 
+An entry that reproduces a row of the paper names it (``paper``), and may say how the paper ran
+it (``papers_settings``, e.g. AdaFold's ``{"model": "small"}``) and which settings only change its
+compute (``budget``, e.g. ``candidates``): any other setting makes a variant, a leaderboard row of
+its own named by its settings (``Entry.is_variant``).
+
 :func:`resolve` never imports a module named in its argument: it knows the registered names and
 the installed entry points only. Reading a results directory resolves its records' ``entry`` with
 it, so a record cannot make HalfFold import code. ``module:function`` is imported only by
@@ -26,6 +31,7 @@ installed package (``pyproject.toml``): an entry point names a factory or an :cl
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -59,9 +65,23 @@ class Entry:
     paper: str | None = None
     #: ``check(config)`` returns why the agent cannot run, or None.
     check: Callable[[dict[str, Any]], str | None] = field(default=lambda config: None)
+    #: The paper's agent as the paper ran it: each setting's value in its protocol (e.g. the model
+    #: the protocol trained). Any other setting, or another value, makes a variant (a row of its
+    #: own, named by its settings), except those of :attr:`budget`. None (the default): the
+    #: entry's settings never make a variant.
+    papers_settings: dict[str, Any] | None = None
+    #: Settings that change what the agent is given, not what it is (compute: candidates, threads).
+    budget: frozenset[str] = frozenset()
 
     def unavailable(self, config: dict[str, Any]) -> str | None:
         return self.check(config)
+
+    def is_variant(self, config: dict[str, Any]) -> bool:
+        """Whether ``config`` sets the agent up otherwise than the paper did (:attr:`papers_settings`)."""
+        papers = self.papers_settings
+        if papers is None:
+            return False
+        return any(k not in self.budget and papers.get(k, object()) != v for k, v in config.items())
 
 
 AGENTS: dict[str, Entry] = {}
@@ -74,9 +94,12 @@ def register(
     description: str = "",
     paper: str | None = None,
     check: Callable[[dict[str, Any]], str | None] | None = None,
+    papers_settings: dict[str, Any] | None = None,
+    budget: frozenset[str] | set[str] = frozenset(),
 ) -> Entry:
-    """Registers ``factory(env, seed, **config)`` under ``name`` (replacing any entry of that name)."""
-    entry = Entry(name, factory, description, paper, check or (lambda config: None))
+    """Registers ``factory(env, seed, **config)`` under ``name`` (replacing any entry of that name);
+    the keywords are :class:`Entry`'s fields."""
+    entry = Entry(name, factory, description, paper, check or (lambda config: None), papers_settings, frozenset(budget))
     AGENTS[name] = entry
     return entry
 
@@ -97,7 +120,7 @@ def _entry_point(name: str) -> Entry | None:
         if ep.name == name:
             obj = ep.load()
             if isinstance(obj, Entry):
-                AGENTS[name] = Entry(name, obj.factory, obj.description, obj.paper, obj.check)
+                AGENTS[name] = dataclasses.replace(obj, name=name)
                 return AGENTS[name]
             return register(name, obj, description=f"entry point {ep.value}")
     return None

@@ -32,7 +32,6 @@ __all__ = [
     "SpecError",
     "parse_agent",
     "describe",
-    "is_variant",
     "about",
     "Task",
     "tasks",
@@ -178,27 +177,6 @@ def _settings_of(label: str) -> dict[str, Any]:
 NAMES = {"oracle": "AdaFold-Oracle", "tuned-shape": "best fixed shape (tuned on the training cloth)"}
 #: The shipped checkpoint each learned agent loads when its config names none.
 _SHIPPED = {"adafold": "small", "adafold-ol": "small", "adafold-nl": "small-nl"}
-#: The paper's agents as the paper ran them: each setting's value in the paper's protocol (the
-#: shipped model the protocol trained, DDPG-Critic's sequence selection). Any other setting, or
-#: another value, makes a variant (its own row, named by its settings), except the compute
-#: budget (:data:`BUDGET`): ``adafold,covariance=0.111`` is not the paper's AdaFold.
-PAPERS_SETTINGS: dict[str, dict[str, Any]] = {
-    "ddpg-critic": {"select": "sequence"},
-    **{entry: {"model": model} for entry, model in _SHIPPED.items()},
-}
-#: Settings that change what an agent is given, not what it is: the number of candidates (the
-#: quick and generalization presets run the paper's AdaFold with 30), torch's threads and
-#: compilation (the same predictions).
-BUDGET = frozenset({"candidates", "threads", "compile"})
-
-
-def is_variant(entry: str, config: dict[str, Any]) -> bool:
-    """Whether an agent of one of the paper's entries is set up otherwise than the paper's
-    (:data:`PAPERS_SETTINGS`)."""
-    papers = PAPERS_SETTINGS.get(entry)
-    if papers is None:
-        return False
-    return any(k not in BUDGET and papers.get(k, object()) != v for k, v in config.items())
 
 
 def _checkpoint_path(entry: str, config: dict[str, Any]) -> tuple[str, Path] | None:
@@ -257,7 +235,7 @@ def describe(spec: AgentSpec, *, files: bool = True) -> dict[str, Any]:
         entry = None
     paper = entry.paper if entry is not None else None
     name = paper or NAMES.get(spec.entry) or spec.label.split(",")[0]
-    if is_variant(spec.entry, spec.config):  # named by its every setting: two variants never share a name
+    if entry is not None and entry.is_variant(spec.config):  # named by its every setting: two never share a name
         settings = ", ".join(f"{k}={v}" for k, v in spec.config.items())
         paper, name = None, f"{name} ({settings})"
     checkpoint = _checkpoint(spec.entry, spec.config, files)

@@ -94,10 +94,19 @@ def _factory(name: str, cls: str, default: str) -> Callable[..., Any]:
     return factory
 
 
+#: What changes AdaFold's compute, not what it is: the number of candidates (the quick and
+#: generalization presets run the paper's AdaFold with 30), torch's threads and compilation (the
+#: same predictions).
+BUDGET = frozenset({"candidates", "threads", "compile"})
+
+
 def _entry(name: str, cls: str, default: str, row: str) -> Entry:
     return Entry(
         name,
         _factory(name, cls, default),
+        # the paper's agent plans with the model its protocol trained, shipped as `default`
+        papers_settings={"model": default},
+        budget=BUDGET,
         description=f"{row}: MPPI on the learned model (settings: model=PATH or PATH+PATH, candidates, threads, ...)",
         paper=row,
         check=_check(name, default),

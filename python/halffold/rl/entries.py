@@ -19,6 +19,8 @@ DDPG_CRITIC = Entry(
     lazy("halffold.rl.critic_agent:make_agent"),
     paper="DDPG-Critic",
     check=lazy("halffold.rl.critic_agent:check"),
+    papers_settings={"select": "sequence"},  # the paper's critic scores whole sequences
+    budget=frozenset({"candidates", "threads", "compile"}),  # compute, as AdaFold's
     description="DDPG-Critic: a per-point critic trained offline (`halffold rl offline`) picks the best of the "
     "sampler's candidates (settings: checkpoint=DIR, default the shipped critic; select=sequence|best|mppi; "
     "candidates, ...)",
