@@ -26,7 +26,7 @@ Example::
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -47,6 +47,7 @@ __all__ = [
     "mppi_config",
     "MPPI_DEFAULTS",
     "batch_cost",
+    "ensemble_cost",
     "t0_reference",
     "mppi_weights",
 ]
@@ -164,9 +165,13 @@ class MppiAgent(PlannerAgent):
         the mean of an ensemble's costs from (E, N, L, P, 3): averaging costs, not clouds, keeps
         each member's fold sharp where their mean cloud would blur it."""
         if upper.ndim == 5:
-            costs = np.stack([self.planner.cost(member, self.bottom, self.hull) for member in upper])
-            return costs.mean(axis=0, dtype=np.float64).astype(np.float32)
+            return ensemble_cost([self.planner.cost(member, self.bottom, self.hull) for member in upper])
         return self.planner.cost(upper, self.bottom, self.hull)
+
+
+def ensemble_cost(costs: Sequence[np.ndarray]) -> np.ndarray:
+    """An ensemble's cost of each candidate (N,) float32: the mean of its members' (summed in float64)."""
+    return np.stack(costs).mean(axis=0, dtype=np.float64).astype(np.float32)
 
 
 def t0_reference(obs: Any, info: dict[str, Any], env: Any) -> tuple[np.ndarray, np.ndarray]:

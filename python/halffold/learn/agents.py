@@ -224,7 +224,7 @@ class AdaFold:
 
         pts, grip, act = self.history()
         dev = self.device
-        return (model or self.model).encode(
+        return (model if model is not None else self.model).encode(
             torch.as_tensor(pts, device=dev)[None],
             torch.as_tensor(grip, device=dev)[None],
             torch.as_tensor(act, device=dev)[None],

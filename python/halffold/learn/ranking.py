@@ -126,11 +126,10 @@ def candidate_costs(upper: np.ndarray, step: Step) -> np.ndarray:
     """The planner's cost (N,) of the step's candidates given their predicted upper halves
     (N, L, P', 3), e.g. :func:`predict`'s; from an ensemble's (E, N, L, P', 3), the mean of its
     members' costs, as the planner weighs them (:meth:`halffold.agents.MppiAgent.cost`)."""
-    from halffold.agents import batch_cost
+    from halffold.agents import batch_cost, ensemble_cost
 
     if upper.ndim == 5:
-        costs = np.stack([candidate_costs(member, step) for member in upper])
-        return costs.mean(axis=0, dtype=np.float64).astype(np.float32)
+        return ensemble_cost([candidate_costs(member, step) for member in upper])
     return batch_cost(upper, step.paths, step.lengths, step.horizon, step.bottom, step.hull, **step.cost)
 
 
@@ -214,9 +213,10 @@ def record(
     obs_mode: str = "particles",
     **settings: Any,
 ) -> tuple[list[Step], list[dict[str, Any]]]:
-    """Runs AdaFold with ``model`` (an ``AdaFoldModel``, a checkpoint path, or a list: an ensemble) on ``folds`` (default
-    :data:`FOLDS`) and records every control step: the candidates, the model's costs and the
-    simulator's verdict. Returns the steps and one row per fold (``final_iou``, ``seconds``)."""
+    """Runs AdaFold with ``model`` (an ``AdaFoldModel``, a checkpoint path, or a list of them: an
+    ensemble) on ``folds`` (default :data:`FOLDS`) and records every control step: the candidates,
+    the model's costs and the simulator's verdict. Returns the steps and one row per fold
+    (``final_iou``, ``seconds``)."""
     import gymnasium as gym
 
     import halffold  # noqa: F401  (registers HalfFold-v0)
