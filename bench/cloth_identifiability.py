@@ -73,6 +73,7 @@ def main() -> None:
         help="input noise std (m) in training and for the noisy ridge (default: training's)",
     )
     parser.add_argument("--rotation", type=float, default=30.0, help="g_ψ's rotation augmentation (degrees)")
+    parser.add_argument("--standardize", action="store_true", help="mlp: standardise each input feature")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", help="write the result as JSON here")
     args = parser.parse_args()
@@ -102,6 +103,7 @@ def main() -> None:
         "encoder": args.encoder,
         "motion": args.motion,
         "noise": args.noise,
+        "standardize": args.standardize,
         "rotation": args.rotation if args.encoder == "gpsi" else 0.0,
         "train_windows": len(tr_idx),
         "val_windows": len(va_idx),
@@ -142,10 +144,18 @@ def main() -> None:
         width = (args.history + 1) * (train.num_points + 2) * 3
         net = torch.nn.Sequential(torch.nn.Linear(width, 256), torch.nn.ReLU(), torch.nn.Linear(256, model.z_dim))
 
-        def encode(t: dict) -> torch.Tensor:
+        def features(t: dict) -> torch.Tensor:
             rel = t["hist_points"] - t["hist_gripper"][:, :, None]
             x = torch.cat([rel.flatten(1), t["hist_gripper"].flatten(1), t["hist_action"].flatten(1) / 0.03], 1)
-            return net(x * 10.0)
+            return x * 10.0
+
+        mu, sd = torch.zeros(width), torch.ones(width)
+        if args.standardize:  # each feature to zero mean, unit variance over the training windows, as the ridge
+            x = features(to_tensors(train.sample(tr_idx[rng.permutation(len(tr_idx))[:4000]]), "cpu"))
+            mu, sd = x.mean(0), x.std(0) + 1e-6
+
+        def encode(t: dict) -> torch.Tensor:
+            return net((features(t) - mu) / sd)
 
         params = list(net.parameters()) + list(head.parameters())
         aug = Augment(rotation=0.0, noise=args.noise)  # an MLP on coordinates is not rotation-invariant
