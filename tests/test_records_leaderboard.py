@@ -41,8 +41,8 @@ def test_leaderboard_regenerates_from_the_published_records_byte_for_byte(tmp_pa
 def test_every_published_record_carries_its_row() -> None:
     paths = sorted(RESULTS.glob("*/records/*/*/*.json"))
     # 972 of round 2; 40 folds each of small-v2, small-v3, small-v3 with covariance 0.111 (sim, camera), multi-cloth
-    # (sim), and the ensemble small-v3+small-v2+multi-cloth (sim)
-    assert len(paths) == 1292
+    # (sim), and the ensemble small-v3+small-v2+multi-cloth (sim, camera)
+    assert len(paths) == 1332
     for path in paths:
         r = records.read(path)
         assert {"name", "paper", "checkpoint", "git_commit", "env_version", "halffold", "machine"} <= set(r), path
