@@ -27,13 +27,6 @@ def full_history(windows: object) -> np.ndarray:
     return np.flatnonzero(windows.index[:, 2] >= windows.K)  # type: ignore[attr-defined]
 
 
-def r2(pred: np.ndarray, truth: np.ndarray) -> list[float]:
-    """R² per column."""
-    resid = ((pred - truth) ** 2).sum(0)
-    total = ((truth - truth.mean(0)) ** 2).sum(0)
-    return [float(v) for v in 1.0 - resid / np.maximum(total, 1e-12)]
-
-
 def raw_features(windows: object, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The history as one vector per window (upper half minus gripper, actions), and the cloth."""
     s = windows.sample(idx)  # type: ignore[attr-defined]
@@ -43,11 +36,10 @@ def raw_features(windows: object, idx: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def ridge(train: tuple[np.ndarray, np.ndarray], test: tuple[np.ndarray, np.ndarray], alpha: float) -> list[float]:
-    (xa, ya), (xb, yb) = train, test
-    mu, sd = xa.mean(0), xa.std(0) + 1e-9
-    a, b = (xa - mu) / sd, (xb - mu) / sd
-    w = np.linalg.solve(a.T @ a + alpha * len(a) * np.eye(a.shape[1]), a.T @ (ya - ya.mean(0)))
-    return r2(b @ w + ya.mean(0), yb)
+    """Held-out R² (elastic, bending) of the project's probe regression (:func:`halffold.learn.probe.ridge_fit`)."""
+    from halffold.learn.probe import r2_score, ridge_fit
+
+    return [float(v) for v in r2_score(ridge_fit(*train, alpha)(test[0]), test[1])]
 
 
 def main() -> None:
@@ -82,6 +74,7 @@ def main() -> None:
     from halffold.data.schema import Trajectories
     from halffold.data.windows import Windows
     from halffold.learn.model import AdaFoldModel
+    from halffold.learn.probe import r2_score
     from halffold.learn.train import CLOTH_CENTRE, CLOTH_SCALE, Augment, adam, augment, to_tensors
     from tqdm import tqdm
 
@@ -135,7 +128,7 @@ def main() -> None:
                 preds.append(head(encode(t)).numpy())
                 truth.append(targets(t).numpy())
         model.train()
-        return r2(np.concatenate(preds), np.concatenate(truth))
+        return [float(v) for v in r2_score(np.concatenate(preds), np.concatenate(truth))]
 
     encode = model.encode_batch
     params = list(model.adaptation.parameters()) + list(head.parameters())

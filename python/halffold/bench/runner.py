@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from halffold import parallel
-from halffold.agents.registry import AgentUnavailable, load, resolve
+from halffold.agents.registry import AgentUnavailable, Entry, load, resolve
 from halffold.bench import records, suite
 from halffold.bench.perception import episode_errors
 from halffold.protocol import EnvTap
@@ -175,14 +175,20 @@ def _settings_of(label: str) -> dict[str, Any]:
 
 #: Display names of the agents the paper has no row for.
 NAMES = {"oracle": "AdaFold-Oracle", "tuned-shape": "best fixed shape (tuned on the training cloth)"}
-#: The shipped checkpoint each learned agent loads when its config names none.
-_SHIPPED = {"adafold": "small", "adafold-ol": "small", "adafold-nl": "small-nl"}
 
 
-def _checkpoint_path(entry: str, config: dict[str, Any]) -> tuple[str, Path] | None:
-    """(how the record names it, the path) of the checkpoint an agent loads, or None."""
+def _default_model(entry: Entry | None) -> str | None:
+    """The shipped checkpoint a learned AdaFold agent loads when its config names none: the model
+    of the paper's protocol (its entry's ``papers_settings``); None for the other entries."""
+    model = ((entry.papers_settings if entry is not None else None) or {}).get("model")
+    return model if isinstance(model, str) else None
+
+
+def _checkpoint_path(entry: str, default: str | None, config: dict[str, Any]) -> tuple[str, Path] | None:
+    """(how the record names it, the path) of the checkpoint an agent loads, or None; ``default``:
+    the shipped model a learned AdaFold agent loads when its config names none (:func:`_default_model`)."""
     root = Path(__file__).resolve().parent.parent  # the halffold package
-    if entry in _SHIPPED and isinstance(config.get("model"), str):
+    if default is not None and isinstance(config.get("model"), str):
         from halffold.learn.entries import CHECKPOINTS
 
         if config["model"] in CHECKPOINTS:  # a shipped checkpoint named by its name
@@ -190,10 +196,10 @@ def _checkpoint_path(entry: str, config: dict[str, Any]) -> tuple[str, Path] | N
     for key in ("checkpoint", "model"):
         if isinstance(config.get(key), str):
             return config[key], Path(config[key])
-    if entry in _SHIPPED:
+    if default is not None:
         from halffold.learn.entries import CHECKPOINTS
 
-        path = CHECKPOINTS[_SHIPPED[entry]]
+        path = CHECKPOINTS[default]
     elif entry == "ddpg-critic":
         from halffold.rl.critic_agent import SHIPPED
 
@@ -203,21 +209,21 @@ def _checkpoint_path(entry: str, config: dict[str, Any]) -> tuple[str, Path] | N
     return "halffold/" + path.relative_to(root).as_posix(), path
 
 
-def _checkpoint(entry: str, config: dict[str, Any], files: bool) -> dict[str, Any] | None:
+def _checkpoint(entry: str, default: str | None, config: dict[str, Any], files: bool) -> dict[str, Any] | None:
     """A record's ``checkpoint``: the path and files of what the agent loads; for an ensemble
     (``model=A+B``) the members' paths joined by ``+`` and every member's files, each with its
     ``member`` index."""
     model = config.get("model")
-    if entry in _SHIPPED and isinstance(model, str):
+    if default is not None and isinstance(model, str):
         from halffold.learn.entries import members
 
         parts = members(model)
         if len(parts) > 1:
-            wheres = [_checkpoint_path(entry, {**config, "model": m}) for m in parts]
+            wheres = [_checkpoint_path(entry, default, {**config, "model": m}) for m in parts]
             found = [w for w in wheres if w is not None]
             listed = [{"member": i, **f} for i, w in enumerate(found) for f in records.checkpoint_files(w[1])]
             return {"path": "+".join(w[0] for w in found), "files": listed if files else None}
-    where = _checkpoint_path(entry, config)
+    where = _checkpoint_path(entry, default, config)
     if where is None:
         return None
     return {"path": where[0], "files": records.checkpoint_files(where[1]) if files else None}
@@ -230,7 +236,7 @@ def describe(spec: AgentSpec, *, files: bool = True) -> dict[str, Any]:
     through the registry only); ``files=False`` reads no file either (``files`` is then None and
     an RL policy's name has no algorithm): what is known of a record that predates these fields."""
     try:
-        entry = resolve(spec.entry)
+        entry: Entry | None = resolve(spec.entry)
     except KeyError:
         entry = None
     paper = entry.paper if entry is not None else None
@@ -238,15 +244,14 @@ def describe(spec: AgentSpec, *, files: bool = True) -> dict[str, Any]:
     if entry is not None and entry.is_variant(spec.config):  # named by its every setting: two never share a name
         settings = ", ".join(f"{k}={v}" for k, v in spec.config.items())
         paper, name = None, f"{name} ({settings})"
-    checkpoint = _checkpoint(spec.entry, spec.config, files)
-    where = _checkpoint_path(spec.entry, spec.config)
+    checkpoint = _checkpoint(spec.entry, _default_model(entry), spec.config, files)
     if spec.entry == "rl":
         name = "RL (online RL)"
-    if spec.entry == "rl" and where is not None and files:
-        policy = where[1] / "policy.json"
-        info = json.loads(policy.read_text()) if policy.is_file() else {}
-        steps = f", {info['num_timesteps']:,} env steps" if "num_timesteps" in info else ""
-        name = f"{str(info.get('algo', 'RL')).upper()}{steps} (online RL)"
+        if checkpoint is not None and files:  # the policy's algorithm and steps, from its folder
+            policy = Path(checkpoint["path"]) / "policy.json"
+            info = json.loads(policy.read_text()) if policy.is_file() else {}
+            steps = f", {info['num_timesteps']:,} env steps" if "num_timesteps" in info else ""
+            name = f"{str(info.get('algo', 'RL')).upper()}{steps} (online RL)"
     return {"name": name, "paper": paper, "checkpoint": checkpoint}
 
 

@@ -76,7 +76,7 @@ def _cache(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any) -> None:
-    """Adds ``collect`` to the ``halffold`` command's subparsers."""
+    """Adds ``collect`` and ``cache`` to the ``halffold`` command's subparsers."""
     from halffold import parallel
 
     c = sub.add_parser(

@@ -72,8 +72,7 @@ def _rank(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     if args.floor and not args.rescore:
         raise ValueError("--floor scores recorded steps: give them with --rescore FILE")
-    models = [] if args.floor else [load_model(m) for m in members(args.model)]
-    model = None if args.floor else models[0] if len(models) == 1 else models
+    model = None if args.floor else [load_model(m) for m in members(args.model)]  # one model or an ensemble
     title = args.title or ("the cloth left unchanged (no model)" if args.floor else args.model or "shipped small")
     if args.rescore:
         result = ranking.rescore(model, args.rescore)

@@ -87,8 +87,7 @@ def _factory(name: str, cls: str, default: str) -> Callable[..., Any]:
         # threads made a fold ~4x costlier in CPU on the shared 2-core machine (same results).
         config.setdefault("threads", 1)
         if config.get("model") is not None:
-            paths = [str(checkpoint_path(m, default)) for m in members(config["model"])]
-            config["model"] = paths[0] if len(paths) == 1 else paths
+            config["model"] = [str(checkpoint_path(m, default)) for m in members(config["model"])]  # one or more
         return getattr(agents, cls)(env, seed=seed, **config)
 
     return factory

@@ -11,11 +11,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-__all__ = ["SWAP_CLOTHS", "encode_all", "z_swap", "linear_probe", "report"]
+__all__ = ["SWAP_CLOTHS", "encode_all", "z_swap", "linear_probe", "ridge_fit", "r2_score", "report"]
 
 
 def encode_all(model: Any, windows: Any, batch: int = 64) -> Any:
@@ -103,19 +104,34 @@ def linear_probe(
     test = np.zeros(len(y), bool)
     for c in test_cloths:
         test |= np.all(np.isclose(y, c), axis=1)
-    x = np.concatenate([z, np.ones((len(z), 1))], axis=1)
-    mu, sd = x[~test].mean(0), x[~test].std(0) + 1e-9
-    mu[-1], sd[-1] = 0.0, 1.0
-    xs = (x - mu) / sd
-    a = xs[~test]
-    w = np.linalg.solve(a.T @ a + ridge * len(a) * np.eye(a.shape[1]), a.T @ y[~test])
+    fit = ridge_fit(z[~test], y[~test], ridge)
 
     def r2(mask: np.ndarray) -> float:
-        resid = ((xs[mask] @ w - y[mask]) ** 2).sum(0)
-        total = ((y[mask] - y[mask].mean(0)) ** 2).sum(0)
-        return float(np.mean(1.0 - resid / np.maximum(total, 1e-12)))
+        return float(np.mean(r2_score(fit(z[mask]), y[mask])))
 
     return {"r2_held_out": r2(test), "r2_fit": r2(~test), "cloths": float(len(cloths))}
+
+
+def ridge_fit(x: np.ndarray, y: np.ndarray, ridge: float) -> Callable[[np.ndarray], np.ndarray]:
+    """A ridge regression (penalty ``ridge`` per sample) from standardised ``x`` (W, F) and an
+    intercept to ``y`` (W, T), fitted on these rows: returns its prediction for new rows."""
+    x1 = np.concatenate([x, np.ones((len(x), 1))], axis=1)
+    mu, sd = x1.mean(0), x1.std(0) + 1e-9
+    mu[-1], sd[-1] = 0.0, 1.0
+    a = (x1 - mu) / sd
+    w = np.linalg.solve(a.T @ a + ridge * len(a) * np.eye(a.shape[1]), a.T @ y)
+
+    def predict(rows: np.ndarray) -> np.ndarray:
+        return ((np.concatenate([rows, np.ones((len(rows), 1))], axis=1) - mu) / sd) @ w
+
+    return predict
+
+
+def r2_score(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """R² of each column of ``pred`` against ``truth`` (W, T) -> (T,)."""
+    resid = ((pred - truth) ** 2).sum(0)
+    total = ((truth - truth.mean(0)) ** 2).sum(0)
+    return 1.0 - resid / np.maximum(total, 1e-12)
 
 
 #: The z swap's cloths (elastic, bending), none of them the training cloth.

@@ -416,8 +416,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     out = Path(cfg.out)
     if cfg.init:
         model = load(cfg.init, device=device)
-        if cfg.model.get("z_motion") and model.adaptation is not None:
-            model.add_motion()
+        if cfg.model.get("z_motion"):
+            model.add_motion()  # a model without g_ψ says so
         model.config.update(cfg.model)
     else:
         mcfg = model_config(
