@@ -29,6 +29,27 @@ def test_generalization_folds_cover_poses_sizes_and_pants() -> None:
     assert len(set(seeds)) == len(seeds)  # no fold replays another's jitter
 
 
+def test_heldout_track_is_table1_shaped_on_folds_no_other_track_has() -> None:
+    held, sim = suite.folds("heldout"), suite.folds("sim")
+    assert suite.track("heldout")["env"] == suite.track("sim")["env"]
+    assert "heldout" in suite.TABLE1_TRACKS and runner.PRESETS["heldout"]["tracks"] == ["heldout"]
+    training = [f for f in held if f["group"] == "training"]
+    random_ = [f for f in held if f["group"] == "random"]
+    assert len(training) == 20 and all(f["cloth"] == suite.TRAINING_CLOTH for f in training)
+    cloths = {f["cloth_id"]: tuple(f["cloth"].values()) for f in random_}
+    assert len(random_) == 20 and len(set(cloths.values())) == 10
+    assert all(20.0 <= v <= 100.0 for c in cloths.values() for v in c)
+    assert not set(cloths.values()) & {tuple(f["cloth"].values()) for f in sim}  # other cloths
+    # no fold replays the jitter of another track's, nor of the ranking benchmark's folds
+    from halffold.learn.ranking import FOLDS as RANKING_FOLDS
+
+    others = {f["reset_seed"] for t in ("sim", "generalization") for f in suite.folds(t)}
+    others |= {seed for _, _, seed in RANKING_FOLDS}
+    seeds = [f["reset_seed"] for f in held]
+    assert len(set(seeds)) == 40 and not set(seeds) & others
+    assert not {f["id"] for f in held} & {f["id"] for f in sim}  # a record names its fold unambiguously
+
+
 @pytest.mark.parametrize("fold_id", ["pose-00", "size-28x20-0", "pants-0", "pants-leg-1", "pants-prefolded-0"])
 def test_a_folds_geometry_and_pose_reach_the_env(fold_id: str) -> None:
     (fold,) = suite.folds("generalization", [fold_id])

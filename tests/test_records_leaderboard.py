@@ -197,3 +197,33 @@ def test_bench_json_lists_only_runs_that_wrote_records(tmp_path: Path, capsys: p
     manifest = json.loads((out / "bench.json").read_text())
     assert [c.split("--agents ")[1].split()[0] for c in manifest["commands"]] == ["triangular"]
     assert [a["label"] for a in manifest["agents"]] == ["triangular"]
+
+
+def test_compare_pairs_the_folds_two_agents_share(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from halffold.bench import compare
+
+    table1 = RESULTS / "table1"
+    rows = compare.compare([table1], "sim", "triangular", ["tuned-shape"])
+    assert [r["group"] for r in rows] == ["training", "random", "all"]
+    ious = compare.final_ious([table1], "sim")
+    base, other = ious["triangular"], ious["tuned-shape"]
+    by_hand = [other[f][1] - base[f][1] for f in base if base[f][0] == "training"]
+    training = rows[0]
+    assert training["n"] == 20 and training["difference"] == pytest.approx(sum(by_hand) / 20, abs=1e-12)
+    assert training["ci_low"] < training["difference"] < training["ci_high"]
+    assert training["higher"] == sum(d > 0 for d in by_hand) and training["higher"] + training["lower"] <= 20
+    assert rows[2]["n"] == 40 and rows[2]["mean"] - rows[2]["baseline_mean"] == pytest.approx(rows[2]["difference"])
+    # the CLI prints the table; an unknown agent, or two runs of one label that disagree, are named
+    assert main(["compare", str(table1), "--baseline", "triangular", "--agents", "tuned-shape"]) == 0
+    assert "| `tuned-shape` | training | 20 |" in capsys.readouterr().out
+    assert main(["compare", str(table1), "--baseline", "triangular", "--agents", "nope"]) == 2
+    assert "no records of ['nope'] on track 'sim'" in capsys.readouterr().err
+    other_run = tmp_path / "other"
+    src = table1 / "records" / "sim" / "triangular" / "train-00.json"
+    dst = other_run / "records" / "sim" / "triangular" / "train-00.json"
+    dst.parent.mkdir(parents=True)
+    record = json.loads(src.read_text())
+    record["final_iou"] += 0.01
+    dst.write_text(json.dumps(record))
+    assert main(["compare", str(table1), str(other_run), "--baseline", "triangular", "--agents", "tuned-shape"]) == 2
+    assert "triangular / train-00: two records" in capsys.readouterr().err

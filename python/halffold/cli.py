@@ -23,6 +23,7 @@ __all__ = ["main", "USER_ERRORS"]
 USER_ERRORS = frozenset(
     {
         ("halffold.bench.records", "RecordError"),
+        ("halffold.bench.compare", "CompareError"),
         ("halffold.bench.runner", "SpecError"),
         ("halffold.data.schema", "DatasetError"),
         ("halffold.nn.checkpoint", "CheckpointError"),

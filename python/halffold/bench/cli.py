@@ -184,8 +184,15 @@ def _leaderboard(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from halffold.bench.compare import compare, markdown
+
+    print(markdown(compare(args.results, args.track, args.baseline, args.agents), args.baseline), end="")
+    return 0
+
+
 def add_commands(sub: Any) -> None:
-    """Adds ``bench`` and ``leaderboard`` to the ``halffold`` command's subparsers."""
+    """Adds ``bench``, ``leaderboard`` and ``compare`` to the ``halffold`` command's subparsers."""
     from halffold import parallel
     from halffold.agents.registry import names as agent_names
     from halffold.bench.runner import PRESETS
@@ -204,7 +211,8 @@ def add_commands(sub: Any) -> None:
         default="quick",
         choices=sorted(PRESETS),
         help="quick (~10 min on 2 cores), table1 (the paper's protocol), ablations (the paper's ablations and "
-        "horizon sweep), generalization (poses, sizes, pants), perception (the paper's perception table, ~1 min) "
+        "horizon sweep), generalization (poses, sizes, pants), perception (the paper's perception table, ~1 min), "
+        "heldout (configurations chosen on the sim track, run on folds none was chosen on) "
         "(default: %(default)s)",
     )
     b.add_argument("--out", default="out/bench", help="results directory (default: %(default)s)")
@@ -268,3 +276,16 @@ def add_commands(sub: Any) -> None:
         help="also write a static site of the same tables to DIR (DIR/index.html; opens from disk, offline)",
     )
     lb.set_defaults(run=_leaderboard)
+
+    cmp = sub.add_parser(
+        "compare",
+        help="paired differences of agents against a baseline on the folds they share",
+        description="For each agent against the baseline, on the same folds of one track: the mean of the per-fold "
+        "differences of final IoU with its 95%% bootstrap interval, and on how many folds it scores higher and "
+        "lower, per cloth group and over all shared folds (a Markdown table on stdout).",
+    )
+    cmp.add_argument("results", nargs="+", metavar="DIR", help="results directories (OUT of `halffold bench`)")
+    cmp.add_argument("--track", default="sim", help="the track (default: %(default)s)")
+    cmp.add_argument("--baseline", required=True, metavar="LABEL", help="the agent the others are measured against")
+    cmp.add_argument("--agents", nargs="+", required=True, metavar="LABEL", help="the agents measured")
+    cmp.set_defaults(run=_compare)

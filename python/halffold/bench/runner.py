@@ -108,6 +108,23 @@ PRESETS: dict[str, dict[str, Any]] = {
         ],
         "plots": ["ablations", "horizon"],
     },
+    # The heldout track: the configurations chosen on `sim` run once on folds none was chosen on,
+    # beside the rows they are measured against (Table I's AdaFold, AdaFold-OL, the oracle, the
+    # fixed shapes).
+    "heldout": {
+        "tracks": ["heldout"],
+        "folds": None,
+        "agents": [
+            "random",
+            "triangular",
+            "tuned-shape",
+            "oracle,candidates=30",
+            "adafold",
+            "adafold-ol",
+            "adafold,model=small-v3,covariance=0.111",
+            "adafold,model=small-v3+small-v2+multi-cloth,covariance=0.111",
+        ],
+    },
     # Poses, sizes and pants (the generalization track), agents as in the quick preset.
     "generalization": {
         "tracks": ["generalization"],

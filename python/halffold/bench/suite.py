@@ -23,6 +23,11 @@ Tracks (named configs of the env):
   (``obs_mode="camera_nolabel"``: no semantics, the estimate splits the cloud at the fold line)
   with both cameras, Front and Back. :data:`PERCEPTION_TRACKS` names each one's cell. The camera
   tracks' records carry the estimate's error (``perception``, :mod:`halffold.bench.runner`).
+- ``heldout``: the ``sim`` track's configuration on folds no row was chosen on: 20 folds of the
+  training cloth with other reset seeds, and 10 other cloths from the same range (drawn with
+  ``HELDOUT_CLOTH_SEED``), 2 folds each. A configuration picked by its score on ``sim`` (a
+  covariance, a model among several) is run once here: a gain that holds on ``sim`` but not on
+  ``heldout`` was the selection's, not the method's.
 - ``generalization``: the paper's variations, on the training cloth: 10 poses with the cloth
   rotated by -45, -35, ..., 45 degrees (group ``pose``); the paper's three sizes, rectangles of
   20 x 30, 17 x 25 and 28 x 20 cm, 2 folds each (group ``size``); a pair of pants (the 7-vertex
@@ -36,8 +41,8 @@ Tracks (named configs of the env):
 ``python -m halffold.bench.suite`` rewrites the data file from :func:`build_suite`; the tests
 check that the file and the generator agree.
 
-History of suite version 1: the perception and generalization tracks were added later (the
-``sim`` and ``camera`` tracks and their folds unchanged, so the version was not bumped).
+History of suite version 1: the perception, generalization and heldout tracks were added later
+(the ``sim`` and ``camera`` tracks and their folds unchanged, so the version was not bumped).
 """
 
 from __future__ import annotations
@@ -55,6 +60,7 @@ __all__ = [
     "SUITE_VERSION",
     "TRAINING_CLOTH",
     "CLOTH_SEED",
+    "HELDOUT_CLOTH_SEED",
     "JITTER",
     "TRACKS",
     "TABLE1_TRACKS",
@@ -75,6 +81,8 @@ SUITE_VERSION = 1
 TRAINING_CLOTH = {key: _core.preset("default")["cloth"][key] for key in ("elastic", "bending")}
 #: The seed of the 10 random cloths (numpy ``default_rng``; the cloths of round 2's AdaFold evaluation).
 CLOTH_SEED = 2024
+#: The seed of the heldout track's 10 cloths.
+HELDOUT_CLOTH_SEED = 2025
 #: The initial jitter of every fold: metres and degrees, drawn from the reset seed.
 JITTER = {"translation": 0.003, "rotation": 3.0}
 #: Nominal pose of every fold of the sim and camera tracks.
@@ -85,6 +93,7 @@ GROUPS = ("training", "random", "pose", "size", "pants", "pants-leg", "pants-pre
 TRACKS: dict[str, dict[str, Any]] = {
     "sim": {"obs_mode": "particles", "config": {"jitter": JITTER}},
     "camera": {"obs_mode": "camera", "config": {"jitter": JITTER}},
+    "heldout": {"obs_mode": "particles", "config": {"jitter": JITTER}},
     "generalization": {"obs_mode": "particles", "config": {"jitter": JITTER}},
 }
 #: The generalization track's variations (the paper's Section V, ``Variations::pose()`` and
@@ -128,6 +137,7 @@ _RANDOM_CLOTHS = 10
 _FOLDS_PER_CLOTH = 2
 _RANDOM_SEED0 = 1000  # reset seeds of the random-cloth folds: disjoint from the training folds'
 _GENERALIZATION_SEED0 = 2000  # and those of the generalization folds
+_HELDOUT_SEED0 = 3000  # and those of the heldout folds (the ranking benchmark's are 9000 and up)
 _FOLDS_PER_SHAPE = 2
 
 
@@ -178,16 +188,32 @@ def _generalization_folds() -> list[dict[str, Any]]:
     return folds
 
 
-def build_suite() -> dict[str, Any]:
-    """The suite as the generator defines it (what the data file holds)."""
-    folds = [_fold(f"train-{i:02d}", "training", "training", TRAINING_CLOTH, i) for i in range(_TRAINING_FOLDS)]
-    draws = np.random.default_rng(CLOTH_SEED).uniform(_STIFFNESS_LO, _STIFFNESS_HI, (_RANDOM_CLOTHS, 2))
+def _table1_folds(seed0: int | None, cloth_seed: int, prefix: str = "") -> list[dict[str, Any]]:
+    """Table I's shape: folds of the training cloth, then random cloths of the paper's range
+    drawn with ``cloth_seed`` (2 folds each); reset seeds from ``seed0`` on, or (``seed0`` None)
+    the sim track's published seeds."""
+    train_seeds = range(_TRAINING_FOLDS) if seed0 is None else range(seed0, seed0 + _TRAINING_FOLDS)
+    random_seed0 = _RANDOM_SEED0 if seed0 is None else seed0 + _TRAINING_FOLDS
+    folds = [
+        _fold(f"{prefix}train-{i:02d}", "training", "training", TRAINING_CLOTH, seed)
+        for i, seed in enumerate(train_seeds)
+    ]
+    draws = np.random.default_rng(cloth_seed).uniform(_STIFFNESS_LO, _STIFFNESS_HI, (_RANDOM_CLOTHS, 2))
     for k, (e, b) in enumerate(draws):
         cloth = {"elastic": round(float(e), 1), "bending": round(float(b), 1)}
         for j in range(_FOLDS_PER_CLOTH):
-            seed = _RANDOM_SEED0 + _FOLDS_PER_CLOTH * k + j
-            folds.append(_fold(f"cloth-{k:02d}-{j}", "random", f"cloth-{k:02d}", cloth, seed))
-    own = {"generalization": _generalization_folds()}
+            seed = random_seed0 + _FOLDS_PER_CLOTH * k + j
+            folds.append(_fold(f"{prefix}cloth-{k:02d}-{j}", "random", f"{prefix}cloth-{k:02d}", cloth, seed))
+    return folds
+
+
+def build_suite() -> dict[str, Any]:
+    """The suite as the generator defines it (what the data file holds)."""
+    folds = _table1_folds(None, CLOTH_SEED)
+    own = {
+        "generalization": _generalization_folds(),
+        "heldout": _table1_folds(_HELDOUT_SEED0, HELDOUT_CLOTH_SEED, prefix="heldout-"),
+    }
     return {
         "env_version": _core.ENV_VERSION,
         "suite_version": SUITE_VERSION,
