@@ -31,7 +31,52 @@ CLOTH = {"resolution": 9}
 @pytest.fixture(scope="module")
 def shipped_steps() -> tuple[list[ranking.Step], list[dict[str, float]]]:
     torch.set_num_threads(1)
-    return ranking.record(load_model(None), ranking.FOLDS[:1], candidates=30, threads=1)
+    simulators = {
+        "truth": ranking.parse_simulator("cloth=training"),  # the first fold's own cloth
+        "stiff": ranking.parse_simulator("elastic=100, bending=100"),
+        "noisy": ranking.parse_simulator("noise=0.001"),
+    }
+    return ranking.record(load_model(None), ranking.FOLDS[:1], candidates=30, threads=1, simulators=simulators)
+
+
+def test_misspecified_simulators_score_the_same_candidates(shipped_steps: tuple[list[ranking.Step], list]) -> None:
+    steps = shipped_steps[0]
+    assert ranking.FOLDS[0][1] == ranking.TRAINING_CLOTH
+    for step in steps:
+        # the training cloth's stiffness on the training cloth is the simulator itself, bit for bit
+        assert np.array_equal(step.ceilings["truth"], step.sim_cost)
+        assert step.ceilings["stiff"].shape == step.sim_cost.shape
+    later = [s for s in steps if s.t > 0]
+    for name in ("stiff", "noisy"):
+        assert any(not np.array_equal(s.ceilings[name], s.sim_cost) for s in later), name
+        # wrong but not blind: each ranks the candidates well above chance
+        rho = np.mean([ranking.step_metrics(s.ceilings[name], s)["spearman"] for s in later])
+        assert 0.2 < rho < 1.0, (name, rho)
+
+
+@pytest.mark.parametrize(
+    ("spec", "says"),
+    [
+        ("cloth=cotton", "'cloth=cotton' is not key=value with key one of elastic, bending, noise"),
+        ("noise", "'noise' is not key=value"),
+        ("noise=abc", "noise must be a number, got 'abc'"),
+        ("elastic=inf", "elastic must be finite"),
+        (" , ", "no setting"),
+    ],
+)
+def test_a_bad_simulator_spec_is_named(spec: str, says: str) -> None:
+    from halffold.exceptions import ConfigError
+
+    with pytest.raises(ConfigError, match=says):
+        ranking.parse_simulator(spec)
+
+
+def test_an_out_of_range_misspecification_names_its_field() -> None:
+    from halffold.exceptions import ConfigError
+
+    for wrong, field in (({"elastic": -1.0}, "elastic"), ({"noise": 0.5}, "noise")):
+        with pytest.raises(ConfigError, match=field):
+            ranking.record(load_model(None), ranking.FOLDS[:1], candidates=4, threads=1, simulators={"x": wrong})
 
 
 def test_the_metrics_reward_the_simulators_own_ranking(shipped_steps: tuple[list[ranking.Step], list]) -> None:

@@ -28,8 +28,8 @@ pub use cost::{batch_cost, CostConfig, CostInputs};
 pub use error::{Error, Result};
 pub use mppi::{mppi_weights, MeanInit, Mppi, MppiConfig};
 pub use oracle::{
-    episode_seed, oracle_costs, oracle_costs_counted, rollout, simulate_candidates, OracleAgent, Rollout,
-    SimulatedCandidate,
+    episode_seed, oracle_costs, oracle_costs_counted, rollout, simulate_candidates, Misspecification, OracleAgent,
+    Rollout, SimulatedCandidate,
 };
 pub use sampling::{pack, sample_candidates, Candidates, Row};
 

@@ -7,6 +7,9 @@
 //! oracle scores the states the moves leave, the gripper still holding the cloth: the release
 //! and settling that end a real episode are not simulated per candidate.
 
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
 use halffold_env::math::distance;
@@ -122,6 +125,65 @@ pub fn simulate_candidates(
             })
         })
         .collect()
+}
+
+/// How a simulator used as the planner's model differs from the true one: the ranking
+/// benchmark's ceilings. A perfect model of the wrong cloth ranks as the simulator with another
+/// stiffness does; a perfect model that sees the state through a noisy sensor, as the simulator
+/// started from noisy positions does.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Misspecification {
+    /// The elastic stiffness to simulate with (N/m), instead of the true cloth's.
+    pub elastic: Option<f32>,
+    /// The bending stiffness to simulate with (N/m), instead of the true cloth's.
+    pub bending: Option<f32>,
+    /// Standard deviation (metres) of the Gaussian noise added to each free particle's start
+    /// position (the grasped one moves with the gripper and stays).
+    pub noise: f32,
+    /// The noise's seed.
+    pub seed: u64,
+}
+
+impl Misspecification {
+    /// Checks every field's range.
+    pub fn validate(&self) -> Result<()> {
+        for (field, value) in [("elastic", self.elastic), ("bending", self.bending)] {
+            if let Some(v) = value {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(Error::config(field, format!("must be a finite stiffness > 0 N/m, got {v}")));
+                }
+            }
+        }
+        if !(self.noise.is_finite() && (0.0..=0.01).contains(&self.noise)) {
+            return Err(Error::config("noise", format!("must be in [0, 0.01] m, got {}", self.noise)));
+        }
+        Ok(())
+    }
+
+    /// A clone of `env` in its current state, misspecified.
+    pub fn apply(&self, env: &HalfFold) -> Result<HalfFold> {
+        self.validate()?;
+        let mut snapshot = env.snapshot();
+        if let Some(e) = self.elastic {
+            snapshot.cloth.elastic = e;
+        }
+        if let Some(b) = self.bending {
+            snapshot.cloth.bending = b;
+        }
+        if self.noise > 0.0 {
+            let normal = Normal::new(0.0f32, self.noise).map_err(|e| Error::config("noise", e.to_string()))?;
+            let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+            let pinned = snapshot.state.pinned.map(|p| p as usize);
+            for (i, p) in snapshot.state.positions.iter_mut().enumerate() {
+                if Some(i) != pinned {
+                    p.iter_mut().for_each(|c| *c += normal.sample(&mut rng));
+                }
+            }
+        }
+        let mut sim = env.clone();
+        sim.restore(&snapshot)?;
+        Ok(sim)
+    }
 }
 
 /// AdaFold-Oracle: MPPI whose model is the true simulator, re-planned at every step from the

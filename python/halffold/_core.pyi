@@ -328,10 +328,20 @@ class Mppi:
         """Updates the mean from (N,) costs and returns the action to execute, (3,) metres."""
     def update(self, costs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
         """Eq. (3) without executing (another MPPI iteration at the same t): the updated plan."""
-    def simulate(self, env: Env) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    def simulate(
+        self,
+        env: Env,
+        *,
+        elastic: float | None = None,
+        bending: float | None = None,
+        noise: float = 0.0,
+        seed: int = 0,
+    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.float32]]:
         """The pending candidates rolled out on clones of ``env``'s true state: ``(costs (N,),
         final_ious (N,), positions (N, P, 3))`` (the cost J, the IoU after place reaching, every
-        particle's final position). The planner's state is unchanged."""
+        particle's final position). The planner's state is unchanged. ``elastic``, ``bending``
+        (N/m) and ``noise`` (metres of Gaussian noise on the free particles' positions, seeded by
+        ``seed``) misspecify the simulator: the ranking benchmark's ceilings."""
     def advance(self) -> npt.NDArray[np.float32] | None:
         """Open loop: the next action of the plan without re-planning (None once used up)."""
     def straight_step(self, gripper: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:

@@ -5,7 +5,9 @@
 //! and return actions in the env's [-1, 1] units. The planner's ask/tell speaks metres, as
 //! models do.
 
-use halffold_agents::{batch_cost, simulate_candidates, CostConfig, CostInputs, Mppi, MppiConfig, OracleAgent};
+use halffold_agents::{
+    batch_cost, simulate_candidates, CostConfig, CostInputs, Misspecification, Mppi, MppiConfig, OracleAgent,
+};
 use halffold_baselines::{FixedShape, RandomPolicy, Shape, Split};
 use halffold_env::{Bounds, FoldGeometry, Policy};
 use halffold_env::{ConvexHull, Error, HalfFold};
@@ -214,16 +216,29 @@ impl PyMppi {
     /// The pending candidates rolled out on clones of `env`'s true state (the oracle's rollouts):
     /// `(costs (N,), final_ious (N,), positions (N, P, 3))`, the cost J, the fold IoU after place
     /// reaching and every particle's final position. The planner's state is unchanged: this is
-    /// what a learned model's scores of the same candidates are judged against.
-    #[allow(clippy::type_complexity)]
+    /// what a learned model's scores of the same candidates are judged against. `elastic`,
+    /// `bending` (N/m) and `noise` (metres, seeded by `seed`) misspecify the simulator: the true
+    /// state with another cloth, or with Gaussian noise on the free particles' positions.
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
+    #[pyo3(signature = (env, *, elastic=None, bending=None, noise=0.0, seed=0))]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
         env: PyRef<'py, Env>,
+        elastic: Option<f32>,
+        bending: Option<f32>,
+        noise: f32,
+        seed: u64,
     ) -> BindResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray3<f32>>)> {
         let c = self.inner.pending().ok_or(halffold_agents::Error::Protocol("simulate() needs a pending ask()"))?;
         let (task, cost, geometry) = (env.inner.task(), self.inner.config().cost, *self.inner.geometry());
-        let sims = enter(py, move || simulate_candidates(task, c, &cost, &geometry))?;
+        let wrong = Misspecification { elastic, bending, noise, seed };
+        let sims = enter(py, move || {
+            if wrong == Misspecification::default() {
+                return simulate_candidates(task, c, &cost, &geometry);
+            }
+            simulate_candidates(&wrong.apply(task)?, c, &cost, &geometry)
+        })?;
         let p = sims.first().map_or(0, |s| s.positions.len());
         let costs = Array1::from_iter(sims.iter().map(|s| s.cost));
         let ious = Array1::from_iter(sims.iter().map(|s| s.final_iou));

@@ -65,6 +65,7 @@ def _rank(args: argparse.Namespace) -> int:
 
     import torch
 
+    from halffold.exceptions import ConfigError
     from halffold.learn import ranking
     from halffold.learn.agents import load_model
     from halffold.learn.entries import members
@@ -72,14 +73,23 @@ def _rank(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     if args.floor and not args.rescore:
         raise ValueError("--floor scores recorded steps: give them with --rescore FILE")
+    if args.simulator and args.rescore:
+        raise ConfigError("--simulator rolls out from the true state of each step: it needs a run, not --rescore")
     model = None if args.floor else [load_model(m) for m in members(args.model)]  # one model or an ensemble
     title = args.title or ("the cloth left unchanged (no model)" if args.floor else args.model or "shipped small")
     if args.rescore:
         result = ranking.rescore(model, args.rescore)
     else:
         folds = ranking.FOLDS[: args.folds] if args.folds else None
+        simulators = {spec: ranking.parse_simulator(spec) for spec in args.simulator}
         result = ranking.ranking(
-            model, folds, candidates=args.candidates, progress=True, save_to=args.record, threads=args.threads
+            model,
+            folds,
+            candidates=args.candidates,
+            progress=True,
+            save_to=args.record,
+            simulators=simulators,
+            threads=args.threads,
         )
     print(ranking.markdown(result, title))
     if args.out:
@@ -217,6 +227,15 @@ def add_commands(sub: Any) -> None:
         "--floor",
         action="store_true",
         help="with --rescore: score the steps with the cloth left where it is (the cost's model-free part alone)",
+    )
+    r.add_argument(
+        "--simulator",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="also score the candidates with a misspecified simulator, the model's ceiling: another cloth's stiffness "
+        "(cloth=training, elastic=E, bending=B in N/m) or noise on the start positions (noise=STD, metres); "
+        "repeatable",
     )
     r.add_argument("--title", default=None, help="the table's first header cell (default: the model's path)")
     r.set_defaults(run=_rank)

@@ -14,7 +14,11 @@ Per step:
 - ``iou_bias``: the predicted end state's fold IoU minus the simulated one.
 
 Each is reported over the steps at t = 0 and over the warm-started steps t > 0 (where MPPI refines
-its plan with small perturbations). :func:`record` keeps the steps' inputs and the simulator's
+its plan with small perturbations). Beside the model, misspecified simulators can score the same
+candidates (``simulators``, ``halffold rank --simulator``): the true state rolled out with another
+cloth's stiffness (a perfect model of the wrong cloth: what a z that holds nothing of the cloth
+costs at best), or from positions with Gaussian noise (a perfect model of a noisy sensor's
+state). Their Spearman and top-10% hit are the ceilings a learned model's are measured against. :func:`record` keeps the steps' inputs and the simulator's
 verdicts, so :func:`score` can re-rank the same candidates with another model without simulating:
 the cheap form used as a validation metric during training.
 """
@@ -31,7 +35,9 @@ import numpy as np
 
 __all__ = [
     "FOLDS",
+    "TRAINING_CLOTH",
     "Step",
+    "parse_simulator",
     "predict",
     "candidate_costs",
     "step_metrics",
@@ -57,6 +63,41 @@ FOLDS: list[tuple[str, dict[str, float], int]] = [
 ]
 #: The initial jitter of every fold (as the suite's).
 JITTER = {"translation": 0.003, "rotation": 3.0}
+#: The training cloth's stiffness (N/m): ``--simulator cloth=training``.
+TRAINING_CLOTH = {"elastic": 40.0, "bending": 60.0}
+_SIMULATOR_KEYS = ("elastic", "bending", "noise")
+
+
+def parse_simulator(spec: str) -> dict[str, float]:
+    """``halffold rank --simulator``'s ``key=value,...`` (``elastic`` and ``bending`` in N/m,
+    ``noise`` in metres; ``cloth=training``: the training cloth's stiffness) as the keywords of
+    :meth:`halffold._core.Mppi.simulate`."""
+    from halffold.exceptions import ConfigError
+
+    out: dict[str, float] = {}
+    for part in filter(None, (p.strip() for p in spec.split(","))):
+        key, sep, value = part.partition("=")
+        key, value = key.strip(), value.strip()
+        if key == "cloth" and value == "training":
+            out.update(TRAINING_CLOTH)
+            continue
+        if not sep or key not in _SIMULATOR_KEYS:
+            raise ConfigError(
+                f"simulator {spec!r}: {part!r} is not key=value with key one of {', '.join(_SIMULATOR_KEYS)} "
+                "(or cloth=training)",
+                field="simulator",
+            )
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise ConfigError(f"simulator {spec!r}: {key} must be a number, got {value!r}", field="simulator") from None
+        if not math.isfinite(out[key]):
+            raise ConfigError(f"simulator {spec!r}: {key} must be finite, got {value!r}", field="simulator")
+    if not out:
+        raise ConfigError(
+            f"simulator {spec!r}: no setting (e.g. cloth=training, elastic=60, noise=0.0005)", field="simulator"
+        )
+    return out
 
 
 @dataclass
@@ -83,6 +124,8 @@ class Step:
     #: The model that drove the fold, on the same candidates (None until scored).
     model_cost: np.ndarray | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    #: Misspecified simulators' costs of the same candidates, by name (``record(simulators=...)``).
+    ceilings: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def _spearman(a: np.ndarray, b: np.ndarray) -> float:
@@ -166,8 +209,17 @@ class _Recorder:
     """Stands in for the agent's model: predicts with it, then records the step with the
     simulator's verdict on the same candidates."""
 
-    def __init__(self, fold: str, agent: Any, core: Any, steps: list[Step], keep_states: bool) -> None:
+    def __init__(
+        self,
+        fold: str,
+        agent: Any,
+        core: Any,
+        steps: list[Step],
+        keep_states: bool,
+        simulators: dict[str, dict[str, float]] | None = None,
+    ) -> None:
         self.fold, self.agent, self.core, self.steps, self.keep_states = fold, agent, core, steps, keep_states
+        self.simulators = simulators or {}
         self.predict = agent.mppi.model
         self.labels = np.zeros(0, np.int8)
         agent.mppi.model = self
@@ -198,6 +250,8 @@ class _Recorder:
         )
         step.model_cost = np.asarray(mppi.cost(upper))
         step.extra.update(_end_metrics(upper, step))
+        for name, wrong in self.simulators.items():  # each step's noise its own draw
+            step.ceilings[name] = np.asarray(p.simulate(self.core, **wrong, seed=len(self.steps))[0])
         self.steps.append(step)
         return upper
 
@@ -211,12 +265,14 @@ def record(
     keep_states: bool = True,
     progress: bool = False,
     obs_mode: str = "particles",
+    simulators: dict[str, dict[str, float]] | None = None,
     **settings: Any,
 ) -> tuple[list[Step], list[dict[str, Any]]]:
     """Runs AdaFold with ``model`` (an ``AdaFoldModel``, a checkpoint path, or a list of them: an
     ensemble) on ``folds`` (default :data:`FOLDS`) and records every control step: the candidates,
-    the model's costs and the simulator's verdict. Returns the steps and one row per fold
-    (``final_iou``, ``seconds``)."""
+    the model's costs and the simulator's verdict, and the costs of each of ``simulators`` (name ->
+    :meth:`halffold._core.Mppi.simulate`'s misspecification, e.g. :func:`parse_simulator`'s).
+    Returns the steps and one row per fold (``final_iou``, ``seconds``)."""
     import gymnasium as gym
 
     import halffold  # noqa: F401  (registers HalfFold-v0)
@@ -234,7 +290,7 @@ def record(
     for fold_id, cloth, reset_seed in todo:
         env = gym.make("HalfFold-v0", obs_mode=obs_mode, config={"jitter": JITTER})
         agent = AdaFold(env, model, seed=seed, candidates=candidates, **settings)
-        recorder = _Recorder(fold_id, agent, core_env(env), steps, keep_states)
+        recorder = _Recorder(fold_id, agent, core_env(env), steps, keep_states, simulators)
         start = time.perf_counter()
         obs, info = env.reset(seed=reset_seed, options={"cloth": dict(cloth)})
         recorder.labels = np.asarray(obs["labels"])
@@ -279,9 +335,14 @@ def score(model: Any, steps: list[Step], *, device: str = "cpu") -> list[dict[st
     return out
 
 
-def summarize(rows: list[dict[str, float]]) -> dict[str, dict[str, float]]:
-    """Mean of each metric over the steps at t = 0 (``"t = 0"``), t > 0 (``"t > 0"``) and all."""
+def summarize(rows: list[dict[str, Any]], by_cloth: bool = False) -> dict[str, dict[str, float]]:
+    """Mean of each metric over the steps at t = 0 (``"t = 0"``), t > 0 (``"t > 0"``) and all;
+    ``by_cloth``: also t > 0 on the training cloth's folds and on the unseen cloths' (by fold id)."""
     parts = {"t = 0": [r for r in rows if r["t"] == 0], "t > 0": [r for r in rows if r["t"] > 0], "all": rows}
+    if by_cloth:
+        later = parts["t > 0"]
+        parts["t > 0, training cloth"] = [r for r in later if str(r.get("fold", "")).startswith("train")]
+        parts["t > 0, unseen cloths"] = [r for r in later if not str(r.get("fold", "")).startswith("train")]
     keys = ("spearman", "top10", "regret", "rmse_mm", "iou_bias")
     out: dict[str, dict[str, float]] = {}
     for name, part in parts.items():
@@ -299,15 +360,28 @@ def ranking(
     candidates: int = 100,
     progress: bool = False,
     save_to: str | Path | None = None,
+    simulators: dict[str, dict[str, float]] | None = None,
     **settings: Any,
 ) -> dict[str, Any]:
     """The ranking benchmark of ``model`` on its own folds: ``{"summary": summarize(...), "folds":
-    [...], "steps": [...]}``; ``save_to`` also keeps the recorded steps (:func:`save_steps`)."""
-    steps, folds_rows = record(model, folds, candidates=candidates, progress=progress, **settings)
+    [...], "steps": [...]}``, and with ``simulators`` their ``"ceilings"`` (name -> summary, split
+    by cloth as well) on the same candidates; ``save_to`` also keeps the recorded steps
+    (:func:`save_steps`)."""
+    steps, folds_rows = record(
+        model, folds, candidates=candidates, progress=progress, simulators=simulators, **settings
+    )
     if save_to is not None:
         save_steps(steps, save_to)
     rows = rows_of(steps)
-    return {"summary": summarize(rows), "folds": folds_rows, "steps": rows}
+    result: dict[str, Any] = {"summary": summarize(rows), "folds": folds_rows, "steps": rows}
+    if simulators:
+        result["ceilings"] = {
+            name: summarize(
+                [{"fold": s.fold, "t": s.t, **step_metrics(s.ceilings[name], s)} for s in steps], by_cloth=True
+            )
+            for name in simulators
+        }
+    return result
 
 
 def rescore(model: Any, path: str | Path) -> dict[str, Any]:
@@ -337,6 +411,15 @@ def markdown(result: dict[str, Any], title: str) -> str:
             _cell(m["iou_bias"], "{:+.3f}"),
         ]
         lines.append(f"| {part} | {int(m['steps'])} | " + " | ".join(cells) + " |")
+    for name, summary in result.get("ceilings", {}).items():
+        lines += [
+            "",
+            f"| the simulator, {name} | steps | Spearman | top-10% hit | regret (IoU) |",
+            "|---|---|---|---|---|",
+        ]
+        for part, m in summary.items():
+            cells = [_cell(m["spearman"], "{:.2f}"), _cell(100 * m["top10"], "{:.0f}%"), _cell(m["regret"], "{:.3f}")]
+            lines.append(f"| {part} | {int(m['steps'])} | " + " | ".join(cells) + " |")
     ious = [f["final_iou"] for f in result["folds"]]
     if ious:
         lines.append("")
