@@ -18,9 +18,10 @@ its plan with small perturbations). Beside the model, misspecified simulators ca
 candidates (``simulators``, ``halffold rank --simulator``): the true state rolled out with another
 cloth's stiffness (a perfect model of the wrong cloth: what a z that holds nothing of the cloth
 costs at best), or from positions with Gaussian noise (a perfect model of a noisy sensor's
-state). Their Spearman and top-10% hit are the ceilings a learned model's are measured against. :func:`record` keeps the steps' inputs and the simulator's
-verdicts, so :func:`score` can re-rank the same candidates with another model without simulating:
-the cheap form used as a validation metric during training.
+state). Their Spearman and top-10% hit are the ceilings a learned model's are measured against.
+:func:`record` keeps the steps' inputs and the simulator's verdicts, so :func:`score` can re-rank
+the same candidates with another model without simulating: the cheap form used as a validation
+metric during training.
 """
 
 from __future__ import annotations
@@ -373,7 +374,8 @@ def ranking(
     if save_to is not None:
         save_steps(steps, save_to)
     rows = rows_of(steps)
-    result: dict[str, Any] = {"summary": summarize(rows), "folds": folds_rows, "steps": rows}
+    # beside ceilings, the model's summary is split by cloth as theirs are
+    result: dict[str, Any] = {"summary": summarize(rows, by_cloth=bool(simulators)), "folds": folds_rows, "steps": rows}
     if simulators:
         result["ceilings"] = {
             name: summarize(
