@@ -57,7 +57,7 @@ def test_misspecified_simulators_score_the_same_candidates(shipped_steps: tuple[
 @pytest.mark.parametrize(
     ("spec", "says"),
     [
-        ("cloth=cotton", "'cloth=cotton' is not key=value with key one of elastic, bending, noise"),
+        ("cloth=cotton", "'cloth=cotton' is not key=value with key one of elastic, bending, noise, shift"),
         ("noise", "'noise' is not key=value"),
         ("noise=abc", "noise must be a number, got 'abc'"),
         ("elastic=inf", "elastic must be finite"),

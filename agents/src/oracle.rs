@@ -138,9 +138,12 @@ pub struct Misspecification {
     /// The bending stiffness to simulate with (N/m), instead of the true cloth's.
     pub bending: Option<f32>,
     /// Standard deviation (metres) of the Gaussian noise added to each free particle's start
-    /// position (the grasped one moves with the gripper and stays).
+    /// position, independently (the grasped one moves with the gripper and stays).
     pub noise: f32,
-    /// The noise's seed.
+    /// Standard deviation (metres, per axis) of one Gaussian translation of all free particles:
+    /// an offset of the whole cloth, which its springs do not feel (unlike `noise`).
+    pub shift: f32,
+    /// The seed of `noise` and `shift`.
     pub seed: u64,
 }
 
@@ -154,8 +157,10 @@ impl Misspecification {
                 }
             }
         }
-        if !(self.noise.is_finite() && (0.0..=0.01).contains(&self.noise)) {
-            return Err(Error::config("noise", format!("must be in [0, 0.01] m, got {}", self.noise)));
+        for (field, value) in [("noise", self.noise), ("shift", self.shift)] {
+            if !(value.is_finite() && (0.0..=0.01).contains(&value)) {
+                return Err(Error::config(field, format!("must be in [0, 0.01] m, got {value}")));
+            }
         }
         Ok(())
     }
@@ -170,13 +175,21 @@ impl Misspecification {
         if let Some(b) = self.bending {
             snapshot.cloth.bending = b;
         }
-        if self.noise > 0.0 {
-            let normal = Normal::new(0.0f32, self.noise).map_err(|e| Error::config("noise", e.to_string()))?;
+        if self.noise > 0.0 || self.shift > 0.0 {
             let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+            let mut draw = |std: f32| -> Result<[f32; 3]> {
+                if std == 0.0 {
+                    return Ok([0.0; 3]);
+                }
+                let normal = Normal::new(0.0f32, std).map_err(|e| Error::config("noise", e.to_string()))?;
+                Ok([normal.sample(&mut rng), normal.sample(&mut rng), normal.sample(&mut rng)])
+            };
+            let offset = draw(self.shift)?;
             let pinned = snapshot.state.pinned.map(|p| p as usize);
             for (i, p) in snapshot.state.positions.iter_mut().enumerate() {
                 if Some(i) != pinned {
-                    p.iter_mut().for_each(|c| *c += normal.sample(&mut rng));
+                    let e = draw(self.noise)?;
+                    (0..3).for_each(|k| p[k] += offset[k] + e[k]);
                 }
             }
         }

@@ -65,6 +65,27 @@ fn noise_moves_every_free_particle_by_about_its_std() {
 }
 
 #[test]
+fn a_shift_moves_the_free_particles_together() {
+    let (env, _) = folding();
+    let shifted = Misspecification { shift: 0.002, seed: 1, ..Default::default() }.apply(&env).unwrap();
+    let pick = env.pick_index();
+    let deltas: Vec<[f32; 3]> = env
+        .positions()
+        .iter()
+        .zip(shifted.positions())
+        .enumerate()
+        .filter(|(i, _)| *i != pick)
+        .map(|(_, (p, q))| [q[0] - p[0], q[1] - p[1], q[2] - p[2]])
+        .collect();
+    let first = deltas[0];
+    assert!(first.iter().any(|d| d.abs() > 1e-5), "it moved: {first:?}");
+    for d in &deltas {
+        (0..3).for_each(|k| assert!((d[k] - first[k]).abs() < 1e-6, "one offset for all: {d:?} vs {first:?}"));
+    }
+    assert_eq!(shifted.positions()[pick], env.positions()[pick]);
+}
+
+#[test]
 fn bad_fields_are_named() {
     let (env, _) = folding();
     for (m, field) in [
@@ -72,6 +93,7 @@ fn bad_fields_are_named() {
         (Misspecification { bending: Some(f32::NAN), ..Default::default() }, "bending"),
         (Misspecification { noise: -1e-3, ..Default::default() }, "noise"),
         (Misspecification { noise: 0.5, ..Default::default() }, "noise"),
+        (Misspecification { shift: f32::INFINITY, ..Default::default() }, "shift"),
     ] {
         match m.apply(&env) {
             Err(Error::InvalidConfig { field: f, .. }) => assert_eq!(f, field),

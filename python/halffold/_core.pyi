@@ -335,13 +335,15 @@ class Mppi:
         elastic: float | None = None,
         bending: float | None = None,
         noise: float = 0.0,
+        shift: float = 0.0,
         seed: int = 0,
     ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.float32]]:
         """The pending candidates rolled out on clones of ``env``'s true state: ``(costs (N,),
         final_ious (N,), positions (N, P, 3))`` (the cost J, the IoU after place reaching, every
         particle's final position). The planner's state is unchanged. ``elastic``, ``bending``
-        (N/m) and ``noise`` (metres of Gaussian noise on the free particles' positions, seeded by
-        ``seed``) misspecify the simulator: the ranking benchmark's ceilings."""
+        (N/m), ``noise`` (metres of Gaussian noise on each free particle's position) and
+        ``shift`` (metres per axis of one translation of all free particles), seeded by ``seed``,
+        misspecify the simulator: the ranking benchmark's ceilings."""
     def advance(self) -> npt.NDArray[np.float32] | None:
         """Open loop: the next action of the plan without re-planning (None once used up)."""
     def straight_step(self, gripper: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:

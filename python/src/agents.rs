@@ -217,10 +217,11 @@ impl PyMppi {
     /// `(costs (N,), final_ious (N,), positions (N, P, 3))`, the cost J, the fold IoU after place
     /// reaching and every particle's final position. The planner's state is unchanged: this is
     /// what a learned model's scores of the same candidates are judged against. `elastic`,
-    /// `bending` (N/m) and `noise` (metres, seeded by `seed`) misspecify the simulator: the true
-    /// state with another cloth, or with Gaussian noise on the free particles' positions.
+    /// `bending` (N/m), `noise` and `shift` (metres, seeded by `seed`) misspecify the simulator:
+    /// the true state with another cloth, with Gaussian noise on each free particle's position,
+    /// or with the free particles translated together.
     #[allow(clippy::type_complexity, clippy::too_many_arguments)]
-    #[pyo3(signature = (env, *, elastic=None, bending=None, noise=0.0, seed=0))]
+    #[pyo3(signature = (env, *, elastic=None, bending=None, noise=0.0, shift=0.0, seed=0))]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
@@ -228,11 +229,12 @@ impl PyMppi {
         elastic: Option<f32>,
         bending: Option<f32>,
         noise: f32,
+        shift: f32,
         seed: u64,
     ) -> BindResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray3<f32>>)> {
         let c = self.inner.pending().ok_or(halffold_agents::Error::Protocol("simulate() needs a pending ask()"))?;
         let (task, cost, geometry) = (env.inner.task(), self.inner.config().cost, *self.inner.geometry());
-        let wrong = Misspecification { elastic, bending, noise, seed };
+        let wrong = Misspecification { elastic, bending, noise, shift, seed };
         let sims = enter(py, move || {
             if wrong == Misspecification::default() {
                 return simulate_candidates(task, c, &cost, &geometry);

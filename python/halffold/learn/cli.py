@@ -234,8 +234,8 @@ def add_commands(sub: Any) -> None:
         default=[],
         metavar="SPEC",
         help="also score the candidates with a misspecified simulator, the model's ceiling: another cloth's stiffness "
-        "(cloth=training, elastic=E, bending=B in N/m) or noise on the start positions (noise=STD, metres); "
-        "repeatable",
+        "(cloth=training, elastic=E, bending=B in N/m), noise on each start position (noise=STD, metres) or one "
+        "offset of the whole cloth (shift=STD per axis, metres); repeatable",
     )
     r.add_argument("--title", default=None, help="the table's first header cell (default: the model's path)")
     r.set_defaults(run=_rank)

@@ -17,8 +17,8 @@ Each is reported over the steps at t = 0 and over the warm-started steps t > 0 (
 its plan with small perturbations). Beside the model, misspecified simulators can score the same
 candidates (``simulators``, ``halffold rank --simulator``): the true state rolled out with another
 cloth's stiffness (a perfect model of the wrong cloth: what a z that holds nothing of the cloth
-costs at best), or from positions with Gaussian noise (a perfect model of a noisy sensor's
-state). Their Spearman and top-10% hit are the ceilings a learned model's are measured against.
+costs at best), or from positions with Gaussian noise, per particle or one offset of the whole
+cloth (a perfect model of a state seen slightly wrong). Their Spearman and top-10% hit are the ceilings a learned model's are measured against.
 :func:`record` keeps the steps' inputs and the simulator's verdicts, so :func:`score` can re-rank
 the same candidates with another model without simulating: the cheap form used as a validation
 metric during training.
@@ -66,13 +66,13 @@ FOLDS: list[tuple[str, dict[str, float], int]] = [
 JITTER = {"translation": 0.003, "rotation": 3.0}
 #: The training cloth's stiffness (N/m): ``--simulator cloth=training``.
 TRAINING_CLOTH = {"elastic": 40.0, "bending": 60.0}
-_SIMULATOR_KEYS = ("elastic", "bending", "noise")
+_SIMULATOR_KEYS = ("elastic", "bending", "noise", "shift")
 
 
 def parse_simulator(spec: str) -> dict[str, float]:
     """``halffold rank --simulator``'s ``key=value,...`` (``elastic`` and ``bending`` in N/m,
-    ``noise`` in metres; ``cloth=training``: the training cloth's stiffness) as the keywords of
-    :meth:`halffold._core.Mppi.simulate`."""
+    ``noise`` and ``shift`` in metres; ``cloth=training``: the training cloth's stiffness) as the
+    keywords of :meth:`halffold._core.Mppi.simulate`."""
     from halffold.exceptions import ConfigError
 
     out: dict[str, float] = {}
