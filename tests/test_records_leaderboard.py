@@ -30,7 +30,7 @@ def _command() -> list[str]:
 
 def test_leaderboard_regenerates_from_the_published_records_byte_for_byte(tmp_path: Path) -> None:
     dirs = _command()
-    assert dirs == ["bench/results/table1", "bench/results/generalization"]
+    assert dirs == ["bench/results/table1", "bench/results/generalization", "bench/results/heldout"]
     out = tmp_path / "LEADERBOARD.md"
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(ROOT)  # the header names the directories as given
@@ -41,8 +41,8 @@ def test_leaderboard_regenerates_from_the_published_records_byte_for_byte(tmp_pa
 def test_every_published_record_carries_its_row() -> None:
     paths = sorted(RESULTS.glob("*/records/*/*/*.json"))
     # 972 of round 2; 40 folds each of small-v2, small-v3, small-v3 with covariance 0.111 (sim, camera), multi-cloth
-    # (sim), and the ensemble small-v3+small-v2+multi-cloth (sim, camera)
-    assert len(paths) == 1332
+    # (sim), and the ensemble small-v3+small-v2+multi-cloth (sim, camera); the heldout track's 8 agents x 40 folds
+    assert len(paths) == 1332 + 320
     for path in paths:
         r = records.read(path)
         assert {"name", "paper", "checkpoint", "git_commit", "env_version", "halffold", "machine"} <= set(r), path

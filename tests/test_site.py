@@ -20,7 +20,7 @@ from halffold.bench import records, suite
 from halffold.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = [ROOT / "bench" / "results" / "table1", ROOT / "bench" / "results" / "generalization"]
+RESULTS = [ROOT / "bench" / "results" / name for name in ("table1", "generalization", "heldout")]
 CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
 DRIVER = shutil.which("chromedriver")
 
