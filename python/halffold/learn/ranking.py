@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from halffold.bench import suite as _suite
+
 __all__ = [
     "FOLDS",
     "TRAINING_CLOTH",
@@ -64,8 +66,8 @@ FOLDS: list[tuple[str, dict[str, float], int]] = [
 ]
 #: The initial jitter of every fold (as the suite's).
 JITTER = {"translation": 0.003, "rotation": 3.0}
-#: The training cloth's stiffness (N/m): ``--simulator cloth=training``.
-TRAINING_CLOTH = {"elastic": 40.0, "bending": 60.0}
+#: The training cloth's stiffness (N/m, the simulator's default cloth): ``--simulator cloth=training``.
+TRAINING_CLOTH = dict(_suite.TRAINING_CLOTH)
 _SIMULATOR_KEYS = ("elastic", "bending", "noise", "shift")
 
 
