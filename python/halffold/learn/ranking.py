@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from halffold.bench import suite as _suite
+from halffold import _core
 
 __all__ = [
     "FOLDS",
@@ -67,7 +67,7 @@ FOLDS: list[tuple[str, dict[str, float], int]] = [
 #: The initial jitter of every fold (as the suite's).
 JITTER = {"translation": 0.003, "rotation": 3.0}
 #: The training cloth's stiffness (N/m, the simulator's default cloth): ``--simulator cloth=training``.
-TRAINING_CLOTH = dict(_suite.TRAINING_CLOTH)
+TRAINING_CLOTH = {key: float(_core.preset("default")["cloth"][key]) for key in ("elastic", "bending")}
 _SIMULATOR_KEYS = ("elastic", "bending", "noise", "shift")
 
 
