@@ -176,19 +176,20 @@ impl Misspecification {
             snapshot.cloth.bending = b;
         }
         if self.noise > 0.0 || self.shift > 0.0 {
-            let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-            let mut draw = |std: f32| -> Result<[f32; 3]> {
-                if std == 0.0 {
-                    return Ok([0.0; 3]);
-                }
-                let normal = Normal::new(0.0f32, std).map_err(|e| Error::config("noise", e.to_string()))?;
-                Ok([normal.sample(&mut rng), normal.sample(&mut rng), normal.sample(&mut rng)])
+            // The offset's three draws first, then three per free particle: the order is the seed's meaning.
+            let normal = |field: &str, std: f32| {
+                (std > 0.0)
+                    .then(|| Normal::new(0.0f32, std).map_err(|e| Error::config(field, e.to_string())))
+                    .transpose()
             };
-            let offset = draw(self.shift)?;
+            let (shift, noise) = (normal("shift", self.shift)?, normal("noise", self.noise)?);
+            let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+            let mut draw = |n: Option<Normal<f32>>| n.map_or([0.0; 3], |n| std::array::from_fn(|_| n.sample(&mut rng)));
+            let offset = draw(shift);
             let pinned = snapshot.state.pinned.map(|p| p as usize);
             for (i, p) in snapshot.state.positions.iter_mut().enumerate() {
                 if Some(i) != pinned {
-                    let e = draw(self.noise)?;
+                    let e = draw(noise);
                     (0..3).for_each(|k| p[k] += offset[k] + e[k]);
                 }
             }

@@ -235,12 +235,8 @@ impl PyMppi {
         let c = self.inner.pending().ok_or(halffold_agents::Error::Protocol("simulate() needs a pending ask()"))?;
         let (task, cost, geometry) = (env.inner.task(), self.inner.config().cost, *self.inner.geometry());
         let wrong = Misspecification { elastic, bending, noise, shift, seed };
-        let sims = enter(py, move || {
-            if wrong == Misspecification::default() {
-                return simulate_candidates(task, c, &cost, &geometry);
-            }
-            simulate_candidates(&wrong.apply(task)?, c, &cost, &geometry)
-        })?;
+        // None misspecified is the true state itself, bit for bit (one clone more than the rollouts' own).
+        let sims = enter(py, move || simulate_candidates(&wrong.apply(task)?, c, &cost, &geometry))?;
         let p = sims.first().map_or(0, |s| s.positions.len());
         let costs = Array1::from_iter(sims.iter().map(|s| s.cost));
         let ious = Array1::from_iter(sims.iter().map(|s| s.final_iou));

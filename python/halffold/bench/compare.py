@@ -46,16 +46,21 @@ def final_ious(dirs: Sequence[str | Path], track: str) -> dict[str, dict[str, tu
 
 
 def paired(base: dict[str, float], other: dict[str, float]) -> dict[str, Any]:
-    """``other`` minus ``base`` over the folds both ran: ``n``, the mean ``difference``, its 95%
-    bootstrap interval (``ci_low``, ``ci_high``), ``higher`` / ``lower`` (folds where ``other``
-    scores above / below ``base``)."""
+    """``other`` minus ``base`` over the folds both ran: ``n``, both agents' means there
+    (``mean``, ``baseline_mean``), the mean ``difference``, its 95% bootstrap interval
+    (``ci_low``, ``ci_high``), ``higher`` / ``lower`` (folds where ``other`` scores above / below
+    ``base``)."""
     shared = sorted(set(base) & set(other))
     if not shared:
         raise CompareError("the two agents share no fold")
-    d = np.array([other[f] - base[f] for f in shared], dtype=np.float64)
+    o = np.array([other[f] for f in shared], dtype=np.float64)
+    b = np.array([base[f] for f in shared], dtype=np.float64)
+    d = o - b
     low, high = bootstrap_interval(d)
     return {
         "n": len(shared),
+        "mean": float(o.mean()),
+        "baseline_mean": float(b.mean()),
         "difference": float(d.mean()),
         "ci_low": low,
         "ci_high": high,
@@ -65,8 +70,8 @@ def paired(base: dict[str, float], other: dict[str, float]) -> dict[str, Any]:
 
 
 def compare(dirs: Sequence[str | Path], track: str, baseline: str, agents: Sequence[str]) -> list[dict[str, Any]]:
-    """One row per (agent, group) and per agent over all shared folds (group ``"all"``): the
-    agent's mean, the baseline's on the same folds and :func:`paired`'s difference."""
+    """One row per (agent, group), in the suite's order of groups, and per agent over all shared
+    folds (group ``"all"``): ``agent``, ``group`` and :func:`paired`'s numbers."""
     ious = final_ious(dirs, track)
     missing = [a for a in (baseline, *agents) if a not in ious]
     if missing:
@@ -79,21 +84,10 @@ def compare(dirs: Sequence[str | Path], track: str, baseline: str, agents: Seque
     for agent in agents:
         other = ious[agent]
         present = {base[f][0] for f in set(base) & set(other)}
-        groups = sorted(present, key=lambda g: (GROUPS.index(g) if g in GROUPS else len(GROUPS), g))
-        for group in [*groups, "all"]:
+        for group in [*(g for g in GROUPS if g in present), "all"]:
             b = {f: v for f, (g, v) in base.items() if group in ("all", g)}
             o = {f: v for f, (g, v) in other.items() if group in ("all", g)}
-            diff = paired(b, o)
-            shared = set(b) & set(o)
-            rows.append(
-                {
-                    "agent": agent,
-                    "group": group,
-                    "mean": float(np.mean([o[f] for f in shared])),
-                    "baseline_mean": float(np.mean([b[f] for f in shared])),
-                    **diff,
-                }
-            )
+            rows.append({"agent": agent, "group": group, **paired(b, o)})
     return rows
 
 

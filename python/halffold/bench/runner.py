@@ -51,6 +51,10 @@ QUICK_FOLDS = [f"train-{i:02d}" for i in range(6)] + [f"cloth-{k:02d}-0" for k i
 #: AdaFold and the oracle as the quick preset runs them (the paper: N = 100).
 _ADAFOLD, _ORACLE = "adafold,candidates=30", "oracle,candidates=10"
 
+#: Table I's rows that need no checkpoint outside the package, at the paper's N (the oracle at 30):
+#: what the table1 preset runs and what the heldout preset measures its chosen rows against.
+_TABLE1_REFERENCES = ["random", "triangular", "tuned-shape", "oracle,candidates=30", "adafold", "adafold-ol"]
+
 #: ``halffold bench --preset``: tracks, fold ids (None: all), agent specs, and the plots of its
 #: summary (``table1``: the bars of every track; ``horizon``: final IoU against H; ``ablations``).
 PRESETS: dict[str, dict[str, Any]] = {
@@ -76,17 +80,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "table1": {
         "tracks": ["sim"],
         "folds": None,
-        "agents": [
-            "random",
-            "triangular",
-            "tuned-shape",
-            "oracle,candidates=30",
-            "adafold",
-            "adafold-ol",
-            "adafold-nl",
-            "ddpg-critic",
-            "rl,checkpoint=runs/rl/ppo-49k",
-        ],
+        "agents": [*_TABLE1_REFERENCES, "adafold-nl", "ddpg-critic", "rl,checkpoint=runs/rl/ppo-49k"],
     },
     # The paper's ablations of AdaFold (each one setting changed from the reference: beta = 0.5,
     # w2 = 0.03, mean init zero, H = 12) and the horizon sweep, for AdaFold and the oracle, on the
@@ -115,12 +109,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "tracks": ["heldout"],
         "folds": None,
         "agents": [
-            "random",
-            "triangular",
-            "tuned-shape",
-            "oracle,candidates=30",
-            "adafold",
-            "adafold-ol",
+            *_TABLE1_REFERENCES,
             "adafold,model=small-v3,covariance=0.111",
             "adafold,model=small-v3+small-v2+multi-cloth,covariance=0.111",
         ],

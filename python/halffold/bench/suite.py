@@ -188,15 +188,13 @@ def _generalization_folds() -> list[dict[str, Any]]:
     return folds
 
 
-def _table1_folds(seed0: int | None, cloth_seed: int, prefix: str = "") -> list[dict[str, Any]]:
-    """Table I's shape: folds of the training cloth, then random cloths of the paper's range
-    drawn with ``cloth_seed`` (2 folds each); reset seeds from ``seed0`` on, or (``seed0`` None)
-    the sim track's published seeds."""
-    train_seeds = range(_TRAINING_FOLDS) if seed0 is None else range(seed0, seed0 + _TRAINING_FOLDS)
-    random_seed0 = _RANDOM_SEED0 if seed0 is None else seed0 + _TRAINING_FOLDS
+def _table1_folds(train_seed0: int, random_seed0: int, cloth_seed: int, prefix: str = "") -> list[dict[str, Any]]:
+    """Table I's shape: folds of the training cloth (reset seeds from ``train_seed0``), then
+    random cloths of the paper's range drawn with ``cloth_seed``, 2 folds each (reset seeds from
+    ``random_seed0``)."""
     folds = [
-        _fold(f"{prefix}train-{i:02d}", "training", "training", TRAINING_CLOTH, seed)
-        for i, seed in enumerate(train_seeds)
+        _fold(f"{prefix}train-{i:02d}", "training", "training", TRAINING_CLOTH, train_seed0 + i)
+        for i in range(_TRAINING_FOLDS)
     ]
     draws = np.random.default_rng(cloth_seed).uniform(_STIFFNESS_LO, _STIFFNESS_HI, (_RANDOM_CLOTHS, 2))
     for k, (e, b) in enumerate(draws):
@@ -209,11 +207,9 @@ def _table1_folds(seed0: int | None, cloth_seed: int, prefix: str = "") -> list[
 
 def build_suite() -> dict[str, Any]:
     """The suite as the generator defines it (what the data file holds)."""
-    folds = _table1_folds(None, CLOTH_SEED)
-    own = {
-        "generalization": _generalization_folds(),
-        "heldout": _table1_folds(_HELDOUT_SEED0, HELDOUT_CLOTH_SEED, prefix="heldout-"),
-    }
+    folds = _table1_folds(0, _RANDOM_SEED0, CLOTH_SEED)
+    held = _table1_folds(_HELDOUT_SEED0, _HELDOUT_SEED0 + _TRAINING_FOLDS, HELDOUT_CLOTH_SEED, prefix="heldout-")
+    own = {"generalization": _generalization_folds(), "heldout": held}
     return {
         "env_version": _core.ENV_VERSION,
         "suite_version": SUITE_VERSION,
