@@ -35,7 +35,7 @@ SDIST ?= yes
 export PYO3_PYTHON := $(abspath $(PY))
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: help demo test wheel develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
+.PHONY: help demo test prepare rust-prebuild wheel develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
 
 help:
 	@echo "make demo      set up .venv, build, run 'halffold demo' (GIFs in out/)"
@@ -54,6 +54,14 @@ $(DEPS_STAMP): $(PY) Makefile pyproject.toml
 	@$(PY) -c "import torch" 2>/dev/null || $(PIP) install -q torch $(TORCH_PIP_ARGS)
 	$(PIP) install -q $(DEPS)
 	@touch $@
+
+# On a fresh machine both the Python dependencies (torch: gigabytes to download) and the release build of
+# the workspace take minutes, one waiting on the network and the other on the cores: `make -j2 prepare`
+# (what .ci/run does before `make test`) runs them at once. pyo3's build needs only the interpreter.
+rust-prebuild: $(PY)
+	cargo test --workspace --release --no-run --quiet
+
+prepare: $(DEPS_STAMP) rust-prebuild
 
 $(WHEEL_STAMP): $(PY) Makefile
 	$(PIP) install -q $(WHEEL_DEPS)

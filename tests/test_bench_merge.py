@@ -79,3 +79,35 @@ def test_merge_refuses_records_off_the_suite(runs: tuple[Path, Path], capsys: py
 def test_note_without_merge_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "--out", str(tmp_path), "--note", "x"]) == 2
     assert "--note goes with --merge" in capsys.readouterr().err
+
+
+def test_merge_into_a_new_directory_publishes_the_run_there(
+    runs: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _, new = runs
+    dest = tmp_path / "results" / "fresh"  # its parent does not exist either
+    assert main(["bench", "--merge", str(new), "--out", str(dest)]) == 0
+    assert "2 records merged" in capsys.readouterr().err
+    assert sorted(p.relative_to(dest) for p in dest.rglob("*/*.json")) == sorted(
+        p.relative_to(new) for p in new.rglob("*/*.json")
+    )
+    theirs, ours = (json.loads((d / "bench.json").read_text()) for d in (new, dest))
+    assert {k: ours[k] for k in ("preset", "env_version", "suite_version")} == {
+        k: theirs[k] for k in ("preset", "env_version", "suite_version")
+    }
+    assert [a["label"] for a in ours["agents"]] == ["triangular"]
+    assert ours["commands"] == [c.replace(f"--out {new}", f"--out {dest}") for c in theirs["commands"]]
+    assert check.check(dest)[0]
+    assert main(["leaderboard", str(dest), "--out", str(tmp_path / "board.md")]) == 0
+
+
+def test_merge_will_not_take_over_a_folder_that_is_not_a_results_directory(
+    runs: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _, new = runs
+    other = tmp_path / "notes"
+    other.mkdir()
+    (other / "todo.txt").write_text("not a results directory")
+    assert main(["bench", "--merge", str(new), "--out", str(other)]) == 1
+    assert "bench.json: missing" in capsys.readouterr().err
+    assert sorted(p.name for p in other.iterdir()) == ["todo.txt"]

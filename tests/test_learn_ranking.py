@@ -31,16 +31,24 @@ CLOTH = {"resolution": 9}
 @pytest.fixture(scope="module")
 def shipped_steps() -> tuple[list[ranking.Step], list[dict[str, float]]]:
     torch.set_num_threads(1)
+    return ranking.record(load_model(None), ranking.FOLDS[:1], candidates=30, threads=1)
+
+
+@pytest.fixture(scope="module")
+def misspecified_steps() -> list[ranking.Step]:
+    """A fold with few candidates, each also scored by three misspecified simulators (every one
+    rolls out every candidate again: the costliest part of this file)."""
+    torch.set_num_threads(1)
     simulators = {
         "truth": ranking.parse_simulator("cloth=training"),  # the first fold's own cloth
         "stiff": ranking.parse_simulator("elastic=100, bending=100"),
         "noisy": ranking.parse_simulator("noise=0.001"),
     }
-    return ranking.record(load_model(None), ranking.FOLDS[:1], candidates=30, threads=1, simulators=simulators)
+    return ranking.record(load_model(None), ranking.FOLDS[:1], candidates=8, threads=1, simulators=simulators)[0]
 
 
-def test_misspecified_simulators_score_the_same_candidates(shipped_steps: tuple[list[ranking.Step], list]) -> None:
-    steps = shipped_steps[0]
+def test_misspecified_simulators_score_the_same_candidates(misspecified_steps: list[ranking.Step]) -> None:
+    steps = misspecified_steps
     assert ranking.FOLDS[0][1] == ranking.TRAINING_CLOTH
     for step in steps:
         # the training cloth's stiffness on the training cloth is the simulator itself, bit for bit

@@ -246,7 +246,8 @@ def add_commands(sub: Any) -> None:
         default=None,
         metavar="SRC",
         help="only merge the results directory SRC (a finished run's OUT) into --out: checked against the frozen "
-        "suite, records copied (never over different ones), agents and commands added to bench.json",
+        "suite, records copied (never over different ones), agents and commands added to bench.json (a --out that "
+        "does not exist yet becomes a new results directory)",
     )
     b.add_argument("--note", default=None, help="with --merge: what the merged row's numbers mean, kept in each record")
     b.add_argument("--no-plot", action="store_true", help="skip the PNG (no matplotlib needed)")

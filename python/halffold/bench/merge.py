@@ -7,6 +7,8 @@ replace a different one is refused: re-publishing a row is a deliberate delete, 
 stamps each with ``note`` when one is given (what the row's numbers mean; the leaderboard prints it
 under its table), and adds SRC's agents and commands to DEST's ``bench.json``. The commands are
 rewritten to DEST's ``--out``, so that DEST's commands, run in order into one directory, rebuild it.
+A DEST that does not exist yet (or is an empty folder) is a new published directory: it starts with
+SRC's preset and versions, and SRC's commands name it.
 """
 
 from __future__ import annotations
@@ -39,6 +41,19 @@ def _manifest(directory: Path) -> dict[str, Any]:
     return manifest
 
 
+def _published(dest: Path) -> bool:
+    """Whether ``dest`` is a results directory already (False: a new one, made by the merge)."""
+    if not dest.exists() or (dest.is_dir() and not any(dest.iterdir())):
+        return False
+    _manifest(dest)  # a folder with content but no manifest is refused, not taken over
+    return True
+
+
+def _fresh(theirs: dict[str, Any]) -> dict[str, Any]:
+    """The manifest of a new published directory: SRC's preset and versions, no agents yet."""
+    return {key: theirs.get(key) for key in ("preset", "env_version", "suite_version")} | {"agents": [], "commands": []}
+
+
 def _out_of(command: str) -> str | None:
     words = shlex.split(command)
     return words[words.index("--out") + 1] if "--out" in words[:-1] else None
@@ -59,7 +74,8 @@ def merge(src: str | Path, dest: str | Path, *, note: str | None = None) -> dict
     ok, lines = check.check(src)
     if not ok:
         raise MergeError(f"{src} does not match the frozen suite:\n" + "\n".join(lines))
-    theirs, ours = _manifest(src), _manifest(dest)
+    theirs = _manifest(src)
+    ours = _manifest(dest) if _published(dest) else _fresh(theirs)
     for key in ("env_version", "suite_version", "preset"):
         if theirs.get(key) != ours.get(key):
             raise MergeError(f"{src} has {key} {theirs.get(key)!r}, {dest} has {ours.get(key)!r}")
@@ -79,6 +95,7 @@ def merge(src: str | Path, dest: str | Path, *, note: str | None = None) -> dict
                 f"(final IoU there {there['final_iou']!r}, in {src} {record['final_iou']!r})"
             )
         planned.append((path, record))
+    dest.mkdir(parents=True, exist_ok=True)
     for _, record in planned:
         records.write(dest, record)
 
