@@ -162,3 +162,35 @@ def test_halffold_cache_lists_and_clears_the_graphs(
     assert main(["cache"]) == 0 and "1 graph files" in capsys.readouterr().out
     assert main(["cache", "--clear"]) == 0 and "removed 1 graph files" in capsys.readouterr().out
     assert not list(cache_dir().glob("*.npz"))
+
+
+def test_halffold_cache_removes_the_least_recently_used_graphs(
+    windows: Windows, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import os
+    import time
+
+    from halffold.cli import main
+    from halffold.data.windows import cache_dir
+
+    monkeypatch.setenv("HALFFOLD_CACHE", str(tmp_path))
+    Windows(windows.data, 3, 3).precompute_graphs(_model())
+    (built,) = cache_dir().glob("*.npz")
+    day = 86400.0
+    now = time.time()
+    for name, age in (("a", 10.0), ("b", 5.0)):  # two older entries of the built one's size
+        other = cache_dir() / f"{name}.npz"
+        other.write_bytes(built.read_bytes())
+        os.utime(other, (now - age * day, now - age * day))
+    os.utime(built, (now - 20.0 * day, now - 20.0 * day))
+    # a run that reads an entry marks it used: the built one is now the most recent
+    Windows(windows.data, 3, 3).precompute_graphs(_model())
+    assert built.stat().st_mtime > now - day
+    assert main(["cache", "--older-than", "7"]) == 0 and "removed 1 graph files" in capsys.readouterr().out
+    assert sorted(f.name for f in cache_dir().glob("*.npz")) == sorted(["b.npz", built.name])
+    size = built.stat().st_size
+    assert main(["cache", "--max-mib", str(1.5 * size / 2**20)]) == 0  # room for one: the older goes
+    assert [f.name for f in cache_dir().glob("*.npz")] == [built.name]
+    with pytest.raises(SystemExit):
+        main(["cache", "--older-than", "-1"])
+    assert "--older-than must be a finite number >= 0, got '-1'" in capsys.readouterr().err

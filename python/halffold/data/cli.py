@@ -59,7 +59,7 @@ def _collect(args: argparse.Namespace) -> int:
 
 
 def _cache(args: argparse.Namespace) -> int:
-    from halffold.data.windows import cache_dir
+    from halffold.data.windows import cache_dir, prune_cache
 
     folder = cache_dir()
     entries = sorted(folder.glob("*.npz")) if folder.is_dir() else []
@@ -68,11 +68,31 @@ def _cache(args: argparse.Namespace) -> int:
         for f in entries:
             f.unlink()
         print(f"removed {len(entries)} graph files ({size / 2**20:.1f} MiB) from {folder}")
+    elif args.older_than is not None or args.max_mib is not None:
+        removed, freed = prune_cache(older_than_days=args.older_than, max_mib=args.max_mib)
+        print(
+            f"removed {removed} graph files ({freed / 2**20:.1f} MiB) from {folder}; "
+            f"{len(entries) - removed} kept ({(size - freed) / 2**20:.1f} MiB)"
+        )
     else:
         print(
-            f"{folder}: {len(entries)} graph files, {size / 2**20:.1f} MiB (rebuilt when needed: --clear removes them)"
+            f"{folder}: {len(entries)} graph files, {size / 2**20:.1f} MiB (rebuilt when needed: --clear removes "
+            "them, --older-than DAYS / --max-mib MIB the least recently used)"
         )
     return 0
+
+
+def _non_negative(name: str) -> Any:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (value >= 0.0 and value != float("inf")):
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number >= 0, got {text!r}")
+        return value
+
+    return parse
 
 
 def add_commands(sub: Any) -> None:
@@ -150,7 +170,23 @@ def add_commands(sub: Any) -> None:
         help="list or clear the cached neighbour graphs of training frames",
         description="halffold train keeps the neighbour graphs of each data file's frames in $HALFFOLD_CACHE "
         "(default ~/.cache/halffold)/graphs, so that the next run on the same file skips building them. "
-        "Entries are never removed by training; this lists them, and --clear removes them all.",
+        "Entries are never removed by training; this lists them, --clear removes them all, and --older-than / "
+        "--max-mib remove the least recently used (a run that reads an entry marks it used).",
     )
-    k.add_argument("--clear", action="store_true", help="remove every cached graph file")
+    what = k.add_mutually_exclusive_group()
+    what.add_argument("--clear", action="store_true", help="remove every cached graph file")
+    what.add_argument(
+        "--older-than",
+        type=_non_negative("--older-than"),
+        default=None,
+        metavar="DAYS",
+        help="remove the graph files no run has read for DAYS days",
+    )
+    k.add_argument(
+        "--max-mib",
+        type=_non_negative("--max-mib"),
+        default=None,
+        metavar="MIB",
+        help="remove the least recently used graph files until the rest take at most MIB MiB",
+    )
     k.set_defaults(run=_cache)

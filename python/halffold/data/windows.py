@@ -13,7 +13,7 @@ import numpy as np
 
 from halffold.data.schema import Trajectories
 
-__all__ = ["Windows", "cache_dir"]
+__all__ = ["Windows", "cache_dir", "prune_cache"]
 
 
 #: Bump when the graph construction changes (farthest points, balls, neighbours).
@@ -25,6 +25,32 @@ def cache_dir() -> Path:
     """Where the graphs of training frames are kept: ``$HALFFOLD_CACHE`` or ``~/.cache/halffold``,
     under ``graphs/`` (``halffold cache`` lists or clears it)."""
     return Path(os.environ.get("HALFFOLD_CACHE") or Path.home() / ".cache" / "halffold") / "graphs"
+
+
+def prune_cache(*, older_than_days: float | None = None, max_mib: float | None = None) -> tuple[int, int]:
+    """Removes cached graph files not used for ``older_than_days`` days, then the least recently used
+    ones until the rest take at most ``max_mib`` MiB (a file's use is its modification time: a
+    cache hit touches it). Returns (files removed, bytes freed)."""
+    import time
+
+    folder = cache_dir()
+    stats = [(f, f.stat()) for f in folder.glob("*.npz")] if folder.is_dir() else []
+    stats.sort(key=lambda e: e[1].st_mtime)  # least recently used first
+    doomed: list[tuple[Path, int]] = []
+    if older_than_days is not None:
+        cutoff = time.time() - older_than_days * 86400.0
+        doomed = [(f, st.st_size) for f, st in stats if st.st_mtime < cutoff]
+    if max_mib is not None:
+        kept = [(f, st.st_size) for f, st in stats[len(doomed) :]]  # the old ones lead the list
+        total = sum(size for _, size in kept)
+        for f, size in kept:
+            if total <= max_mib * 2**20:
+                break
+            doomed.append((f, size))
+            total -= size
+    for f, _ in doomed:
+        f.unlink(missing_ok=True)
+    return len(doomed), sum(size for _, size in doomed)
 
 
 def _graph_cache(cache: str | Path | None, frames: np.ndarray, config: dict[str, Any]) -> Path | None:
@@ -44,7 +70,12 @@ def _frame_graphs(model: Any, frames: np.ndarray, cache: str | Path | None) -> d
     path = _graph_cache(cache, frames, model.config)
     if path is not None and path.exists():
         with np.load(path) as f:
-            return {name: f[name] for name in f.files}
+            graphs = {name: f[name] for name in f.files}
+        try:
+            os.utime(path)  # used now: `halffold cache --older-than/--max-mib` removes the least recently used
+        except OSError:  # a read-only cache still serves
+            pass
+        return graphs
     # A branch of `collect --branches` repeats its parent's first frames: each distinct frame once.
     first, inverse = _distinct_rows(frames)
     graph = model.frame_graphs(torch.as_tensor(frames[first]))
