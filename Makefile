@@ -35,7 +35,7 @@ SDIST ?= yes
 export PYO3_PYTHON := $(abspath $(PY))
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: help demo test prepare rust-prebuild wheel develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
+.PHONY: help demo test prepare rust-prebuild wheel-prebuild wheel develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
 
 help:
 	@echo "make demo      set up .venv, build, run 'halffold demo' (GIFs in out/)"
@@ -50,18 +50,23 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 
 # torch is big: installed only when it is not importable already (stable-baselines3 needs it).
-$(DEPS_STAMP): $(PY) Makefile pyproject.toml
+# After the wheel's tools (a small install): never two pips into one venv at once under make -j.
+$(DEPS_STAMP): $(PY) $(WHEEL_STAMP) Makefile pyproject.toml
 	@$(PY) -c "import torch" 2>/dev/null || $(PIP) install -q torch $(TORCH_PIP_ARGS)
 	$(PIP) install -q $(DEPS)
 	@touch $@
 
-# On a fresh machine both the Python dependencies (torch: gigabytes to download) and the release build of
-# the workspace take minutes, one waiting on the network and the other on the cores: `make -j2 prepare`
-# (what .ci/run does before `make test`) runs them at once. pyo3's build needs only the interpreter.
+# On a fresh machine the Python dependencies (torch: gigabytes to download) take minutes waiting on the
+# network, and the release builds minutes on the cores: `make -j2 prepare` (what .ci/run does before
+# `make test`) runs them at once. pyo3's build needs only the interpreter. The wheel's build (its own
+# target directory: zig links it) follows the workspace's, so that tests/test_wheel.py only repackages.
 rust-prebuild: $(PY)
 	cargo test --workspace --release --no-run --quiet
 
-prepare: $(DEPS_STAMP) rust-prebuild
+wheel-prebuild: $(WHEEL_STAMP) rust-prebuild
+	@$(MAKE) --no-print-directory -s wheel
+
+prepare: $(DEPS_STAMP) wheel-prebuild
 
 $(WHEEL_STAMP): $(PY) Makefile
 	$(PIP) install -q $(WHEEL_DEPS)

@@ -117,7 +117,8 @@ class Windows:
     (B, K+1, 3), ``hist_action`` (B, K+1, 3), ``points`` (B, P', 3) (frame t), ``gripper`` (B,
     M+1, 3), ``action`` (B, M, 3), ``target`` (B, M, P', 3), ``mask`` (B, M) (1 where the
     target is a real frame), ``cloth`` (B, 2) (the trajectory's elastic and bending stiffness),
-    ``traj`` (B,)."""
+    ``first_points`` (B, P', 3) and ``first_gripper`` (B, 3) (the episode's first frame, which a
+    model's cloth reader reads; the augmentation leaves it as observed), ``traj`` (B,)."""
 
     def __init__(
         self, data: Trajectories, horizon: int = 3, history: int = 3, labels: bool = True, to_end: bool = False
@@ -183,6 +184,16 @@ class Windows:
     def __len__(self) -> int:
         return len(self.index)
 
+    def first_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each trajectory's first frame: points (N, P', 3), gripper (N, 3), and its cloth (N, 2)."""
+        d = self.data
+        sel = self.select
+        return (
+            d.points[d.start[:, None], sel].astype(np.float64),
+            d.gripper[d.start].astype(np.float64),
+            np.stack([d.elastic, d.bending], axis=1).astype(np.float64),
+        )
+
     @property
     def num_points(self) -> int:
         return int(self.select.shape[1])
@@ -219,5 +230,7 @@ class Windows:
             "target": d.points[fut[:, 1:, None], sel[:, None, :]].astype(np.float32),
             "mask": mask,
             "cloth": np.stack([d.elastic[traj], d.bending[traj]], axis=1).astype(np.float32),
+            "first_points": d.points[start[:, None], sel].astype(np.float32),
+            "first_gripper": d.gripper[start].astype(np.float32),
             "traj": traj,
         }

@@ -145,6 +145,12 @@ class AdaFold:
                 raise ValueError(f"an ensemble's models must share their {key}, got {sorted(map(str, values))}")
         self._env = core_env(env)
         self.obs_mode = getattr(getattr(env, "unwrapped", env), "obs_mode", None) or "particles"
+        if self.obs_mode.startswith("camera") and any(m.reader is not None for m in self.models):
+            raise ValueError(
+                "this model reads the cloth from the first frame's tracked points (cloth_reader), which needs "
+                f"the particles in a fixed order; obs_mode={self.obs_mode!r} resamples the camera cloud: plan with "
+                "obs_mode='particles' or with a model trained without --cloth-reader"
+            )
         if self.obs_mode.startswith("camera") and any(m.config.get("z_motion") for m in self.models):
             raise ValueError(
                 "this model's g_ψ reads each point's motion between frames (z_motion), which needs the same "
@@ -224,10 +230,15 @@ class AdaFold:
 
         pts, grip, act = self.history()
         dev = self.device
-        return (model if model is not None else self.model).encode(
+        model = model if model is not None else self.model
+        first = None
+        if model.reader is not None:  # the cloth, read from the episode's first observation
+            first = tuple(torch.as_tensor(x, device=dev)[None] for x in self._frames[0])
+        return model.encode(
             torch.as_tensor(pts, device=dev)[None],
             torch.as_tensor(grip, device=dev)[None],
             torch.as_tensor(act, device=dev)[None],
+            first=first,
         )
 
     def _predict(self, obs: Any, info: dict[str, Any], actions: np.ndarray, paths: np.ndarray) -> np.ndarray:

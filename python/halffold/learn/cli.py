@@ -48,6 +48,7 @@ def _train(args: argparse.Namespace) -> int:
         model={
             **({"graph_refresh": args.graph_refresh} if args.graph_refresh is not None else {}),
             **({"z_motion": True} if args.z_motion else {}),
+            **({"cloth_reader": True} if args.cloth_reader else {}),
         },
     )
     record = train(cfg)
@@ -178,6 +179,13 @@ def add_commands(sub: Any) -> None:
         action="store_true",
         help="g_ψ also sees each point's motion since the previous frame (tracked points: the particle "
         "observations; with --init, added with zero weights)",
+    )
+    t.add_argument(
+        "--cloth-reader",
+        action="store_true",
+        help="z also holds the cloth read linearly from the episode's first frame, fitted in closed form on the "
+        "training data's first frames (random cloths: `collect --randomize`; particle observations only; with "
+        "--init, f_θ's two new inputs start at zero weights)",
     )
     t.add_argument("--val-samples", type=int, default=None, help="validate on at most this many windows")
     t.add_argument("--init", default=None, metavar="CKPT", help="start from this checkpoint's weights and config")

@@ -30,6 +30,7 @@ from typing import Any, NamedTuple
 import torch
 from torch import Tensor, nn
 
+from halffold.learn.reader import ClothReader
 from halffold.nn.checkpoint import CheckpointError, load_weights, read_record, save_weights, write_record
 from halffold.nn.pointnet import (
     FeaturePropagation,
@@ -88,6 +89,9 @@ _COMMON: dict[str, Any] = {
     # g_ψ also sees each tracked point's motion since the previous frame (needs the points in the
     # same order in every frame: particles, not camera clouds).
     "z_motion": False,
+    # z also holds the cloth read linearly from the episode's first frame (learn/reader.py; particles
+    # only). f_θ sees its two numbers after g_ψ's z.
+    "cloth_reader": False,
 }
 
 
@@ -146,7 +150,7 @@ class ForwardModel(nn.Module):
     def __init__(self, cfg: Mapping[str, Any]) -> None:
         super().__init__()
         self.v = float(cfg["action_norm"])
-        z = int(cfg["z_dim"]) if cfg["adaptation"] else 0
+        z = int(cfg["z_dim"]) + 2 * bool(cfg.get("cloth_reader")) if cfg["adaptation"] else 0
         point_in, sample_in = 6, 6 + z  # [p - g, p] per point; [g, a / v, z] per sample
         self.sample_in = sample_in
         k, (r1, r2), (q1, q2) = int(cfg["k"]), cfg["radii"], cfg["ratios"]
@@ -260,6 +264,42 @@ class AdaFoldModel(nn.Module):
         #: A linear read-out of the cloth from z, trained only by ``halffold train --cloth-loss``
         #: (an objective that needs the cloth in z); the planner never uses it.
         self.cloth_head = nn.Linear(self.z_dim, 2) if cfg.get("cloth_head") and self.adaptation else None
+        #: The cloth read from the episode's first frame, joined to z (``cloth_reader``).
+        self.reader: ClothReader | None = None
+        if cfg.get("cloth_reader"):
+            if not cfg["adaptation"]:
+                raise ValueError("the cloth reader's numbers join z: this config has no adaptation module")
+            self.reader = ClothReader(int(cfg["num_points"]))
+
+    def add_cloth_reader(self, num_points: int) -> ClothReader:
+        """Gives a model built without one (an ``--init`` checkpoint) a cloth reader (unfitted:
+        :meth:`ClothReader.fit`), and f_θ two more z inputs with zero weights: the same
+        predictions until training moves them; kept in its config."""
+        if self.adaptation is None:
+            raise ValueError("the cloth reader's numbers join z: this model has no adaptation module")
+        if self.reader is not None:
+            return self.reader
+        f = self.forward_model
+        device = next(self.parameters()).device
+        with torch.no_grad():
+            old = f.sample_bias
+            new = nn.Linear(old.in_features + 2, old.out_features).to(device)
+            new.weight.zero_()
+            new.weight[:, : old.in_features] = old.weight
+            new.bias.copy_(old.bias)
+            f.sample_bias = new
+            first = f.fp1.net[0]
+            assert isinstance(first, nn.Linear)
+            wide = nn.Linear(first.in_features + 2, first.out_features).to(device)
+            wide.weight.zero_()
+            wide.weight[:, : first.in_features] = first.weight  # the sample's features come last
+            wide.bias.copy_(first.bias)
+            f.fp1.net[0] = wide
+        f.sample_in += 2
+        self.config["cloth_reader"] = True
+        self.config["num_points"] = int(num_points)
+        self.reader = ClothReader(num_points).to(device)
+        return self.reader
 
     def add_motion(self) -> None:
         """Gives g_ψ of a model built without them (an ``--init`` checkpoint) the points' motion as
@@ -291,12 +331,25 @@ class AdaFoldModel(nn.Module):
     def z_dim(self) -> int:
         return int(self.config["z_dim"])
 
-    def encode(self, points: Tensor, gripper: Tensor, action: Tensor, graph: Graph | None = None) -> Tensor | None:
+    def encode(
+        self,
+        points: Tensor,
+        gripper: Tensor,
+        action: Tensor,
+        graph: Graph | None = None,
+        first: tuple[Tensor, Tensor] | None = None,
+    ) -> Tensor | None:
         """z (B, Z) from a history (B, K+1, P, 3) (None without adaptation); ``graph``: each
-        frame's (fields (B, K+1, ...)), computed when None."""
+        frame's (fields (B, K+1, ...)), computed when None. With a cloth reader, ``first``: the
+        episode's first frame (points (B, P, 3), gripper (B, 3)), whose cloth joins z."""
         if self.adaptation is None:
             return None
-        return self.adaptation(points, gripper, action, graph)
+        z = self.adaptation(points, gripper, action, graph)
+        if self.reader is None:
+            return z
+        if first is None:
+            raise ValueError("this model reads the cloth from the episode's first frame: pass first=(points, gripper)")
+        return torch.cat([z, self.reader(*first)], dim=-1)
 
     @torch.no_grad()
     def frame_graphs(self, points: Tensor, chunk: int = 1024) -> Graph:
@@ -373,7 +426,8 @@ class AdaFoldModel(nn.Module):
     def encode_batch(self, batch: Mapping[str, Tensor]) -> Tensor | None:
         """:meth:`encode` on a batch of ``Windows.sample`` (as tensors)."""
         t = batch
-        return self.encode(t["hist_points"], t["hist_gripper"], t["hist_action"], Graph.from_batch(t, "hist_"))
+        first = (t["first_points"], t["first_gripper"]) if self.reader is not None else None
+        return self.encode(t["hist_points"], t["hist_gripper"], t["hist_action"], Graph.from_batch(t, "hist_"), first)
 
     @torch.no_grad()
     def predict_candidates(

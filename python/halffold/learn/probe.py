@@ -115,14 +115,12 @@ def linear_probe(
 def ridge_fit(x: np.ndarray, y: np.ndarray, ridge: float) -> Callable[[np.ndarray], np.ndarray]:
     """A ridge regression (penalty ``ridge`` per sample) from standardised ``x`` (W, F) and an
     intercept to ``y`` (W, T), fitted on these rows: returns its prediction for new rows."""
-    x1 = np.concatenate([x, np.ones((len(x), 1))], axis=1)
-    mu, sd = x1.mean(0), x1.std(0) + 1e-9
-    mu[-1], sd[-1] = 0.0, 1.0
-    a = (x1 - mu) / sd
-    w = np.linalg.solve(a.T @ a + ridge * len(a) * np.eye(a.shape[1]), a.T @ y)
+    from halffold.learn.reader import ridge_solve
+
+    mu, sd, w = ridge_solve(x, y, ridge)
 
     def predict(rows: np.ndarray) -> np.ndarray:
-        return ((np.concatenate([rows, np.ones((len(rows), 1))], axis=1) - mu) / sd) @ w
+        return ((rows - mu) / sd) @ w[:-1] + w[-1]
 
     return predict
 

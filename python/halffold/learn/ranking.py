@@ -151,6 +151,11 @@ def predict(model: Any, step: Step, device: str = "cpu") -> np.ndarray:
     with torch.no_grad():
         dev = torch.device(device)
         z = None
+        if model.reader is not None:
+            raise ValueError(
+                "a model with a cloth reader reads the fold's first frame, which recorded steps do not keep: "
+                "rank it on its own folds (`halffold rank --model ...`), not by re-scoring saved steps"
+            )
         if model.adaptation is not None:
             z = model.encode(
                 torch.as_tensor(step.hist_points, device=dev)[None],

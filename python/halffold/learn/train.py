@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from halffold.data.windows import appearance_ids
+from halffold.data.windows import Windows, appearance_ids
 
 __all__ = [
     "TrainConfig",
@@ -174,6 +174,36 @@ def to_tensors(batch: dict[str, np.ndarray], device: Any) -> dict[str, Any]:
     import torch
 
     return {k: torch.as_tensor(v, device=device) for k, v in batch.items() if k != "traj"}
+
+
+def _fit_cloth_reader(model: Any, wtrain: Windows, wval: Windows, cfg: TrainConfig) -> dict[str, Any]:
+    """Gives ``model`` a cloth reader (f_θ's two new z inputs at zero weights) fitted on the
+    training trajectories' first frames; returns the fit's record, with the R² of (elastic,
+    bending) on the validation trajectories' first frames (None where they hold one cloth)."""
+    import torch
+
+    if wtrain.num_points != int(model.config.get("num_points") or wtrain.num_points):
+        raise ValueError(f"the model reads {model.config['num_points']} points, the data has {wtrain.num_points}")
+    reader = model.reader if model.reader is not None else model.add_cloth_reader(wtrain.num_points)
+    fitted = reader.fit(*wtrain.first_frames(), seed=cfg.seed)
+    points, gripper, cloth = wval.first_frames()
+    with torch.no_grad():
+        dev = next(model.parameters()).device
+        pred = reader(
+            torch.as_tensor(points, dtype=torch.float32, device=dev),
+            torch.as_tensor(gripper, dtype=torch.float32, device=dev),
+        )
+    truth = (cloth - CLOTH_CENTRE) / CLOTH_SCALE
+    spread = ((truth - truth.mean(0)) ** 2).sum(0)
+    r2 = 1.0 - ((pred.cpu().numpy().astype(np.float64) - truth) ** 2).sum(0) / np.maximum(spread, 1e-12)
+    val = [float(v) if spread[i] > 0 else None for i, v in enumerate(r2)]
+    fitted.update(val_r2_elastic=val[0], val_r2_bending=val[1], trajectories=len(wtrain.data))
+    print(
+        f"cloth reader: R² (elastic, bending) {fitted['r2_elastic']:.3f} / {fitted['r2_bending']:.3f} on held-out "
+        f"training cloths, {val} on the validation trajectories",
+        flush=True,
+    )
+    return fitted
 
 
 #: The cloth's stiffnesses as the cloth loss sees them: (value - 60) / 40, [-1, 1] over the
@@ -430,6 +460,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         )
         mcfg["num_points"] = wtrain.num_points
         model = AdaFoldModel(mcfg).to(device)
+    reader_record = _fit_cloth_reader(model, wtrain, wval, cfg) if cfg.model.get("cloth_reader") else None
     if cfg.cloth_loss > 0:
         if model.adaptation is None:
             raise ValueError(f"cloth_loss needs a model with adaptation; {cfg.init or 'this config'} has none")
@@ -471,6 +502,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         },
         "history": [],
     }
+    if reader_record is not None:
+        record["cloth_reader"] = reader_record
     best, bad, first_epoch, elapsed = math.inf, 0, 0, 0.0
     step = 0
     if cfg.resume:

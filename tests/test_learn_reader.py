@@ -1,0 +1,107 @@
+"""The cloth reader: (elastic, bending) read linearly from an episode's first frame, joined to z."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("h5py")
+pytest.importorskip("safetensors")
+
+from conftest import TINY, tiny_model  # noqa: E402
+from halffold.data.collect import collect  # noqa: E402
+from halffold.data.schema import Trajectories  # noqa: E402
+from halffold.data.windows import Windows  # noqa: E402
+from halffold.learn.model import load  # noqa: E402
+from halffold.learn.reader import ClothReader, normalised_cloth  # noqa: E402
+from halffold.learn.train import Augment, TrainConfig, to_tensors, train  # noqa: E402
+
+CLOTH = {"resolution": 9}
+
+
+@pytest.fixture(scope="module")
+def cloths(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("reader")
+    collect(d / "train.h5", 48, steps=2, seed=0, num_envs=4, cloth=CLOTH, randomize=True, progress=False)
+    collect(d / "val.h5", 12, steps=2, seed=5000, num_envs=4, cloth=CLOTH, randomize=True, progress=False)
+    collect(d / "one.h5", 12, steps=2, seed=0, num_envs=4, cloth=CLOTH, progress=False)
+    return {"train": d / "train.h5", "val": d / "val.h5", "one": d / "one.h5", "dir": d}
+
+
+def test_the_reader_reads_held_out_cloths_from_their_first_frame(cloths: dict[str, Path]) -> None:
+    fit, val = (Windows(Trajectories.load(cloths[k]), 1, 1) for k in ("train", "val"))
+    reader = ClothReader(fit.num_points)
+    chosen = reader.fit(*fit.first_frames())
+    assert chosen["r2_elastic"] > 0.9 and chosen["r2_bending"] > 0.9, chosen
+    points, gripper, cloth = val.first_frames()
+    with torch.no_grad():
+        pred = reader(torch.as_tensor(points, dtype=torch.float32), torch.as_tensor(gripper, dtype=torch.float32))
+    truth = normalised_cloth(cloth)
+    err = np.abs(pred.numpy() - truth).max(axis=0)
+    assert (err < 0.15).all(), err  # within 3 N/m of stiffnesses spread over 80
+    with pytest.raises(ValueError, match="many cloths, got 1"):
+        ClothReader(fit.num_points).fit(*Windows(Trajectories.load(cloths["one"]), 1, 1).first_frames())
+    with pytest.raises(ValueError, match="reads a first frame of"):
+        reader(torch.zeros(2, fit.num_points + 1, 3), torch.zeros(2, 3))
+
+
+def test_adding_a_reader_changes_no_prediction_until_training(cloths: dict[str, Path]) -> None:
+    w = Windows(Trajectories.load(cloths["train"]), 2, 3)
+    model = tiny_model(0, num_points=w.num_points).eval()
+    batch = to_tensors(w.sample(np.arange(6)), "cpu")
+    with torch.no_grad():
+        before = model.forward_batch(batch)
+        z_before = model.encode_batch(batch)
+    model.add_cloth_reader(w.num_points).fit(*w.first_frames())
+    with torch.no_grad():
+        after = model.forward_batch(batch)
+        z = model.encode_batch(batch)
+    assert torch.equal(before, after)  # f_θ's two new inputs start at zero weights
+    assert z.shape == (6, z_before.shape[1] + 2) and torch.equal(z[:, :-2], z_before)
+    # the last two numbers of z: the cloth of each window's episode
+    np.testing.assert_allclose(z[:, -2:].numpy(), normalised_cloth(w.sample(np.arange(6))["cloth"]), atol=0.15)
+    with pytest.raises(ValueError, match="pass first="):
+        model.encode(batch["hist_points"], batch["hist_gripper"], batch["hist_action"])
+
+
+def test_training_with_a_reader_records_it_and_the_agent_plans_with_it(cloths: dict[str, Path]) -> None:
+    from halffold.learn import ranking
+    from halffold.learn.agents import AdaFold
+
+    torch.set_num_threads(1)
+    out = cloths["dir"] / "run"
+    cfg = TrainConfig(
+        data=str(cloths["train"]),
+        val_data=str(cloths["val"]),
+        out=str(out),
+        epochs=1,
+        samples_per_epoch=16,
+        batch=8,
+        horizon=2,
+        threads=1,
+        progress=False,
+        augment=Augment(noise=0.001),
+        model={**TINY, "cloth_reader": True},
+    )
+    record = train(cfg)
+    assert record["cloth_reader"]["val_r2_elastic"] > 0.9 and record["cloth_reader"]["val_r2_bending"] > 0.9
+    model = load(out / "model.safetensors")
+    assert model.reader is not None and model.config["cloth_reader"]
+    assert float(model.reader.weight.abs().sum()) > 0  # the fitted read-out travels with the weights
+
+    env = gym.make("HalfFold-v0", config={"cloth": {**CLOTH, "elastic": 90.0, "bending": 25.0}})
+    agent = AdaFold(env, model, candidates=4, horizon=2)
+    obs, info = env.reset(seed=1)
+    agent.reset(obs, info)
+    env.step(agent.act(obs, info))
+    read = agent._z[0, -2:].numpy() * 40.0 + 60.0  # the z it planned with holds this cloth
+    np.testing.assert_allclose(read, [90.0, 25.0], atol=6.0)
+    with pytest.raises(ValueError, match="cloth_reader"):
+        AdaFold(gym.make("HalfFold-v0", obs_mode="camera", config={"cloth": CLOTH}), model)
+    step = ranking.Step.__new__(ranking.Step)
+    with pytest.raises(ValueError, match="first frame"):
+        ranking.predict(model, step)
