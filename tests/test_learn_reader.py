@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import gymnasium as gym
@@ -87,6 +88,9 @@ def test_training_with_a_reader_records_it_and_the_agent_plans_with_it(cloths: d
         augment=Augment(noise=0.001),
         model={**TINY, "cloth_reader": True},
     )
+    with pytest.raises(ValueError, match="no first frame"):  # refused before any training
+        train(dataclasses.replace(cfg, rank_every=1, rank_steps=str(cloths["dir"] / "steps.npz")))
+    assert not out.exists()
     record = train(cfg)
     assert record["cloth_reader"]["val_r2_elastic"] > 0.9 and record["cloth_reader"]["val_r2_bending"] > 0.9
     model = load(out / "model.safetensors")

@@ -460,6 +460,11 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         )
         mcfg["num_points"] = wtrain.num_points
         model = AdaFoldModel(mcfg).to(device)
+    if cfg.rank_every and (cfg.model.get("cloth_reader") or model.reader is not None):
+        raise ValueError(
+            "rank_every re-scores saved steps, which keep no first frame for the cloth reader: "
+            "rank the run's checkpoints on their own folds (`halffold rank --model ...`) instead"
+        )
     reader_record = _fit_cloth_reader(model, wtrain, wval, cfg) if cfg.model.get("cloth_reader") else None
     if cfg.cloth_loss > 0:
         if model.adaptation is None:
