@@ -43,7 +43,7 @@ def test_the_reader_reads_held_out_cloths_from_their_first_frame(cloths: dict[st
         pred = reader(torch.as_tensor(points, dtype=torch.float32), torch.as_tensor(gripper, dtype=torch.float32))
     truth = normalised_cloth(cloth)
     err = np.abs(pred.numpy() - truth).max(axis=0)
-    assert (err < 0.15).all(), err  # within 3 N/m of stiffnesses spread over 80
+    assert (err < 0.15).all(), err  # within 6 N/m (0.15 of the normalised range) of stiffnesses spread over 80
     with pytest.raises(ValueError, match="many cloths, got 1"):
         ClothReader(fit.num_points).fit(*Windows(Trajectories.load(cloths["one"]), 1, 1).first_frames())
     with pytest.raises(ValueError, match="reads a first frame of"):
