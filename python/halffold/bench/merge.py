@@ -41,12 +41,11 @@ def _manifest(directory: Path) -> dict[str, Any]:
     return manifest
 
 
-def _published(dest: Path) -> bool:
-    """Whether ``dest`` is a results directory already (False: a new one, made by the merge)."""
+def _published(dest: Path) -> dict[str, Any] | None:
+    """``dest``'s manifest, or None for a new results directory (absent, or an empty folder)."""
     if not dest.exists() or (dest.is_dir() and not any(dest.iterdir())):
-        return False
-    _manifest(dest)  # a folder with content but no manifest is refused, not taken over
-    return True
+        return None
+    return _manifest(dest)  # a folder with content but no manifest is refused, not taken over
 
 
 def _fresh(theirs: dict[str, Any]) -> dict[str, Any]:
@@ -75,7 +74,7 @@ def merge(src: str | Path, dest: str | Path, *, note: str | None = None) -> dict
     if not ok:
         raise MergeError(f"{src} does not match the frozen suite:\n" + "\n".join(lines))
     theirs = _manifest(src)
-    ours = _manifest(dest) if _published(dest) else _fresh(theirs)
+    ours = _published(dest) or _fresh(theirs)
     for key in ("env_version", "suite_version", "preset"):
         if theirs.get(key) != ours.get(key):
             raise MergeError(f"{src} has {key} {theirs.get(key)!r}, {dest} has {ours.get(key)!r}")

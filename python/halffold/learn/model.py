@@ -252,6 +252,18 @@ class AdaptationModule(nn.Module):
         return self.out(h[:, -1])
 
 
+def _widened(layer: nn.Linear, extra: int) -> nn.Linear:
+    """``layer`` with ``extra`` more inputs after its own, their weights zero: the same outputs."""
+    new = nn.Linear(layer.in_features + extra, layer.out_features, bias=layer.bias is not None)
+    new = new.to(layer.weight.device)
+    with torch.no_grad():
+        new.weight.zero_()
+        new.weight[:, : layer.in_features] = layer.weight
+        if layer.bias is not None:
+            new.bias.copy_(layer.bias)
+    return new
+
+
 class AdaFoldModel(nn.Module):
     """f_θ and g_ψ with the config they were built from (``self.config``)."""
 
@@ -280,22 +292,12 @@ class AdaFoldModel(nn.Module):
         if self.reader is not None:
             return self.reader
         f = self.forward_model
-        device = next(self.parameters()).device
-        with torch.no_grad():
-            old = f.sample_bias
-            new = nn.Linear(old.in_features + 2, old.out_features).to(device)
-            new.weight.zero_()
-            new.weight[:, : old.in_features] = old.weight
-            new.bias.copy_(old.bias)
-            f.sample_bias = new
-            first = f.fp1.net[0]
-            assert isinstance(first, nn.Linear)
-            wide = nn.Linear(first.in_features + 2, first.out_features).to(device)
-            wide.weight.zero_()
-            wide.weight[:, : first.in_features] = first.weight  # the sample's features come last
-            wide.bias.copy_(first.bias)
-            f.fp1.net[0] = wide
+        f.sample_bias = _widened(f.sample_bias, 2)
+        first = f.fp1.net[0]
+        assert isinstance(first, nn.Linear)
+        f.fp1.net[0] = _widened(first, 2)  # the sample's features come last in FP1's input too
         f.sample_in += 2
+        device = next(self.parameters()).device
         self.config["cloth_reader"] = True
         self.config["num_points"] = int(num_points)
         self.reader = ClothReader(num_points).to(device)
@@ -308,12 +310,7 @@ class AdaFoldModel(nn.Module):
             raise ValueError("the motion features are g_ψ's: this model has no adaptation module")
         if self.adaptation.motion:
             return
-        old = self.adaptation.sa1.first_feat
-        new = nn.Linear(old.in_features + 3, old.out_features, bias=False).to(old.weight.device)
-        with torch.no_grad():
-            new.weight.zero_()
-            new.weight[:, : old.in_features] = old.weight
-        self.adaptation.sa1.first_feat = new
+        self.adaptation.sa1.first_feat = _widened(self.adaptation.sa1.first_feat, 3)
         self.adaptation.motion = True
         self.config["z_motion"] = True
 

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from halffold.learn.probe import r2_score
 from halffold.learn.train import CLOTH_CENTRE, CLOTH_SCALE
 
 __all__ = ["ClothReader", "ridge_solve", "normalised_cloth"]
@@ -51,11 +52,6 @@ def ridge_solve(x: np.ndarray, y: np.ndarray, ridge: float) -> tuple[np.ndarray,
 
 def _features(points: np.ndarray, gripper: np.ndarray) -> np.ndarray:
     return (np.asarray(points, np.float64) - np.asarray(gripper, np.float64)[:, None]).reshape(len(points), -1)
-
-
-def _r2(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    resid = ((pred - truth) ** 2).sum(0)
-    return 1.0 - resid / np.maximum(((truth - truth.mean(0)) ** 2).sum(0), 1e-12)
 
 
 class ClothReader(nn.Module):
@@ -93,7 +89,7 @@ class ClothReader(nn.Module):
         best: tuple[float, float, np.ndarray] | None = None
         for ridge in RIDGES:
             mu, sd, w = ridge_solve(x[~held], y[~held], ridge)
-            r2 = _r2(((x[held] - mu) / sd) @ w[:-1] + w[-1], y[held])
+            r2 = r2_score(((x[held] - mu) / sd) @ w[:-1] + w[-1], y[held])
             if best is None or float(r2.mean()) > best[0]:
                 best = (float(r2.mean()), ridge, r2)
         assert best is not None
@@ -104,6 +100,18 @@ class ClothReader(nn.Module):
             self.weight.copy_(torch.as_tensor(w[:-1]))
             self.bias.copy_(torch.as_tensor(w[-1]))
         return {"r2_elastic": float(best[2][0]), "r2_bending": float(best[2][1]), "ridge": best[1]}
+
+    def score(self, points: np.ndarray, gripper: np.ndarray, cloth: np.ndarray) -> list[float | None]:
+        """R² (elastic, bending) of the read-out on first frames with known cloths (None for a
+        stiffness that does not vary among them)."""
+        with torch.no_grad():
+            pred = self(
+                torch.as_tensor(points, dtype=torch.float32, device=self.mean.device),
+                torch.as_tensor(gripper, dtype=torch.float32, device=self.mean.device),
+            )
+        truth = normalised_cloth(cloth)
+        r2 = r2_score(pred.cpu().numpy().astype(np.float64), truth)
+        return [float(v) if truth[:, i].std() > 0 else None for i, v in enumerate(r2)]
 
     def forward(self, points: Tensor, gripper: Tensor) -> Tensor:
         if points.shape[-2] != self.num_points:

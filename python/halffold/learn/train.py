@@ -180,23 +180,11 @@ def _fit_cloth_reader(model: Any, wtrain: Windows, wval: Windows, cfg: TrainConf
     """Gives ``model`` a cloth reader (f_θ's two new z inputs at zero weights) fitted on the
     training trajectories' first frames; returns the fit's record, with the R² of (elastic,
     bending) on the validation trajectories' first frames (None where they hold one cloth)."""
-    import torch
-
     if wtrain.num_points != int(model.config.get("num_points") or wtrain.num_points):
         raise ValueError(f"the model reads {model.config['num_points']} points, the data has {wtrain.num_points}")
     reader = model.reader if model.reader is not None else model.add_cloth_reader(wtrain.num_points)
     fitted = reader.fit(*wtrain.first_frames(), seed=cfg.seed)
-    points, gripper, cloth = wval.first_frames()
-    with torch.no_grad():
-        dev = next(model.parameters()).device
-        pred = reader(
-            torch.as_tensor(points, dtype=torch.float32, device=dev),
-            torch.as_tensor(gripper, dtype=torch.float32, device=dev),
-        )
-    truth = (cloth - CLOTH_CENTRE) / CLOTH_SCALE
-    spread = ((truth - truth.mean(0)) ** 2).sum(0)
-    r2 = 1.0 - ((pred.cpu().numpy().astype(np.float64) - truth) ** 2).sum(0) / np.maximum(spread, 1e-12)
-    val = [float(v) if spread[i] > 0 else None for i, v in enumerate(r2)]
+    val = reader.score(*wval.first_frames())
     fitted.update(val_r2_elastic=val[0], val_r2_bending=val[1], trajectories=len(wtrain.data))
     print(
         f"cloth reader: R² (elastic, bending) {fitted['r2_elastic']:.3f} / {fitted['r2_bending']:.3f} on held-out "
