@@ -67,6 +67,43 @@ def test_adding_a_reader_changes_no_prediction_until_training(cloths: dict[str, 
     np.testing.assert_allclose(z[:, -2:].numpy(), normalised_cloth(w.sample(np.arange(6))["cloth"]), atol=0.15)
     with pytest.raises(ValueError, match="pass first="):
         model.encode(batch["hist_points"], batch["hist_gripper"], batch["hist_action"])
+    model.config["cloth_gain"] = 10.0  # f_θ sees the cloth ten times larger, z's own part unchanged
+    with torch.no_grad():
+        gained = model.encode_batch(batch)
+    assert torch.equal(gained[:, :-2], z_before)
+    torch.testing.assert_close(gained[:, -2:], 10.0 * z[:, -2:])
+
+
+def test_accuracy_says_how_much_the_model_uses_the_cloth(cloths: dict[str, Path]) -> None:
+    from halffold.learn.evaluate import accuracy
+
+    w = Windows(Trajectories.load(cloths["val"]), 2, 3)
+    model = tiny_model(0, num_points=w.num_points).eval()
+    model.add_cloth_reader(w.num_points).fit(*Windows(Trajectories.load(cloths["train"]), 1, 1).first_frames())
+    unused = accuracy(model, w)
+    # f_θ's cloth inputs at zero weights: another cloth, or the centre, predicts the same
+    assert unused["model, cloth shuffled"] == pytest.approx(unused["model"], rel=1e-6)
+    assert unused["model, cloth at the centre"] == pytest.approx(unused["model"], rel=1e-6)
+    torch.manual_seed(0)
+    with torch.no_grad():  # a model that leans on its cloth inputs
+        model.forward_model.sample_bias.weight[:, -2:].normal_(0.0, 10.0)
+    used = accuracy(model, w)
+    assert used["model, cloth shuffled"]["mse2"] != pytest.approx(used["model"]["mse2"], rel=1e-3)
+    assert "model, cloth shuffled" not in accuracy(tiny_model(0, num_points=w.num_points).eval(), w)
+
+
+@pytest.mark.parametrize(
+    ("model", "message"),
+    [
+        ({"cloth_reader": True, "cloth_gain": 0.0}, "cloth_gain must be a finite number > 0, got 0.0"),
+        ({"cloth_reader": True, "cloth_gain": float("nan")}, "cloth_gain must be a finite number > 0"),
+        ({"cloth_gain": 10.0}, "needs cloth_reader"),
+    ],
+)
+def test_a_bad_cloth_gain_is_named(cloths: dict[str, Path], model: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        train(TrainConfig(data=str(cloths["train"]), out=str(cloths["dir"] / "never"), model=model))
+    assert not (cloths["dir"] / "never").exists()
 
 
 def test_training_with_a_reader_records_it_and_the_agent_plans_with_it(cloths: dict[str, Path]) -> None:

@@ -49,6 +49,7 @@ def _train(args: argparse.Namespace) -> int:
             **({"graph_refresh": args.graph_refresh} if args.graph_refresh is not None else {}),
             **({"z_motion": True} if args.z_motion else {}),
             **({"cloth_reader": True} if args.cloth_reader else {}),
+            **({"cloth_gain": args.cloth_gain} if args.cloth_gain is not None else {}),
         },
     )
     record = train(cfg)
@@ -186,6 +187,14 @@ def add_commands(sub: Any) -> None:
         help="z also holds the cloth read linearly from the episode's first frame, fitted in closed form on the "
         "training data's first frames (random cloths: `collect --randomize`; particle observations only; with "
         "--init, f_θ's two new inputs start at zero weights)",
+    )
+    t.add_argument(
+        "--cloth-gain",
+        type=float,
+        default=None,
+        metavar="G",
+        help="with --cloth-reader, its numbers multiplied by G before f_θ: with Adam, a learning rate G times "
+        "higher on f_θ's cloth inputs alone (default: 1)",
     )
     t.add_argument("--val-samples", type=int, default=None, help="validate on at most this many windows")
     t.add_argument("--init", default=None, metavar="CKPT", help="start from this checkpoint's weights and config")

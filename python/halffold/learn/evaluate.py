@@ -1,7 +1,10 @@
 """Accuracy of AdaFold's model on held-out trajectories, against two predictors that need no
 learning: ``unchanged`` (the points stay where they are) and ``rigid`` (the points move rigidly
 with the gripper). The model is also scored with z zeroed and with z shuffled across samples
-(so each prediction gets another trajectory's, i.e. another cloth's, z).
+(so each prediction gets another trajectory's, i.e. another cloth's, z). A model with a cloth
+reader is also scored with the cloth alone shuffled (z's last two numbers from another sample,
+g_ψ's own part kept) and with every cloth read as the randomisation range's centre: how much f_θ
+uses the cloth it is given.
 
 Each sample starts at frame t of a trajectory and predicts M steps autoregressively; the MSE
 (m², mean over points and coordinates) and the Chamfer distance (m², mean squared distance to
@@ -28,8 +31,9 @@ def chamfer(a: Any, b: Any) -> Any:
 def accuracy(
     model: Any, windows: Any, *, batch: int = 64, seed: int = 0, device: str = "cpu"
 ) -> dict[str, dict[str, float]]:
-    """{predictor: {"mse1", "mse3", "chamfer1", "chamfer3"}} over all ``windows`` for
-    ``unchanged``, ``rigid``, ``model``, ``model, z = 0`` and ``model, z shuffled``."""
+    """{predictor: {"mse1", "mseM", "chamfer1", "chamferM"}} over all ``windows`` for
+    ``unchanged``, ``rigid``, ``model``, ``model, z = 0`` and ``model, z shuffled`` (with a cloth
+    reader also ``model, cloth shuffled`` and ``model, cloth at the centre``)."""
     import torch
 
     from halffold.learn.model import Graph
@@ -62,6 +66,11 @@ def accuracy(
                 preds["model"] = model.unroll(pos, grip, t["action"], z, cur_c)
                 preds["model, z = 0"] = model.unroll(pos, grip, t["action"], torch.zeros_like(z), cur_c)
                 preds["model, z shuffled"] = model.unroll(pos, grip, t["action"], z_all[perm[idx]], cur_c)
+                if model.reader is not None:  # the reader's two numbers come last in z
+                    other = torch.cat([z[:, :-2], z_all[perm[idx], -2:]], dim=1)
+                    centre = torch.cat([z[:, :-2], torch.zeros_like(z[:, -2:])], dim=1)
+                    preds["model, cloth shuffled"] = model.unroll(pos, grip, t["action"], other, cur_c)
+                    preds["model, cloth at the centre"] = model.unroll(pos, grip, t["action"], centre, cur_c)
             else:
                 preds["model"] = model.unroll(pos, grip, t["action"], None, cur_c)
             for name, p in preds.items():

@@ -92,6 +92,10 @@ _COMMON: dict[str, Any] = {
     # z also holds the cloth read linearly from the episode's first frame (learn/reader.py; particles
     # only). f_θ sees its two numbers after g_ψ's z.
     "cloth_reader": False,
+    # The reader's numbers are multiplied by this before f_θ sees them. Adam moves a weight by
+    # about the same amount whatever its input's scale, so a gain of G is a learning rate G times
+    # higher on f_θ's cloth inputs alone (a fine-tune from a model that learned without them).
+    "cloth_gain": 1.0,
 }
 
 
@@ -346,7 +350,7 @@ class AdaFoldModel(nn.Module):
             return z
         if first is None:
             raise ValueError("this model reads the cloth from the episode's first frame: pass first=(points, gripper)")
-        return torch.cat([z, self.reader(*first)], dim=-1)
+        return torch.cat([z, self.reader(*first) * float(self.config.get("cloth_gain", 1.0))], dim=-1)
 
     @torch.no_grad()
     def frame_graphs(self, points: Tensor, chunk: int = 1024) -> Graph:

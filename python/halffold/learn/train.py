@@ -411,6 +411,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         raise ValueError("cloth_loss reads the cloth from z: it needs the adaptation module (no --no-adaptation)")
     if cfg.group_batch < 1:
         raise ValueError(f"group_batch must be >= 1, got {cfg.group_batch}")
+    gain = cfg.model.get("cloth_gain")
+    if gain is not None:
+        if not (isinstance(gain, (int, float)) and math.isfinite(gain) and gain > 0):
+            raise ValueError(f"cloth_gain must be a finite number > 0, got {gain}")
+        if not cfg.model.get("cloth_reader"):
+            raise ValueError("cloth_gain scales the cloth reader's numbers: it needs cloth_reader (--cloth-reader)")
     threads = cfg.threads or min(2, os.cpu_count() or 1)
     # On a CPU the threads run shards of each batch (one torch thread each); on a GPU one batch.
     shards = threads if device_is_cpu(cfg.device) else 1
