@@ -87,6 +87,7 @@ def test_accuracy_says_how_much_the_model_uses_the_cloth(cloths: dict[str, Path]
     torch.manual_seed(0)
     with torch.no_grad():  # a model that leans on its cloth inputs
         model.forward_model.sample_bias.weight[:, -2:].normal_(0.0, 10.0)
+        model.forward_model.fp1.net[0].weight[:, -2:].normal_(0.0, 10.0)
     used = accuracy(model, w)
     assert used["model, cloth shuffled"]["mse2"] != pytest.approx(used["model"]["mse2"], rel=1e-3)
     assert "model, cloth shuffled" not in accuracy(tiny_model(0, num_points=w.num_points).eval(), w)
