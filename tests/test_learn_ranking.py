@@ -53,13 +53,21 @@ def test_misspecified_simulators_score_the_same_candidates(misspecified_steps: l
     for step in steps:
         # the training cloth's stiffness on the training cloth is the simulator itself, bit for bit
         assert np.array_equal(step.ceilings["truth"], step.sim_cost)
+        assert step.ceiling_ends["truth"] == {"rmse_mm": 0.0, "iou_bias": 0.0}
         assert step.ceilings["stiff"].shape == step.sim_cost.shape
     later = [s for s in steps if s.t > 0]
     for name in ("stiff", "noisy"):
         assert any(not np.array_equal(s.ceilings[name], s.sim_cost) for s in later), name
+        # the wrong simulator's end states lie off the true ones, by millimetres, not metres
+        assert all(0.0 < s.ceiling_ends[name]["rmse_mm"] < 100.0 for s in later), name
         # wrong but not blind: each ranks the candidates well above chance
         rho = np.mean([ranking.step_metrics(s.ceilings[name], s)["spearman"] for s in later])
         assert 0.2 < rho < 1.0, (name, rho)
+    summary = ranking.ceilings_of(steps)
+    assert summary["truth"]["all"]["rmse_mm"] == 0.0 and summary["truth"]["all"]["spearman"] == pytest.approx(1.0)
+    assert summary["stiff"]["t > 0"]["rmse_mm"] > 0.0
+    table = ranking.markdown({"summary": {}, "folds": [], "ceilings": summary}, "x").split("\n")
+    assert [line for line in table if line.startswith("| the simulator, stiff")][0].endswith("| end IoU bias |")
 
 
 @pytest.mark.parametrize(

@@ -129,6 +129,9 @@ class Step:
     extra: dict[str, Any] = field(default_factory=dict)
     #: Misspecified simulators' costs of the same candidates, by name (``record(simulators=...)``).
     ceilings: dict[str, np.ndarray] = field(default_factory=dict)
+    #: Their end states against the true simulator's, by name: ``rmse_mm`` and ``iou_bias`` as
+    #: for the model (kept with ``keep_states``): the error a perfect model of the wrong cloth makes.
+    ceiling_ends: dict[str, dict[str, float]] = field(default_factory=dict)
 
 
 def _spearman(a: np.ndarray, b: np.ndarray) -> float:
@@ -259,7 +262,14 @@ class _Recorder:
         step.model_cost = np.asarray(mppi.cost(upper))
         step.extra.update(_end_metrics(upper, step))
         for name, wrong in self.simulators.items():  # each step's noise its own draw
-            step.ceilings[name] = np.asarray(p.simulate(self.core, **wrong, seed=len(self.steps))[0])
+            cost, iou, ends = p.simulate(self.core, **wrong, seed=len(self.steps))
+            step.ceilings[name] = np.asarray(cost)
+            if step.sim_end_upper is not None:
+                upper_end = np.asarray(ends)[:, self.labels == 1]
+                step.ceiling_ends[name] = {
+                    "rmse_mm": 1000.0 * float(np.sqrt(((upper_end - step.sim_end_upper) ** 2).sum(-1).mean())),
+                    "iou_bias": float((np.asarray(iou) - step.sim_final_iou).mean()),
+                }
         self.steps.append(step)
         return upper
 
@@ -384,13 +394,24 @@ def ranking(
     # beside ceilings, the model's summary is split by cloth as theirs are
     result: dict[str, Any] = {"summary": summarize(rows, by_cloth=bool(simulators)), "folds": folds_rows, "steps": rows}
     if simulators:
-        result["ceilings"] = {
-            name: summarize(
-                [{"fold": s.fold, "t": s.t, **step_metrics(s.ceilings[name], s)} for s in steps], by_cloth=True
-            )
-            for name in simulators
-        }
+        result["ceilings"] = ceilings_of(steps)
     return result
+
+
+def ceilings_of(steps: list[Step]) -> dict[str, dict[str, dict[str, float]]]:
+    """Each misspecified simulator's summary (split by cloth) on the recorded steps: its ranking
+    of the candidates and its end states against the true simulator's."""
+    names = list(steps[0].ceilings) if steps else []
+    return {
+        name: summarize(
+            [
+                {"fold": s.fold, "t": s.t, **step_metrics(s.ceilings[name], s), **s.ceiling_ends.get(name, {})}
+                for s in steps
+            ],
+            by_cloth=True,
+        )
+        for name in names
+    }
 
 
 def rescore(model: Any, path: str | Path) -> dict[str, Any]:
@@ -423,11 +444,17 @@ def markdown(result: dict[str, Any], title: str) -> str:
     for name, summary in result.get("ceilings", {}).items():
         lines += [
             "",
-            f"| the simulator, {name} | steps | Spearman | top-10% hit | regret (IoU) |",
-            "|---|---|---|---|---|",
+            f"| the simulator, {name} | steps | Spearman | top-10% hit | regret (IoU) | end RMSE (mm) | end IoU bias |",
+            "|---|---|---|---|---|---|---|",
         ]
         for part, m in summary.items():
-            cells = [_cell(m["spearman"], "{:.2f}"), _cell(100 * m["top10"], "{:.0f}%"), _cell(m["regret"], "{:.3f}")]
+            cells = [
+                _cell(m["spearman"], "{:.2f}"),
+                _cell(100 * m["top10"], "{:.0f}%"),
+                _cell(m["regret"], "{:.3f}"),
+                _cell(m["rmse_mm"], "{:.1f}"),
+                _cell(m["iou_bias"], "{:+.3f}"),
+            ]
             lines.append(f"| {part} | {int(m['steps'])} | " + " | ".join(cells) + " |")
     ious = [f["final_iou"] for f in result["folds"]]
     if ious:
