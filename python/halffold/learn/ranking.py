@@ -18,7 +18,9 @@ its plan with small perturbations). Beside the model, misspecified simulators ca
 candidates (``simulators``, ``halffold rank --simulator``): the true state rolled out with another
 cloth's stiffness (a perfect model of the wrong cloth: what a z that holds nothing of the cloth
 costs at best), or from positions with Gaussian noise, per particle or one offset of the whole
-cloth (a perfect model of a state seen slightly wrong). Their Spearman and top-10% hit are the ceilings a learned model's are measured against.
+cloth (a perfect model of a state seen slightly wrong). Their Spearman and top-10% hit are the
+ceilings a learned model's are measured against; their end states' RMSE and IoU bias against the
+true simulator's say how much of a model's end-state error such a misspecification alone explains.
 :func:`record` keeps the steps' inputs and the simulator's verdicts, so :func:`score` can re-rank
 the same candidates with another model without simulating: the cheap form used as a validation
 metric during training.
