@@ -189,6 +189,11 @@ def candidate_costs(upper: np.ndarray, step: Step) -> np.ndarray:
     return batch_cost(upper, step.paths, step.lengths, step.horizon, step.bottom, step.hull, **step.cost)
 
 
+def _rmse_mm(end: np.ndarray, truth: np.ndarray) -> float:
+    """RMS distance (mm) between end states (N, P', 3) and the simulated ones."""
+    return 1000.0 * float(np.sqrt(((end - truth) ** 2).sum(-1).mean()))
+
+
 def _end_metrics(upper: np.ndarray, step: Step) -> dict[str, float]:
     """End-state RMSE (mm) and IoU bias of the predicted upper halves against the simulated ones
     (an ensemble's: of its members' mean cloud)."""
@@ -200,7 +205,7 @@ def _end_metrics(upper: np.ndarray, step: Step) -> dict[str, float]:
     end = upper[np.arange(n), np.asarray(step.lengths) - 1]  # (N, P', 3)
     out: dict[str, float] = {}
     if step.sim_end_upper is not None and step.sim_end_upper.shape == end.shape:
-        out["rmse_mm"] = 1000.0 * float(np.sqrt(((end - step.sim_end_upper) ** 2).sum(-1).mean()))
+        out["rmse_mm"] = _rmse_mm(end, step.sim_end_upper)
     predicted_iou = np.asarray(_core.fold_ious(np.ascontiguousarray(end, np.float32), step.bottom))
     out["iou_bias"] = float((predicted_iou - step.sim_final_iou).mean())
     return out
@@ -269,7 +274,7 @@ class _Recorder:
             if step.sim_end_upper is not None:
                 upper_end = np.asarray(ends)[:, self.labels == 1]
                 step.ceiling_ends[name] = {
-                    "rmse_mm": 1000.0 * float(np.sqrt(((upper_end - step.sim_end_upper) ** 2).sum(-1).mean())),
+                    "rmse_mm": _rmse_mm(upper_end, step.sim_end_upper),
                     "iou_bias": float((np.asarray(iou) - step.sim_final_iou).mean()),
                 }
         self.steps.append(step)
@@ -428,13 +433,13 @@ def _cell(value: float, fmt: str) -> str:
     return "—" if math.isnan(value) else fmt.format(value)
 
 
-def markdown(result: dict[str, Any], title: str) -> str:
-    """The benchmark's table for docs/BENCHMARKS.md."""
+def _table(title: str, summary: dict[str, dict[str, float]]) -> list[str]:
+    """One summary's rows (the model's or a misspecified simulator's), headed by ``title``."""
     lines = [
         f"| {title} | steps | Spearman | top-10% hit | regret (IoU) | end RMSE (mm) | end IoU bias |",
         "|---|---|---|---|---|---|---|",
     ]
-    for part, m in result["summary"].items():
+    for part, m in summary.items():
         cells = [
             _cell(m["spearman"], "{:.2f}"),
             _cell(100 * m["top10"], "{:.0f}%"),
@@ -443,21 +448,14 @@ def markdown(result: dict[str, Any], title: str) -> str:
             _cell(m["iou_bias"], "{:+.3f}"),
         ]
         lines.append(f"| {part} | {int(m['steps'])} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def markdown(result: dict[str, Any], title: str) -> str:
+    """The benchmark's table for docs/BENCHMARKS.md."""
+    lines = _table(title, result["summary"])
     for name, summary in result.get("ceilings", {}).items():
-        lines += [
-            "",
-            f"| the simulator, {name} | steps | Spearman | top-10% hit | regret (IoU) | end RMSE (mm) | end IoU bias |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for part, m in summary.items():
-            cells = [
-                _cell(m["spearman"], "{:.2f}"),
-                _cell(100 * m["top10"], "{:.0f}%"),
-                _cell(m["regret"], "{:.3f}"),
-                _cell(m["rmse_mm"], "{:.1f}"),
-                _cell(m["iou_bias"], "{:+.3f}"),
-            ]
-            lines.append(f"| {part} | {int(m['steps'])} | " + " | ".join(cells) + " |")
+        lines += ["", *_table(f"the simulator, {name}", summary)]
     ious = [f["final_iou"] for f in result["folds"]]
     if ious:
         lines.append("")
