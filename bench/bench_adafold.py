@@ -6,7 +6,7 @@
 A control step is timed at t = 0 (the longest plans: H = 12 sampled actions plus place reaching)
 after one warm-up step, as the median of ``--repeats`` fresh episodes; it includes ask, the
 model (z and all N candidates of every horizon step), the cost and tell. Training throughput
-is samples per second of the training loop (M = 3, K = 3, batch 32, augmentation) on a
+is samples per second of the training loop (M = 3, K = 3, batch 32 or `--batch`, augmentation) on a
 freshly collected 32-trajectory dataset, run as ``halffold train --threads N`` runs it (on a
 CPU, N shards of each batch at once). The load average is printed: on a shared machine
 compare only runs made at the same load.
@@ -36,9 +36,11 @@ def main() -> None:
     p.add_argument("--horizon", type=int, default=12)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--compile", action="store_true", help="AdaFold(compile=True): torch.compile's forward model")
+    p.add_argument("--no-control", action="store_true", help="skip the control step and the whole fold")
     p.add_argument("--no-fold", action="store_true", help="skip the whole-fold timing")
     p.add_argument("--no-train", action="store_true", help="skip the training throughput")
     p.add_argument("--train-batches", type=int, default=8)
+    p.add_argument("--batch", type=int, default=32, help="training batch size (32: halffold train's default)")
     args = p.parse_args()
 
     import gymnasium as gym
@@ -61,7 +63,7 @@ def main() -> None:
     results: dict[str, object] = {"load": os.getloadavg()}
     env = gym.make("HalfFold-v0")
     kw: dict[str, Any] = {"device": args.device, "compile": args.compile}
-    for threads in args.threads:
+    for threads in [] if args.no_control else args.threads:
         torch.set_num_threads(threads)
         model = make_model()
         times, model_times, cpu = [], [], []
@@ -132,7 +134,7 @@ def main() -> None:
             step = ShardedStep(model, adam(model.parameters(), 1e-3, args.device), shards)
 
             def one(w: Windows = w, step: Any = step) -> None:
-                step(augment(w.sample(rng.integers(0, len(w), 32)), rng, Augment()), args.device)
+                step(augment(w.sample(rng.integers(0, len(w), args.batch)), rng, Augment()), args.device)
 
             one()
             if args.device.startswith("cuda"):
@@ -142,10 +144,12 @@ def main() -> None:
                 one()
             if args.device.startswith("cuda"):
                 torch.cuda.synchronize()
-            sps = 32 * args.train_batches / (time.perf_counter() - t0)
+            sps = args.batch * args.train_batches / (time.perf_counter() - t0)
             step.close()
-            results[f"train_threads_{threads}"] = sps
-            print(f"training, {threads} thread(s): {sps:.1f} samples/s")
+            results[
+                f"train_threads_{threads}_batch_{args.batch}" if args.batch != 32 else f"train_threads_{threads}"
+            ] = sps
+            print(f"training, {threads} thread(s), batch {args.batch}: {sps:.1f} samples/s")
     print(json.dumps(results))
 
 
