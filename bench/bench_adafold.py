@@ -41,6 +41,7 @@ def main() -> None:
     p.add_argument("--no-train", action="store_true", help="skip the training throughput")
     p.add_argument("--train-batches", type=int, default=8)
     p.add_argument("--batch", type=int, default=32, help="training batch size (32: halffold train's default)")
+    p.add_argument("--eager", action="store_true", help="train without the fused set-abstraction kernel (BallMlp)")
     args = p.parse_args()
 
     import gymnasium as gym
@@ -116,6 +117,7 @@ def main() -> None:
         from halffold.data.schema import Trajectories
         from halffold.data.windows import Windows
         from halffold.learn.train import Augment, ShardedStep, adam, augment
+        from halffold.nn.pointnet import SetAbstraction
 
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "bench.h5"
@@ -129,6 +131,9 @@ def main() -> None:
             shards = threads if args.device == "cpu" else 1
             torch.set_num_threads(1 if shards > 1 else threads)
             model = make_model().train()
+            for m in model.modules():
+                if isinstance(m, SetAbstraction):
+                    m.fused = not args.eager
             w = Windows(data)
             w.precompute_graphs(model)
             step = ShardedStep(model, adam(model.parameters(), 1e-3, args.device), shards)
@@ -149,7 +154,8 @@ def main() -> None:
             results[
                 f"train_threads_{threads}_batch_{args.batch}" if args.batch != 32 else f"train_threads_{threads}"
             ] = sps
-            print(f"training, {threads} thread(s), batch {args.batch}: {sps:.1f} samples/s")
+            how = "eager" if args.eager else "fused"
+            print(f"training, {threads} thread(s), batch {args.batch}, {how}: {sps:.1f} samples/s")
     print(json.dumps(results))
 
 

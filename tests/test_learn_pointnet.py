@@ -96,6 +96,66 @@ def test_set_abstraction_is_the_max_over_the_ball() -> None:
         torch.testing.assert_close(out[0, m], torch.stack(rows).amax(0), rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.parametrize("shared", [False, True])
+def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool) -> None:
+    """Training on a CPU runs a set abstraction's MLP and ball max in one Rust kernel: the same
+    outputs and gradients (to rounding) as eager torch, the same bits on every run, and
+    planning (no gradient) never takes it."""
+    torch.manual_seed(0)
+    sa = pn.SetAbstraction(0.25, 0.03, 8, 2, [6, 5, 7])  # a small radius: balls padded with duplicates
+    pos, feat = _cloud(6, b=3, n=40), torch.randn(3, 40, 2, requires_grad=True)
+    centres = pn.farthest_point_sample(pos[:1] if shared else pos, 10)
+    nb = pn.ball_query(pos[:1] if shared else pos, pn.gather(pos[:1] if shared else pos, centres), 0.03, 8)
+    assert (nb == nb[..., :1]).sum() > nb[..., :1].numel()  # some balls hold the centre twice
+    weights = torch.randn(3, 10, 7)
+
+    def run(fused: bool) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        sa.fused = fused
+        sa.zero_grad()
+        feat.grad = None
+        _, out, _ = sa(pos, feat, centres.expand(3, -1) if shared else centres, neighbours=nb)
+        (out * weights).sum().backward()
+        grads = [p.grad.clone() for p in sa.parameters()] + [feat.grad.clone()]
+        return out.detach(), grads
+
+    assert pn.BallMlp.applies(feat, sa.rest)
+    eager, eager_grads = run(False)
+    fused, fused_grads = run(True)
+    torch.testing.assert_close(fused, eager, rtol=1e-5, atol=1e-6)
+    for a, b in zip(fused_grads, eager_grads, strict=True):
+        assert b.abs().sum() > 0
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+    again, again_grads = run(True)
+    assert torch.equal(again, fused) and all(torch.equal(a, b) for a, b in zip(again_grads, fused_grads))
+    with torch.no_grad():  # planning: eager torch whatever the flag, bit for bit
+        sa.fused = True
+        planned = sa(pos, feat, centres.expand(3, -1) if shared else centres, neighbours=nb)[1]
+        sa.fused = False
+        assert torch.equal(planned, sa(pos, feat, centres.expand(3, -1) if shared else centres, neighbours=nb)[1])
+
+
+def test_the_fused_kernel_names_bad_input() -> None:
+    from halffold import _core
+
+    f, c = np.zeros((1, 5, 2), np.float32), np.zeros((1, 2, 2), np.float32)
+    w1, b1, w2, b2 = (
+        np.zeros((3, 2), np.float32),
+        np.zeros(3, np.float32),
+        np.zeros((4, 3), np.float32),
+        np.zeros(4, np.float32),
+    )
+    nb = np.array([[[0, 1], [2, 5]]], np.int64)
+    with pytest.raises(ValueError, match=r"neighbour index 5 outside \[0, 5\)"):
+        _core.ball_mlp_forward(f, c, nb, w1, b1, w2, b2)
+    with pytest.raises(ValueError, match="shapes do not match"):
+        _core.ball_mlp_forward(f, c, nb, np.zeros((3, 3), np.float32), b1, w2, b2)
+    nb[0, 1, 1] = 4
+    y, arg = _core.ball_mlp_forward(f, c, nb, w1, b1, w2, b2)
+    assert y.shape == arg.shape == (1, 2, 4)
+    with pytest.raises(ValueError, match="from forward"):
+        _core.ball_mlp_backward(f, c, nb, w1, b1, w2, b2, arg[:, :1].copy(), y)
+
+
 def _tiny() -> AdaFoldModel:
     torch.manual_seed(0)
     return AdaFoldModel(

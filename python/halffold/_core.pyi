@@ -45,6 +45,8 @@ __all__ = [
     "convex_hull",
     "fixed_path",
     "reference_grid_json",
+    "ball_mlp_forward",
+    "ball_mlp_backward",
     "MPPI_DEFAULT_CONFIG",
     "PAPER_VARIATIONS",
     "PANTS_OUTLINE",
@@ -414,3 +416,37 @@ def fixed_path(env: Env, shape_json: str, reference_split: bool = False) -> npt.
 
 def reference_grid_json() -> str:
     """The reference code's grid of fixed shapes (71), as JSON."""
+
+def ball_mlp_forward(
+    f: npt.NDArray[np.float32],
+    c: npt.NDArray[np.float32],
+    nb: npt.NDArray[np.int64],
+    w1: npt.NDArray[np.float32],
+    b1: npt.NDArray[np.float32],
+    w2: npt.NDArray[np.float32],
+    b2: npt.NDArray[np.float32],
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.uint8]]:
+    """A set abstraction's MLP after its first layer and the max over each ball
+    (``halffold.nn.pointnet.BallMlp``): ``f`` (B, N, d0), ``c`` (B, M, d0), ``nb`` (B or 1, M, k),
+    ``w1`` (d1, d0), ``b1`` (d1,), ``w2`` (d2, d1), ``b2`` (d2,) -> (y (B, M, d2), the neighbour of
+    each channel's max (B, M, d2))."""
+
+def ball_mlp_backward(
+    f: npt.NDArray[np.float32],
+    c: npt.NDArray[np.float32],
+    nb: npt.NDArray[np.int64],
+    w1: npt.NDArray[np.float32],
+    b1: npt.NDArray[np.float32],
+    w2: npt.NDArray[np.float32],
+    b2: npt.NDArray[np.float32],
+    arg: npt.NDArray[np.uint8],
+    gy: npt.NDArray[np.float32],
+) -> tuple[
+    npt.NDArray[np.float32],
+    npt.NDArray[np.float32],
+    npt.NDArray[np.float32],
+    npt.NDArray[np.float32],
+    npt.NDArray[np.float32],
+    npt.NDArray[np.float32],
+]:
+    """The gradients (f, c, w1, b1, w2, b2) of :func:`ball_mlp_forward`'s y for ``gy`` (B, M, d2)."""

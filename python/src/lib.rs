@@ -9,6 +9,7 @@ mod agents;
 mod conv;
 mod env;
 mod errors;
+mod nn;
 mod vector;
 
 use pyo3::prelude::*;
@@ -96,7 +97,8 @@ mod _core {
         m.add("__version__", crate::pep440(env!("CARGO_PKG_VERSION")))?;
         crate::add_constants(m)?;
         crate::errors::register(m)?;
-        crate::agents::register(m)
+        crate::agents::register(m)?;
+        crate::nn::register(m)
     }
 }
 

@@ -13,17 +13,21 @@ every choice is deterministic:
   nearest coarse points.
 
 The first layer of a set abstraction's MLP is linear in [x_j - x_i, f_j], so it is applied to
-the N points once and gathered (k times fewer multiplications than on every neighbour).
+the N points once and gathered (k times fewer multiplications than on every neighbour). In
+training on a CPU, the rest of a two-layer MLP and the max over the ball run in one fused kernel
+(:class:`BallMlp`, Rust): the same function, its sums in another order.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import torch
 from torch import Tensor, nn
 
 __all__ = [
+    "BallMlp",
     "gather",
     "farthest_point_sample",
     "ball_query",
@@ -132,6 +136,47 @@ def _ball_max(h: Tensor) -> Tensor:
     return h.max(dim=2).values if h.requires_grad else h.amax(dim=2)
 
 
+class BallMlp(torch.autograd.Function):
+    """``max_j W2 relu(W1 relu(f[nb_j] + c) + b1) + b2`` over each ball, forward and backward in
+    one Rust kernel (``halffold._core.ball_mlp_*``; CPU, float32): ``f`` (B, N, d0), ``c`` (B, M,
+    d0), ``nb`` (B or 1, M, k) -> (B, M, d2). Eager torch keeps the (B, M, k, ·) tensors of every
+    neighbour in memory; the kernel takes one sample's balls at a time through both layers in the
+    cache, and routes each channel's gradient to its one neighbour (ties: the first, as ``max``).
+    The values equal eager torch's to rounding, and every run gives the same bits."""
+
+    @staticmethod
+    def forward(  # type: ignore[override]
+        ctx: Any, f: Tensor, c: Tensor, nb: Tensor, w1: Tensor, b1: Tensor, w2: Tensor, b2: Tensor
+    ) -> Tensor:
+        from halffold import _core
+
+        arrays = [t.detach().contiguous() for t in (f, c, nb.long(), w1, b1, w2, b2)]
+        y, arg = _core.ball_mlp_forward(*(t.numpy() for t in arrays))
+        ctx.save_for_backward(*arrays, torch.from_numpy(arg))
+        return torch.from_numpy(y)
+
+    @staticmethod
+    def backward(ctx: Any, gy: Tensor) -> tuple[Tensor | None, ...]:  # type: ignore[override]
+        from halffold import _core
+
+        *arrays, arg = ctx.saved_tensors
+        grads = _core.ball_mlp_backward(*(t.numpy() for t in (*arrays, arg, gy.contiguous())))
+        df, dc, dw1, db1, dw2, db2 = (torch.from_numpy(g) for g in grads)
+        return df, dc, None, dw1, db1, dw2, db2
+
+    @staticmethod
+    def applies(f: Tensor, rest: nn.Module) -> bool:
+        """Whether a set abstraction's ``rest`` after first-layer features ``f`` can run fused:
+        training (a gradient is wanted) on a CPU in float32, ``rest`` = Linear, ReLU, Linear, ReLU."""
+        return (
+            f.requires_grad
+            and f.device.type == "cpu"
+            and f.dtype == torch.float32
+            and isinstance(rest, nn.Sequential)
+            and [type(m) for m in rest] == [nn.Linear, nn.ReLU, nn.Linear, nn.ReLU]
+        )
+
+
 class SetAbstraction(nn.Module):
     """PointNet++ set abstraction: ``ratio`` of the points by farthest point sampling, a ball of
     ``radius`` with at most ``k`` neighbours around each, ``h([x_j - x_i] / radius, f_j)`` max
@@ -144,6 +189,9 @@ class SetAbstraction(nn.Module):
         self.first_feat = nn.Linear(in_features, dims[0], bias=False)
         self.rest = mlp([dims[0], *dims[1:]]) if len(dims) > 1 else nn.Identity()
         self.out_features = int(dims[-1])
+        #: Training on a CPU runs the MLP after the first layer and the ball's max in one kernel
+        #: (:class:`BallMlp`) where it applies; False: eager torch always.
+        self.fused = True
 
     def num_centres(self, n: int) -> int:
         return max(1, int(round(self.ratio * n)))
@@ -171,6 +219,11 @@ class SetAbstraction(nn.Module):
         c = self.first_pos.bias - cpos @ w  # (B, M, d0)
         if feat_bias is not None:
             c = c + feat_bias.unsqueeze(1)
+        if self.fused and BallMlp.applies(f, self.rest):
+            assert isinstance(self.rest, nn.Sequential)
+            first, second = self.rest[0], self.rest[2]
+            y = BallMlp.apply(f, c, nb, first.weight, first.bias, second.weight, second.bias)
+            return cpos, torch.relu(y), centres
         h = torch.relu(gather(f, nb) + c.unsqueeze(2))
         if isinstance(self.rest, nn.Sequential) and len(self.rest) and isinstance(self.rest[-1], nn.ReLU):
             # max over the ball before the last ReLU (they commute): one pass less over (B, M, k, C)
@@ -188,7 +241,10 @@ class GlobalAbstraction(nn.Module):
         self.out_features = int(dims[-1])
 
     def forward(self, pos: Tensor, feat: Tensor) -> Tensor:
-        return self.net(torch.cat([feat, pos * self.scale], dim=-1)).amax(dim=1)
+        h = self.net(torch.cat([feat, pos * self.scale], dim=-1))
+        # max with its indices in training, as over the balls: amax's backward compares the whole
+        # tensor with the max; ties (channels off after the last ReLU) get no gradient either way
+        return h.max(dim=1).values if h.requires_grad else h.amax(dim=1)
 
 
 class FeaturePropagation(nn.Module):
