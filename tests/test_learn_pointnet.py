@@ -134,6 +134,19 @@ def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool) -> None:
         assert torch.equal(planned, sa(pos, feat, centres.expand(3, -1) if shared else centres, neighbours=nb)[1])
 
 
+def test_the_fused_kernel_lets_a_nan_through() -> None:
+    """A NaN in training comes out as a NaN, as it does from eager torch, never as a silent zero."""
+    torch.manual_seed(0)
+    sa = pn.SetAbstraction(0.25, 0.05, 8, 2, [6, 5, 7])
+    pos, feat = _cloud(7, b=2, n=40), torch.randn(2, 40, 2, requires_grad=True)
+    bad = feat.clone()
+    bad[0, :, 0] = float("nan")
+    for fused in (False, True):
+        sa.fused = fused
+        out = sa(pos, bad)[1]
+        assert torch.isnan(out[0]).all() and torch.isfinite(out[1]).all(), fused
+
+
 def test_the_fused_kernel_names_bad_input() -> None:
     from halffold import _core
 

@@ -86,12 +86,13 @@ impl Shape {
     }
 }
 
+/// torch's ReLU: a NaN stays a NaN (never silently zero).
 #[inline(always)]
 fn relu(v: f32) -> f32 {
-    if v > 0.0 {
-        v
-    } else {
+    if v < 0.0 {
         0.0
+    } else {
+        v
     }
 }
 
@@ -167,7 +168,7 @@ fn forward_impl(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>) ->
             for j in 1..s.k {
                 // strictly greater: ties go to the first neighbour, as torch's max does
                 for ((yv, av), &ov) in ym.iter_mut().zip(am.iter_mut()).zip(&os[(m * s.k + j) * d2..][..d2]) {
-                    let gt = ov > *yv;
+                    let gt = ov > *yv || ov.is_nan(); // a NaN wins, as in torch's max
                     *yv = if gt { ov } else { *yv };
                     *av = if gt { j as u8 } else { *av };
                 }
@@ -224,7 +225,7 @@ fn backward_impl(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, a
         general_mat_mul(1.0, &dov.t(), &hv, 1.0, &mut view_mut(&mut g.w2, d2, d1));
         general_mat_mul(1.0, &dov, &view(w.w2, d2, d1), 0.0, &mut view_mut(&mut dhs, rows, d1));
         for (dh, &h) in dhs.iter_mut().zip(&hs) {
-            *dh = if h > 0.0 { *dh } else { 0.0 }; // the second ReLU passes nothing where it was off
+            *dh = if h <= 0.0 { 0.0 } else { *dh }; // the second ReLU passes nothing where it was off
         }
         for dh in dhs.chunks_exact(d1) {
             for (acc, &v) in g.b1.iter_mut().zip(dh) {
@@ -242,7 +243,7 @@ fn backward_impl(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, a
             for ((&p, dx), x) in balls.iter().zip(dx.chunks_exact(d0)).zip(x.chunks_exact(d0)) {
                 let fp = &mut gf[p as usize * d0..][..d0];
                 for i in 0..d0 {
-                    let d = if x[i] > 0.0 { dx[i] } else { 0.0 }; // the first ReLU
+                    let d = if x[i] <= 0.0 { 0.0 } else { dx[i] }; // the first ReLU
                     fp[i] += d;
                     gc[i] += d;
                 }
