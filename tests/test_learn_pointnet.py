@@ -118,7 +118,9 @@ def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool) -> None:
         grads = [p.grad.clone() for p in sa.parameters()] + [feat.grad.clone()]
         return out.detach(), grads
 
-    assert pn.BallMlp.applies(feat, sa.rest)
+    assert pn.BallMlp.applies(feat, nb, sa.rest)
+    assert not pn.BallMlp.applies(feat, torch.zeros(1, 10, 257, dtype=torch.long), sa.rest)  # eager beyond a byte
+    assert not pn.BallMlp.applies(feat.detach(), nb, sa.rest)  # no gradient: planning
     eager, eager_grads = run(False)
     fused, fused_grads = run(True)
     torch.testing.assert_close(fused, eager, rtol=1e-5, atol=1e-6)

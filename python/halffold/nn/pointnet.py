@@ -165,11 +165,13 @@ class BallMlp(torch.autograd.Function):
         return df, dc, None, dw1, db1, dw2, db2
 
     @staticmethod
-    def applies(f: Tensor, rest: nn.Module) -> bool:
-        """Whether a set abstraction's ``rest`` after first-layer features ``f`` can run fused:
-        training (a gradient is wanted) on a CPU in float32, ``rest`` = Linear, ReLU, Linear, ReLU."""
+    def applies(f: Tensor, nb: Tensor, rest: nn.Module) -> bool:
+        """Whether a set abstraction's ``rest`` after first-layer features ``f`` can run fused on
+        balls ``nb``: training (a gradient is wanted) on a CPU in float32, at most 256 neighbours
+        (the kernel keeps each max's neighbour in a byte), ``rest`` = Linear, ReLU, Linear, ReLU."""
         return (
             f.requires_grad
+            and nb.shape[-1] <= 256
             and f.device.type == "cpu"
             and f.dtype == torch.float32
             and isinstance(rest, nn.Sequential)
@@ -219,7 +221,7 @@ class SetAbstraction(nn.Module):
         c = self.first_pos.bias - cpos @ w  # (B, M, d0)
         if feat_bias is not None:
             c = c + feat_bias.unsqueeze(1)
-        if self.fused and BallMlp.applies(f, self.rest):
+        if self.fused and BallMlp.applies(f, nb, self.rest):
             assert isinstance(self.rest, nn.Sequential)
             first, second = self.rest[0], self.rest[2]
             y = BallMlp.apply(f, c, nb, first.weight, first.bias, second.weight, second.bias)
