@@ -61,7 +61,7 @@ def main() -> None:
         return load_model(args.model, device=args.device)
 
     print(f"load average {os.getloadavg()}, device {args.device}")
-    results: dict[str, object] = {"load": os.getloadavg()}
+    results: dict[str, object] = {"load": os.getloadavg(), "train_batch": args.batch, "train_eager": args.eager}
     env = gym.make("HalfFold-v0")
     kw: dict[str, Any] = {"device": args.device, "compile": args.compile}
     for threads in [] if args.no_control else args.threads:
@@ -151,9 +151,7 @@ def main() -> None:
                 torch.cuda.synchronize()
             sps = args.batch * args.train_batches / (time.perf_counter() - t0)
             step.close()
-            results[
-                f"train_threads_{threads}_batch_{args.batch}" if args.batch != 32 else f"train_threads_{threads}"
-            ] = sps
+            results[f"train_threads_{threads}"] = sps
             how = "eager" if args.eager else "fused"
             print(f"training, {threads} thread(s), batch {args.batch}, {how}: {sps:.1f} samples/s")
     print(json.dumps(results))

@@ -104,8 +104,10 @@ def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool) -> None:
     torch.manual_seed(0)
     sa = pn.SetAbstraction(0.25, 0.03, 8, 2, [6, 5, 7])  # a small radius: balls padded with duplicates
     pos, feat = _cloud(6, b=3, n=40), torch.randn(3, 40, 2, requires_grad=True)
-    centres = pn.farthest_point_sample(pos[:1] if shared else pos, 10)
-    nb = pn.ball_query(pos[:1] if shared else pos, pn.gather(pos[:1] if shared else pos, centres), 0.03, 8)
+    graph_pos = pos[:1] if shared else pos  # shared: one graph (batch 1) for all three samples
+    centres = pn.farthest_point_sample(graph_pos, 10)
+    nb = pn.ball_query(graph_pos, pn.gather(graph_pos, centres), 0.03, 8)
+    centres = centres.expand(3, -1)
     assert (nb == nb[..., :1]).sum() > nb[..., :1].numel()  # some balls hold the centre twice
     weights = torch.randn(3, 10, 7)
 
@@ -113,7 +115,7 @@ def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool) -> None:
         sa.fused = fused
         sa.zero_grad()
         feat.grad = None
-        _, out, _ = sa(pos, feat, centres.expand(3, -1) if shared else centres, neighbours=nb)
+        _, out, _ = sa(pos, feat, centres, neighbours=nb)
         (out * weights).sum().backward()
         grads = [p.grad.clone() for p in sa.parameters()] + [feat.grad.clone()]
         return out.detach(), grads
@@ -131,9 +133,9 @@ def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool) -> None:
     assert torch.equal(again, fused) and all(torch.equal(a, b) for a, b in zip(again_grads, fused_grads))
     with torch.no_grad():  # planning: eager torch whatever the flag, bit for bit
         sa.fused = True
-        planned = sa(pos, feat, centres.expand(3, -1) if shared else centres, neighbours=nb)[1]
+        planned = sa(pos, feat, centres, neighbours=nb)[1]
         sa.fused = False
-        assert torch.equal(planned, sa(pos, feat, centres.expand(3, -1) if shared else centres, neighbours=nb)[1])
+        assert torch.equal(planned, sa(pos, feat, centres, neighbours=nb)[1])
 
 
 def test_the_fused_kernel_lets_a_nan_through() -> None:

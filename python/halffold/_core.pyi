@@ -126,6 +126,7 @@ def flat_layout(particles: int) -> list[tuple[str, int]]:
 #: then ``gripper``, ``place``, ``step``). A ``Batch`` adds a leading N to every array.
 _Obs = Any
 _Info = dict[str, Any]
+_F32 = npt.NDArray[np.float32]
 
 @final
 class Env:
@@ -418,35 +419,22 @@ def reference_grid_json() -> str:
     """The reference code's grid of fixed shapes (71), as JSON."""
 
 def ball_mlp_forward(
-    f: npt.NDArray[np.float32],
-    c: npt.NDArray[np.float32],
-    nb: npt.NDArray[np.int64],
-    w1: npt.NDArray[np.float32],
-    b1: npt.NDArray[np.float32],
-    w2: npt.NDArray[np.float32],
-    b2: npt.NDArray[np.float32],
-) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.uint8]]:
+    f: _F32, c: _F32, nb: npt.NDArray[np.int64], w1: _F32, b1: _F32, w2: _F32, b2: _F32
+) -> tuple[_F32, npt.NDArray[np.uint8]]:
     """A set abstraction's MLP after its first layer and the max over each ball
     (``halffold.nn.pointnet.BallMlp``): ``f`` (B, N, d0), ``c`` (B, M, d0), ``nb`` (B or 1, M, k),
     ``w1`` (d1, d0), ``b1`` (d1,), ``w2`` (d2, d1), ``b2`` (d2,) -> (y (B, M, d2), the neighbour of
     each channel's max (B, M, d2))."""
 
 def ball_mlp_backward(
-    f: npt.NDArray[np.float32],
-    c: npt.NDArray[np.float32],
+    f: _F32,
+    c: _F32,
     nb: npt.NDArray[np.int64],
-    w1: npt.NDArray[np.float32],
-    b1: npt.NDArray[np.float32],
-    w2: npt.NDArray[np.float32],
-    b2: npt.NDArray[np.float32],
+    w1: _F32,
+    b1: _F32,
+    w2: _F32,
+    b2: _F32,
     arg: npt.NDArray[np.uint8],
-    gy: npt.NDArray[np.float32],
-) -> tuple[
-    npt.NDArray[np.float32],
-    npt.NDArray[np.float32],
-    npt.NDArray[np.float32],
-    npt.NDArray[np.float32],
-    npt.NDArray[np.float32],
-    npt.NDArray[np.float32],
-]:
+    gy: _F32,
+) -> tuple[_F32, _F32, _F32, _F32, _F32, _F32]:
     """The gradients (f, c, w1, b1, w2, b2) of :func:`ball_mlp_forward`'s y for ``gy`` (B, M, d2)."""

@@ -262,14 +262,15 @@ fn slice<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
     a.as_slice().map_err(|_| PyValueError::new_err(format!("ball_mlp: {name} must be C-contiguous")))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn shape_of(
-    f: &In3<'_>,
-    c: &In3<'_>,
-    nb: &PyReadonlyArray3<'_, i64>,
-    w1: &PyReadonlyArray2<'_, f32>,
-    w2: &PyReadonlyArray2<'_, f32>,
-) -> PyResult<Shape> {
+/// The shapes and slices of both kernels' common inputs (f, c, nb and the weights), checked.
+#[allow(clippy::type_complexity)]
+fn inputs<'a>(
+    f: &'a In3<'_>,
+    c: &'a In3<'_>,
+    nb: &'a PyReadonlyArray3<'_, i64>,
+    [w1, w2]: [&'a PyReadonlyArray2<'_, f32>; 2],
+    [b1, b2]: [&'a PyReadonlyArray1<'_, f32>; 2],
+) -> PyResult<(Shape, &'a [f32], &'a [f32], &'a [i64], Weights<'a>)> {
     use numpy::PyUntypedArrayMethods;
     let (fs, cs, ns) = (f.shape(), c.shape(), nb.shape());
     let s = Shape {
@@ -295,7 +296,10 @@ fn shape_of(
             w2.shape()
         )));
     }
-    Ok(s)
+    let (fs, cs, ns) = (slice(f, "f")?, slice(c, "c")?, slice(nb, "nb")?);
+    let w = Weights { w1: slice(w1, "w1")?, b1: slice(b1, "b1")?, w2: slice(w2, "w2")?, b2: slice(b2, "b2")? };
+    s.check(fs, cs, ns, &w).map_err(PyValueError::new_err)?;
+    Ok((s, fs, cs, ns, w))
 }
 
 fn run<T: Send>(py: Python<'_>, f: impl Send + FnOnce() -> T) -> PyResult<T> {
@@ -317,10 +321,7 @@ fn ball_mlp_forward<'py>(
     w2: PyReadonlyArray2<'py, f32>,
     b2: PyReadonlyArray1<'py, f32>,
 ) -> PyResult<(Bound<'py, PyArray3<f32>>, Bound<'py, PyArray3<u8>>)> {
-    let s = shape_of(&f, &c, &nb, &w1, &w2)?;
-    let (fs, cs, ns) = (slice(&f, "f")?, slice(&c, "c")?, slice(&nb, "nb")?);
-    let w = Weights { w1: slice(&w1, "w1")?, b1: slice(&b1, "b1")?, w2: slice(&w2, "w2")?, b2: slice(&b2, "b2")? };
-    s.check(fs, cs, ns, &w).map_err(PyValueError::new_err)?;
+    let (s, fs, cs, ns, w) = inputs(&f, &c, &nb, [&w1, &w2], [&b1, &b2])?;
     let (y, arg) = run(py, || forward(&s, fs, cs, ns, &w))?;
     let dims = (s.b, s.m, s.d2);
     Ok((
@@ -352,10 +353,7 @@ fn ball_mlp_backward<'py>(
     Bound<'py, PyArray2<f32>>,
     Bound<'py, PyArray1<f32>>,
 )> {
-    let s = shape_of(&f, &c, &nb, &w1, &w2)?;
-    let (fs, cs, ns) = (slice(&f, "f")?, slice(&c, "c")?, slice(&nb, "nb")?);
-    let w = Weights { w1: slice(&w1, "w1")?, b1: slice(&b1, "b1")?, w2: slice(&w2, "w2")?, b2: slice(&b2, "b2")? };
-    s.check(fs, cs, ns, &w).map_err(PyValueError::new_err)?;
+    let (s, fs, cs, ns, w) = inputs(&f, &c, &nb, [&w1, &w2], [&b1, &b2])?;
     let (args, gys) = (slice(&arg, "arg")?, slice(&gy, "gy")?);
     let out = s.b * s.m * s.d2;
     if args.len() != out || gys.len() != out || args.iter().any(|&a| a as usize >= s.k) {

@@ -128,12 +128,13 @@ def mlp(dims: Sequence[int], last_relu: bool = True) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-def _ball_max(h: Tensor) -> Tensor:
-    """The max of (B, M, k, C) over each ball's k neighbours. ``max`` (with its indices) rather
-    than ``amax``: the same values, and its backward routes each gradient to one neighbour
-    instead of comparing the whole tensor with the max (the balls' padded duplicates are the
-    same point, so the gradient reaching the points is the same)."""
-    return h.max(dim=2).values if h.requires_grad else h.amax(dim=2)
+def _max(h: Tensor, dim: int) -> Tensor:
+    """The max of ``h`` along ``dim`` (a ball's neighbours, or all points). In training ``max``
+    (with its indices) rather than ``amax``: the same values, and its backward routes each
+    gradient to one element instead of comparing the whole tensor with the max (the balls'
+    padded duplicates are the same point, so the gradient reaching the points is the same; ties
+    after a ReLU are zeros, which pass no gradient either way)."""
+    return h.max(dim=dim).values if h.requires_grad else h.amax(dim=dim)
 
 
 class BallMlp(torch.autograd.Function):
@@ -229,8 +230,8 @@ class SetAbstraction(nn.Module):
         h = torch.relu(gather(f, nb) + c.unsqueeze(2))
         if isinstance(self.rest, nn.Sequential) and len(self.rest) and isinstance(self.rest[-1], nn.ReLU):
             # max over the ball before the last ReLU (they commute): one pass less over (B, M, k, C)
-            return cpos, torch.relu(_ball_max(self.rest[:-1](h))), centres
-        return cpos, _ball_max(self.rest(h)), centres
+            return cpos, torch.relu(_max(self.rest[:-1](h), 2)), centres
+        return cpos, _max(self.rest(h), 2), centres
 
 
 class GlobalAbstraction(nn.Module):
@@ -243,10 +244,7 @@ class GlobalAbstraction(nn.Module):
         self.out_features = int(dims[-1])
 
     def forward(self, pos: Tensor, feat: Tensor) -> Tensor:
-        h = self.net(torch.cat([feat, pos * self.scale], dim=-1))
-        # max with its indices in training, as over the balls: amax's backward compares the whole
-        # tensor with the max; ties (channels off after the last ReLU) get no gradient either way
-        return h.max(dim=1).values if h.requires_grad else h.amax(dim=1)
+        return _max(self.net(torch.cat([feat, pos * self.scale], dim=-1)), 1)
 
 
 class FeaturePropagation(nn.Module):
