@@ -41,7 +41,9 @@ def main() -> None:
     p.add_argument("--no-train", action="store_true", help="skip the training throughput")
     p.add_argument("--train-batches", type=int, default=8)
     p.add_argument("--batch", type=int, default=32, help="training batch size (32: halffold train's default)")
-    p.add_argument("--eager", action="store_true", help="train without the fused set-abstraction kernel (BallMlp)")
+    p.add_argument(
+        "--eager", action="store_true", help="train in eager torch, without the fused kernels (BallMlp, Interpolate)"
+    )
     args = p.parse_args()
 
     import gymnasium as gym
@@ -117,7 +119,7 @@ def main() -> None:
         from halffold.data.schema import Trajectories
         from halffold.data.windows import Windows
         from halffold.learn.train import Augment, ShardedStep, adam, augment
-        from halffold.nn.pointnet import SetAbstraction
+        from halffold.nn.pointnet import FeaturePropagation, SetAbstraction
 
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "bench.h5"
@@ -132,7 +134,7 @@ def main() -> None:
             torch.set_num_threads(1 if shards > 1 else threads)
             model = make_model().train()
             for m in model.modules():
-                if isinstance(m, SetAbstraction):
+                if isinstance(m, (SetAbstraction, FeaturePropagation)):
                     m.fused = not args.eager
             w = Windows(data)
             w.precompute_graphs(model)

@@ -173,6 +173,66 @@ def test_the_fused_kernel_names_bad_input() -> None:
         _core.ball_mlp_backward(f, c, nb, w1, b1, w2, b2, arg[:, :1].copy(), y)
 
 
+@pytest.mark.parametrize("shared", [False, True])
+def test_the_interpolation_kernel_trains_what_eager_torch_does(shared: bool) -> None:
+    """Feature propagation's interpolation runs in one Rust kernel in training on a CPU: the
+    same values and gradients (features and both clouds' positions) as eager torch to rounding,
+    the same bits on every run, and planning (no gradient) never takes it."""
+    coarse, fine = _cloud(8, b=3, n=12), _cloud(9, b=3, n=40)
+    graph = pn.knn(coarse[:1] if shared else coarse, fine[:1] if shared else fine, 3)[1]
+    feat = torch.randn(3, 12, 11, generator=torch.Generator().manual_seed(1))  # 11: the kernel's lanes and tail
+    weights = torch.randn(3, 40, 11, generator=torch.Generator().manual_seed(2))
+
+    def run(fused: bool) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        leaves = [t.detach().clone().requires_grad_() for t in (feat, coarse, fine)]
+        out = pn.knn_interpolate(*leaves, 3, graph, fused=fused)
+        (out * weights).sum().backward()
+        return out.detach(), [t.grad for t in leaves if t.grad is not None]
+
+    assert pn.Interpolate.applies(feat.clone().requires_grad_(), coarse)
+    assert not pn.Interpolate.applies(feat.detach(), coarse)  # no gradient: planning
+    eager, eager_grads = run(False)
+    fused, fused_grads = run(True)
+    torch.testing.assert_close(fused, eager, rtol=1e-5, atol=1e-6)
+    for a, b in zip(fused_grads, eager_grads, strict=True):
+        assert b.abs().sum() > 0
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-4)
+    again, again_grads = run(True)
+    assert torch.equal(again, fused) and all(torch.equal(a, b) for a, b in zip(again_grads, fused_grads))
+    with torch.no_grad():  # planning: eager torch whatever the flag, bit for bit
+        planned = pn.knn_interpolate(feat, coarse, fine, 3, graph, fused=True)
+        assert torch.equal(planned, pn.knn_interpolate(feat, coarse, fine, 3, graph, fused=False))
+
+
+def test_the_interpolation_kernel_lets_a_nan_through_and_names_bad_input() -> None:
+    from halffold import _core
+
+    feat = torch.randn(2, 5, 4, requires_grad=True)
+    bad = feat.clone()
+    bad[0, 2, 1] = float("nan")
+    idx = torch.tensor([[[0, 2, 4]] * 3, [[1, 1, 3]] * 3])
+    w = torch.full((2, 3, 3), 1 / 3)
+    out = pn.Interpolate.apply(bad, idx, w)
+    assert torch.isnan(out[0, :, 1]).all() and torch.isfinite(out[1]).all()
+    f, i, ww = feat.detach().numpy(), idx.numpy().copy(), w.numpy()
+    i[1, 0, 2] = 5
+    with pytest.raises(ValueError, match=r"neighbour index 5 outside \[0, 5\)"):
+        _core.interpolate_forward(f, i, ww)
+    with pytest.raises(ValueError, match="shapes do not match"):
+        _core.interpolate_forward(f, idx.numpy(), ww[:, :2].copy())
+    with pytest.raises(ValueError, match="gy is"):
+        _core.interpolate_backward(f, idx.numpy(), ww, np.zeros((2, 3, 5), np.float32))
+
+
+def test_the_global_abstraction_is_the_max_of_its_mlp() -> None:
+    """Its max is taken before the last ReLU (one pass less): exactly the max after it."""
+    torch.manual_seed(0)
+    ga = pn.GlobalAbstraction(4, [6, 5])
+    pos, feat = _cloud(10, b=2, n=30), torch.randn(2, 30, 4)
+    want = ga.net(torch.cat([feat, pos * ga.scale], dim=-1)).amax(dim=1)
+    assert torch.equal(ga(pos, feat), want)
+
+
 def _tiny() -> AdaFoldModel:
     torch.manual_seed(0)
     return AdaFoldModel(

@@ -47,6 +47,8 @@ __all__ = [
     "reference_grid_json",
     "ball_mlp_forward",
     "ball_mlp_backward",
+    "interpolate_forward",
+    "interpolate_backward",
     "MPPI_DEFAULT_CONFIG",
     "PAPER_VARIATIONS",
     "PANTS_OUTLINE",
@@ -438,3 +440,11 @@ def ball_mlp_backward(
     gy: _F32,
 ) -> tuple[_F32, _F32, _F32, _F32, _F32, _F32]:
     """The gradients (f, c, w1, b1, w2, b2) of :func:`ball_mlp_forward`'s y for ``gy`` (B, M, d2)."""
+
+def interpolate_forward(feat: _F32, idx: npt.NDArray[np.int64], w: _F32) -> _F32:
+    """Feature propagation's interpolation (``halffold.nn.pointnet.Interpolate``): ``feat``
+    (B, N, C), ``idx`` (B or 1, M, k) neighbours in N, ``w`` (B, M, k) their weights -> y (B, M, C),
+    the weighted sum of each query's neighbours' features."""
+
+def interpolate_backward(feat: _F32, idx: npt.NDArray[np.int64], w: _F32, gy: _F32) -> tuple[_F32, _F32]:
+    """The gradients (feat (B, N, C), w (B, M, k)) of :func:`interpolate_forward`'s y for ``gy`` (B, M, C)."""

@@ -15,7 +15,9 @@ every choice is deterministic:
 The first layer of a set abstraction's MLP is linear in [x_j - x_i, f_j], so it is applied to
 the N points once and gathered (k times fewer multiplications than on every neighbour). In
 training on a CPU, the rest of a two-layer MLP and the max over the ball run in one fused kernel
-(:class:`BallMlp`, Rust): the same function, its sums in another order.
+(:class:`BallMlp`, Rust): the same function, its sums in another order; so does feature
+propagation's weighted sum over the nearest coarse points (:class:`Interpolate`). Planning (no
+gradient) runs in eager torch.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from torch import Tensor, nn
 
 __all__ = [
     "BallMlp",
+    "Interpolate",
     "gather",
     "farthest_point_sample",
     "ball_query",
@@ -103,18 +106,56 @@ def knn(pos: Tensor, queries: Tensor, k: int) -> tuple[Tensor, Tensor]:
     return val, idx
 
 
-def knn_interpolate(feat: Tensor, pos: Tensor, queries: Tensor, k: int, idx: Tensor | None = None) -> Tensor:
+def knn_interpolate(
+    feat: Tensor, pos: Tensor, queries: Tensor, k: int, idx: Tensor | None = None, fused: bool = True
+) -> Tensor:
     """Features (B, M, C) at ``queries`` (B, M, 3): the inverse-squared-distance weighted mean
     of ``feat`` (B, N, C) at the ``k`` nearest points of ``pos`` (B, N, 3) (PyG's
     ``knn_interpolate``). ``idx`` (B or 1, M, k): neighbours found earlier (the weights are
-    recomputed from the current positions)."""
+    recomputed from the current positions). ``fused``: in training on a CPU, the weighted sum
+    runs in one kernel (:class:`Interpolate`) where it applies."""
     if idx is None:
         d2, idx = knn(pos, queries, k)
     else:
         d2 = ((gather(pos, idx) - queries.unsqueeze(2)) ** 2).sum(-1)
     w = 1.0 / d2.clamp_min(1e-16)
     w = w / w.sum(-1, keepdim=True)
+    if fused and Interpolate.applies(feat, w):
+        return Interpolate.apply(feat, idx, w)
     return (gather(feat, idx) * w.unsqueeze(-1)).sum(-2)
+
+
+class Interpolate(torch.autograd.Function):
+    """``sum_j w[..., j] feat[idx[..., j]]`` forward and backward in one Rust kernel
+    (``halffold._core.interpolate_*``; CPU, float32): ``feat`` (B, N, C), ``idx`` (B or 1, M, k),
+    ``w`` (B, M, k) -> (B, M, C). Eager torch gathers the (B, M, k, C) neighbour features, and its
+    backward two more tensors of that size before scattering them; the kernel reads each
+    neighbour's row once. The values equal eager torch's to rounding, every run the same bits."""
+
+    @staticmethod
+    def forward(ctx: Any, feat: Tensor, idx: Tensor, w: Tensor) -> Tensor:  # type: ignore[override]
+        from halffold import _core
+
+        arrays = [t.detach().contiguous() for t in (feat, idx.long(), w)]
+        ctx.save_for_backward(*arrays)
+        return torch.from_numpy(_core.interpolate_forward(*(t.numpy() for t in arrays)))
+
+    @staticmethod
+    def backward(ctx: Any, gy: Tensor) -> tuple[Tensor | None, ...]:  # type: ignore[override]
+        from halffold import _core
+
+        dfeat, dw = _core.interpolate_backward(*(t.numpy() for t in (*ctx.saved_tensors, gy.contiguous())))
+        return torch.from_numpy(dfeat), None, torch.from_numpy(dw)
+
+    @staticmethod
+    def applies(feat: Tensor, w: Tensor) -> bool:
+        """Whether the interpolation runs in the kernel: training (a gradient is wanted) on a CPU
+        in float32. Planning (no gradient) keeps eager torch, so its results never change."""
+        return (
+            (feat.requires_grad or w.requires_grad)
+            and feat.device.type == "cpu"
+            and feat.dtype == w.dtype == torch.float32
+        )
 
 
 def mlp(dims: Sequence[int], last_relu: bool = True) -> nn.Sequential:
@@ -244,7 +285,8 @@ class GlobalAbstraction(nn.Module):
         self.out_features = int(dims[-1])
 
     def forward(self, pos: Tensor, feat: Tensor) -> Tensor:
-        return _max(self.net(torch.cat([feat, pos * self.scale], dim=-1)), 1)
+        # the max before the last ReLU (they commute, exactly): one pass less over (B, N, C)
+        return torch.relu(_max(self.net[:-1](torch.cat([feat, pos * self.scale], dim=-1)), 1))
 
 
 class FeaturePropagation(nn.Module):
@@ -256,6 +298,8 @@ class FeaturePropagation(nn.Module):
         self.k = int(k)
         self.net = mlp([in_features + skip_features, *dims])
         self.out_features = int(dims[-1])
+        #: Training on a CPU interpolates in one kernel (:class:`Interpolate`); False: eager torch.
+        self.fused = True
 
     def forward(
         self,
@@ -276,7 +320,7 @@ class FeaturePropagation(nn.Module):
         if pos.shape[1] == 1:  # one coarse point: its features reach every point
             h = (feat @ first.weight[:, :c].t()).expand(-1, skip_pos.shape[1], -1)
         else:
-            h = knn_interpolate(feat, pos, skip_pos, self.k, idx) @ first.weight[:, :c].t()
+            h = knn_interpolate(feat, pos, skip_pos, self.k, idx, self.fused) @ first.weight[:, :c].t()
         s = skip.shape[-1]
         h = h + skip @ first.weight[:, c : c + s].t() + first.bias
         if shared is not None:

@@ -9,8 +9,6 @@
 //! CPU it runs on) on buffers that stay in the cache, and the backward pass recomputes them rather
 //! than reading them back from memory (writing them out in the forward pass costs more). The max
 //! routes each channel's gradient to its first maximal neighbour, as torch's `max` does.
-//! Single-threaded and in a fixed order, so every run gives the same bits: training makes one call
-//! per shard, the shards in parallel, with the GIL released.
 
 use numpy::ndarray::linalg::general_mat_mul;
 use numpy::ndarray::{Array1, Array2, Array3, ArrayView2, ArrayViewMut2};
@@ -18,12 +16,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReado
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-/// Adds the kernels to `halffold._core`.
-pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(ball_mlp_forward, m)?)?;
-    m.add_function(wrap_pyfunction!(ball_mlp_backward, m)?)?;
-    Ok(())
-}
+use super::{fast, run, slice, In3};
 
 /// The shapes of one call: B samples of N points, M centres of k neighbours, widths d0 -> d1 -> d2.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -135,18 +128,10 @@ fn layers(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, b: usize
 /// The forward pass: y (B, M, d2) before the set abstraction's last ReLU, and which neighbour gave
 /// each channel's max (B, M, d2), for [`backward`].
 pub fn forward(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>) -> (Vec<f32>, Vec<u8>) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { forward_avx2(s, f, c, nb, w) };
-    }
-    forward_impl(s, f, c, nb, w)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn forward_avx2(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>) -> (Vec<f32>, Vec<u8>) {
-    forward_impl(s, f, c, nb, w)
+    fast(
+        #[inline(always)]
+        || forward_impl(s, f, c, nb, w),
+    )
 }
 
 #[inline(always)]
@@ -181,18 +166,10 @@ fn forward_impl(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>) ->
 /// The backward pass for the gradient `gy` (B, M, d2) of [`forward`]'s y. Each sample's first
 /// two layers are recomputed (they stay in the cache) rather than kept from the forward pass.
 pub fn backward(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, arg: &[u8], gy: &[f32]) -> Grads {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { backward_avx2(s, f, c, nb, w, arg, gy) };
-    }
-    backward_impl(s, f, c, nb, w, arg, gy)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn backward_avx2(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, arg: &[u8], gy: &[f32]) -> Grads {
-    backward_impl(s, f, c, nb, w, arg, gy)
+    fast(
+        #[inline(always)]
+        || backward_impl(s, f, c, nb, w, arg, gy),
+    )
 }
 
 #[inline(always)]
@@ -253,15 +230,6 @@ fn backward_impl(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, a
     g
 }
 
-type In3<'py> = PyReadonlyArray3<'py, f32>;
-
-fn slice<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
-    a: &'a numpy::PyReadonlyArray<'_, T, D>,
-    name: &str,
-) -> PyResult<&'a [T]> {
-    a.as_slice().map_err(|_| PyValueError::new_err(format!("ball_mlp: {name} must be C-contiguous")))
-}
-
 /// The shapes and slices of both kernels' common inputs (f, c, nb and the weights), checked.
 #[allow(clippy::type_complexity)]
 fn inputs<'a>(
@@ -296,14 +264,15 @@ fn inputs<'a>(
             w2.shape()
         )));
     }
-    let (fs, cs, ns) = (slice(f, "f")?, slice(c, "c")?, slice(nb, "nb")?);
-    let w = Weights { w1: slice(w1, "w1")?, b1: slice(b1, "b1")?, w2: slice(w2, "w2")?, b2: slice(b2, "b2")? };
+    let (fs, cs, ns) = (slice(f, "ball_mlp: f")?, slice(c, "ball_mlp: c")?, slice(nb, "ball_mlp: nb")?);
+    let w = Weights {
+        w1: slice(w1, "ball_mlp: w1")?,
+        b1: slice(b1, "ball_mlp: b1")?,
+        w2: slice(w2, "ball_mlp: w2")?,
+        b2: slice(b2, "ball_mlp: b2")?,
+    };
     s.check(fs, cs, ns, &w).map_err(PyValueError::new_err)?;
     Ok((s, fs, cs, ns, w))
-}
-
-fn run<T: Send>(py: Python<'_>, f: impl Send + FnOnce() -> T) -> PyResult<T> {
-    crate::errors::enter(py, move || Ok::<T, crate::errors::PyHalfFoldErr>(f())).map_err(Into::into)
 }
 
 /// The fused set-abstraction MLP's forward (see the module docs): `f` (B, N, d0) the first
@@ -311,7 +280,7 @@ fn run<T: Send>(py: Python<'_>, f: impl Send + FnOnce() -> T) -> PyResult<T> {
 /// `w1` (d1, d0), `b1` (d1,), `w2` (d2, d1), `b2` (d2,). Returns (y (B, M, d2), arg (B, M, d2)).
 #[pyfunction]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-fn ball_mlp_forward<'py>(
+pub(super) fn ball_mlp_forward<'py>(
     py: Python<'py>,
     f: In3<'py>,
     c: In3<'py>,
@@ -334,7 +303,7 @@ fn ball_mlp_forward<'py>(
 /// `arg`: the gradients (f, c, w1, b1, w2, b2).
 #[pyfunction]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-fn ball_mlp_backward<'py>(
+pub(super) fn ball_mlp_backward<'py>(
     py: Python<'py>,
     f: In3<'py>,
     c: In3<'py>,
@@ -354,7 +323,7 @@ fn ball_mlp_backward<'py>(
     Bound<'py, PyArray1<f32>>,
 )> {
     let (s, fs, cs, ns, w) = inputs(&f, &c, &nb, [&w1, &w2], [&b1, &b2])?;
-    let (args, gys) = (slice(&arg, "arg")?, slice(&gy, "gy")?);
+    let (args, gys) = (slice(&arg, "ball_mlp: arg")?, slice(&gy, "ball_mlp: gy")?);
     let out = s.b * s.m * s.d2;
     if args.len() != out || gys.len() != out || args.iter().any(|&a| a as usize >= s.k) {
         return Err(PyValueError::new_err(format!(
