@@ -96,20 +96,24 @@ def test_set_abstraction_is_the_max_over_the_ball() -> None:
         torch.testing.assert_close(out[0, m], torch.stack(rows).amax(0), rtol=1e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("shared", [False, True])
-def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool) -> None:
+@pytest.mark.parametrize(
+    ("shared", "dims"),
+    # any widths (matrix products), and the small size's two (the kernel's fixed-width paths)
+    [(False, [6, 5, 7]), (True, [6, 5, 7]), (False, [16, 16, 32]), (True, [32, 32, 64])],
+)
+def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool, dims: list[int]) -> None:
     """Training on a CPU runs a set abstraction's MLP and ball max in one Rust kernel: the same
     outputs and gradients (to rounding) as eager torch, the same bits on every run, and
     planning (no gradient) never takes it."""
     torch.manual_seed(0)
-    sa = pn.SetAbstraction(0.25, 0.03, 8, 2, [6, 5, 7])  # a small radius: balls padded with duplicates
+    sa = pn.SetAbstraction(0.25, 0.03, 8, 2, dims)  # a small radius: balls padded with duplicates
     pos, feat = _cloud(6, b=3, n=40), torch.randn(3, 40, 2, requires_grad=True)
     graph_pos = pos[:1] if shared else pos  # shared: one graph (batch 1) for all three samples
     centres = pn.farthest_point_sample(graph_pos, 10)
     nb = pn.ball_query(graph_pos, pn.gather(graph_pos, centres), 0.03, 8)
     centres = centres.expand(3, -1)
     assert (nb == nb[..., :1]).sum() > nb[..., :1].numel()  # some balls hold the centre twice
-    weights = torch.randn(3, 10, 7)
+    weights = torch.randn(3, 10, dims[-1])
 
     def run(fused: bool) -> tuple[torch.Tensor, list[torch.Tensor]]:
         sa.fused = fused
@@ -138,10 +142,11 @@ def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool) -> None:
         assert torch.equal(planned, sa(pos, feat, centres, neighbours=nb)[1])
 
 
-def test_the_fused_kernel_lets_a_nan_through() -> None:
+@pytest.mark.parametrize("dims", [[6, 5, 7], [16, 16, 32]])
+def test_the_fused_kernel_lets_a_nan_through(dims: list[int]) -> None:
     """A NaN in training comes out as a NaN, as it does from eager torch, never as a silent zero."""
     torch.manual_seed(0)
-    sa = pn.SetAbstraction(0.25, 0.05, 8, 2, [6, 5, 7])
+    sa = pn.SetAbstraction(0.25, 0.05, 8, 2, dims)
     pos, feat = _cloud(7, b=2, n=40), torch.randn(2, 40, 2, requires_grad=True)
     bad = feat.clone()
     bad[0, :, 0] = float("nan")

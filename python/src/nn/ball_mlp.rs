@@ -16,6 +16,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReado
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+use super::ball_mlp_fixed as fixed;
 use super::{fast, run, slice, In3};
 
 /// The shapes of one call: B samples of N points, M centres of k neighbours, widths d0 -> d1 -> d2.
@@ -77,11 +78,17 @@ impl Shape {
         }
         Ok(())
     }
+
+    /// The balls of sample `b`: (M k) indices, k per centre.
+    pub(super) fn balls<'a>(&self, nb: &'a [i64], b: usize) -> &'a [i64] {
+        let rows = self.m * self.k;
+        &nb[(if self.shared { 0 } else { b }) * rows..][..rows]
+    }
 }
 
 /// torch's ReLU: a NaN stays a NaN (never silently zero).
 #[inline(always)]
-fn relu(v: f32) -> f32 {
+pub(super) fn relu(v: f32) -> f32 {
     if v < 0.0 {
         0.0
     } else {
@@ -90,11 +97,11 @@ fn relu(v: f32) -> f32 {
 }
 
 /// Row-major (rows, cols) views of a slice.
-fn view(x: &[f32], rows: usize, cols: usize) -> ArrayView2<'_, f32> {
+pub(super) fn view(x: &[f32], rows: usize, cols: usize) -> ArrayView2<'_, f32> {
     ArrayView2::from_shape((rows, cols), x).expect("rows x cols")
 }
 
-fn view_mut(x: &mut [f32], rows: usize, cols: usize) -> ArrayViewMut2<'_, f32> {
+pub(super) fn view_mut(x: &mut [f32], rows: usize, cols: usize) -> ArrayViewMut2<'_, f32> {
     ArrayViewMut2::from_shape((rows, cols), x).expect("rows x cols")
 }
 
@@ -130,7 +137,11 @@ fn layers(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, b: usize
 pub fn forward(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>) -> (Vec<f32>, Vec<u8>) {
     fast(
         #[inline(always)]
-        || forward_impl(s, f, c, nb, w),
+        || match (s.d0, s.d1, s.d2) {
+            (16, 16, 32) => fixed::forward::<16, 16, 32>(s, f, c, nb, w),
+            (32, 32, 64) => fixed::forward::<32, 32, 64>(s, f, c, nb, w),
+            _ => forward_impl(s, f, c, nb, w),
+        },
     )
 }
 
@@ -168,7 +179,11 @@ fn forward_impl(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>) ->
 pub fn backward(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, arg: &[u8], gy: &[f32]) -> Grads {
     fast(
         #[inline(always)]
-        || backward_impl(s, f, c, nb, w, arg, gy),
+        || match (s.d0, s.d1, s.d2) {
+            (16, 16, 32) => fixed::backward::<16, 16, 32>(s, f, c, nb, w, arg, gy),
+            (32, 32, 64) => fixed::backward::<32, 32, 64>(s, f, c, nb, w, arg, gy),
+            _ => backward_impl(s, f, c, nb, w, arg, gy),
+        },
     )
 }
 
@@ -405,6 +420,44 @@ mod tests {
             assert!((numeric - g.f[i] as f64).abs() < 2e-2, "df[{i}]: {numeric} vs {}", g.f[i]);
         }
         assert!(checked > 5, "the gradient must reach the points ({checked} nonzero)");
+    }
+
+    #[test]
+    fn the_fixed_width_kernels_compute_what_the_matrix_products_do() {
+        for ((d0, d1, d2), shared) in [((16, 16, 32), false), ((32, 32, 64), false), ((16, 16, 32), true)] {
+            let s = Shape { b: 2, n: 20, m: 6, k: 5, shared, d0, d1, d2 };
+            let (f, c) = (values(s.b * s.n * d0, 1), values(s.b * s.m * d0, 2));
+            let nb_b = if shared { 1 } else { s.b };
+            let nb: Vec<i64> = (0..nb_b * s.m * s.k).map(|i| ((i * 7) % s.n) as i64).collect();
+            let (w1, b1, w2, b2) = (values(d1 * d0, 3), values(d1, 4), values(d2 * d1, 5), values(d2, 6));
+            let w = Weights { w1: &w1, b1: &b1, w2: &w2, b2: &b2 };
+            let (y, arg) = fast(|| match d0 {
+                16 => fixed::forward::<16, 16, 32>(&s, &f, &c, &nb, &w),
+                _ => fixed::forward::<32, 32, 64>(&s, &f, &c, &nb, &w),
+            });
+            let (want_y, want_arg) = forward_impl(&s, &f, &c, &nb, &w);
+            assert_eq!(arg, want_arg);
+            let close = |a: &[f32], b: &[f32], what: &str| {
+                assert_eq!(a.len(), b.len());
+                for (x, y) in a.iter().zip(b) {
+                    assert!((x - y).abs() <= 1e-4 * (1.0 + y.abs()), "{what}: {x} vs {y}");
+                }
+            };
+            close(&y, &want_y, "y");
+            let gy = values(y.len(), 7);
+            let g = fast(|| match d0 {
+                16 => fixed::backward::<16, 16, 32>(&s, &f, &c, &nb, &w, &arg, &gy),
+                _ => fixed::backward::<32, 32, 64>(&s, &f, &c, &nb, &w, &arg, &gy),
+            });
+            let want = backward_impl(&s, &f, &c, &nb, &w, &arg, &gy);
+            for (got, want, what) in [(&g.f, &want.f, "f"), (&g.c, &want.c, "c"), (&g.w1, &want.w1, "w1")] {
+                assert!(want.iter().any(|v| v.abs() > 1e-3), "{what} must not be all zero");
+                close(got, want, what);
+            }
+            close(&g.b1, &want.b1, "b1");
+            close(&g.w2, &want.w2, "w2");
+            close(&g.b2, &want.b2, "b2");
+        }
     }
 
     #[test]

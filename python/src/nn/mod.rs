@@ -5,6 +5,7 @@
 //! GIL released. Planning (no gradient) keeps eager torch.
 
 mod ball_mlp;
+mod ball_mlp_fixed;
 mod interpolate;
 
 use pyo3::exceptions::PyValueError;
