@@ -117,6 +117,10 @@ pub fn backward<const D0: usize, const D1: usize, const D2: usize>(
     // the channels whose max each neighbour won, grouped by neighbour (a counting sort per ball)
     let (mut first, mut won) = (vec![0usize; s.k + 1], [0u8; D2]);
     let (mut xs, mut dhs) = (vec![0.0f32; s.m * s.k * D0], vec![0.0f32; s.m * s.k * D1]);
+    // wide rows: the first layer's input gradient as a matrix product too (per row, its D1 lanes
+    // broadcast one by one cost more than the product)
+    let wide = D0 >= 32;
+    let (mut dxs, mut who) = (vec![0.0f32; if wide { s.m * s.k * D0 } else { 0 }], vec![(0, 0); s.m * s.k]);
     let mut dw1 = vec![0.0f32; D1 * D0];
     for b in 0..s.b {
         let fb = &f[b * s.n * D0..][..s.n * D0];
@@ -167,6 +171,10 @@ pub fn backward<const D0: usize, const D1: usize, const D2: usize>(
                 xs[active * D0..][..D0].copy_from_slice(&x);
                 dhs[active * D1..][..D1].copy_from_slice(&dh);
                 active += 1;
+                if wide {
+                    who[active - 1] = (p, m);
+                    continue; // dx below, one matrix product per sample
+                }
                 let mut dx = [0.0f32; D0];
                 for o in 0..D1 {
                     let (d, wrow) = (dh[o], &w1[o]);
@@ -185,6 +193,19 @@ pub fn backward<const D0: usize, const D1: usize, const D2: usize>(
         }
         let (dhv, xv) = (view(&dhs[..active * D1], active, D1), view(&xs[..active * D0], active, D0));
         general_mat_mul(1.0, &dhv.t(), &xv, 1.0, &mut view_mut(&mut dw1, D1, D0));
+        if wide {
+            let mut dxv = view_mut(&mut dxs[..active * D0], active, D0);
+            general_mat_mul(1.0, &dhv, &view(w.w1, D1, D0), 0.0, &mut dxv);
+            for ((&(p, m), dx), x) in who.iter().zip(dxs.chunks_exact(D0)).zip(xs.chunks_exact(D0)).take(active) {
+                let gp: &mut [f32; D0] = (&mut gfb[p * D0..][..D0]).try_into().expect("d0 values");
+                let gcm: &mut [f32] = &mut gc[(b * s.m + m) * D0..][..D0];
+                for i in 0..D0 {
+                    let d = if x[i] <= 0.0 { 0.0 } else { dx[i] }; // the first ReLU
+                    gp[i] += d;
+                    gcm[i] += d;
+                }
+            }
+        }
     }
     Grads { f: gf, c: gc, w1: dw1, b1: db1.to_vec(), w2: dw2.iter().flatten().copied().collect(), b2: db2.to_vec() }
 }
