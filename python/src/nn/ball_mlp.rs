@@ -8,7 +8,8 @@
 //! time go through both layers as matrix products (ndarray's, with matrixmultiply's kernels for the
 //! CPU it runs on) on buffers that stay in the cache, and the backward pass recomputes them rather
 //! than reading them back from memory (writing them out in the forward pass costs more). The max
-//! routes each channel's gradient to its first maximal neighbour, as torch's `max` does.
+//! routes each channel's gradient to its first maximal neighbour, as torch's `max` does. At the
+//! `small` size's widths, [`super::ball_mlp_fixed`] does the same without matrix products.
 
 use numpy::ndarray::linalg::general_mat_mul;
 use numpy::ndarray::{Array1, Array2, Array3, ArrayView2, ArrayViewMut2};
