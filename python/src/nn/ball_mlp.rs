@@ -18,7 +18,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use super::ball_mlp_fixed as fixed;
-use super::{fast, run, slice, In3};
+use super::{fast, run, sample_rows, slice, In3};
 
 /// The shapes of one call: B samples of N points, M centres of k neighbours, widths d0 -> d1 -> d2.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -82,8 +82,7 @@ impl Shape {
 
     /// The balls of sample `b`: (M k) indices, k per centre.
     pub(super) fn balls<'a>(&self, nb: &'a [i64], b: usize) -> &'a [i64] {
-        let rows = self.m * self.k;
-        &nb[(if self.shared { 0 } else { b }) * rows..][..rows]
+        sample_rows(nb, self.shared, b, self.m * self.k)
     }
 }
 
@@ -94,6 +93,18 @@ pub(super) fn relu(v: f32) -> f32 {
         0.0
     } else {
         v
+    }
+}
+
+/// The running max over a ball: neighbour `j`'s outputs `o` into the max `y` so far, `arg` the
+/// neighbour of each channel's max.
+#[inline(always)]
+pub(super) fn take_max(y: &mut [f32], arg: &mut [u8], o: &[f32], j: usize) {
+    for ((yv, av), &ov) in y.iter_mut().zip(arg.iter_mut()).zip(o) {
+        // strictly greater: ties go to the first neighbour, as torch's max does
+        let gt = ov > *yv || ov.is_nan(); // a NaN wins, as in torch's max
+        *yv = if gt { ov } else { *yv };
+        *av = if gt { j as u8 } else { *av };
     }
 }
 
@@ -112,9 +123,8 @@ pub(super) fn view_mut(x: &mut [f32], rows: usize, cols: usize) -> ArrayViewMut2
 #[allow(clippy::too_many_arguments)]
 fn layers(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, b: usize, xs: &mut [f32], hs: &mut [f32]) {
     let (d0, d1, rows) = (s.d0, s.d1, s.m * s.k);
-    let row0 = (if s.shared { 0 } else { b }) * rows;
     let fb = &f[b * s.n * d0..][..s.n * d0];
-    for (m, (balls, x)) in nb[row0..row0 + rows].chunks_exact(s.k).zip(xs.chunks_exact_mut(s.k * d0)).enumerate() {
+    for (m, (balls, x)) in s.balls(nb, b).chunks_exact(s.k).zip(xs.chunks_exact_mut(s.k * d0)).enumerate() {
         let cm = &c[(b * s.m + m) * d0..][..d0];
         for (&p, x) in balls.iter().zip(x.chunks_exact_mut(d0)) {
             let fp = &fb[p as usize * d0..][..d0];
@@ -163,12 +173,7 @@ fn forward_impl(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>) ->
             let (ym, am) = (&mut y[at..at + d2], &mut arg[at..at + d2]);
             ym.copy_from_slice(&os[m * s.k * d2..][..d2]);
             for j in 1..s.k {
-                // strictly greater: ties go to the first neighbour, as torch's max does
-                for ((yv, av), &ov) in ym.iter_mut().zip(am.iter_mut()).zip(&os[(m * s.k + j) * d2..][..d2]) {
-                    let gt = ov > *yv || ov.is_nan(); // a NaN wins, as in torch's max
-                    *yv = if gt { ov } else { *yv };
-                    *av = if gt { j as u8 } else { *av };
-                }
+                take_max(ym, am, &os[(m * s.k + j) * d2..][..d2], j);
             }
         }
     }
@@ -228,9 +233,8 @@ fn backward_impl(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, a
         let (dhv, xv) = (view(&dhs, rows, d1), view(&xs, rows, d0));
         general_mat_mul(1.0, &dhv.t(), &xv, 1.0, &mut view_mut(&mut g.w1, d1, d0));
         general_mat_mul(1.0, &dhv, &view(w.w1, d1, d0), 0.0, &mut view_mut(&mut dxs, rows, d0));
-        let row0 = (if s.shared { 0 } else { b }) * rows;
         let gf = &mut g.f[b * s.n * d0..][..s.n * d0];
-        let balls = nb[row0..row0 + rows].chunks_exact(s.k);
+        let balls = s.balls(nb, b).chunks_exact(s.k);
         for (m, ((balls, dx), x)) in balls.zip(dxs.chunks_exact(s.k * d0)).zip(xs.chunks_exact(s.k * d0)).enumerate() {
             let gc = &mut g.c[(b * s.m + m) * d0..][..d0];
             for ((&p, dx), x) in balls.iter().zip(dx.chunks_exact(d0)).zip(x.chunks_exact(d0)) {

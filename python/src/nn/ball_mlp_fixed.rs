@@ -8,7 +8,7 @@
 
 use numpy::ndarray::linalg::general_mat_mul;
 
-use super::ball_mlp::{relu, view, view_mut, Grads, Shape, Weights};
+use super::ball_mlp::{relu, take_max, view, view_mut, Grads, Shape, Weights};
 
 /// A (rows, cols) row-major matrix as `rows` arrays of `cols`.
 fn rows<const R: usize, const C: usize>(w: &[f32]) -> Box<[[f32; C]; R]> {
@@ -79,13 +79,8 @@ pub fn forward<const D0: usize, const D1: usize, const D2: usize>(
                 let o = affine(&h, &w2t, b2);
                 if j == 0 {
                     ym = o;
-                    continue;
-                }
-                for ((yv, av), &ov) in ym.iter_mut().zip(am.iter_mut()).zip(&o) {
-                    // strictly greater: ties go to the first neighbour, as torch's max does
-                    let gt = ov > *yv || ov.is_nan(); // a NaN wins, as in torch's max
-                    *yv = if gt { ov } else { *yv };
-                    *av = if gt { j as u8 } else { *av };
+                } else {
+                    take_max(&mut ym, &mut am, &o, j);
                 }
             }
             let at = (b * s.m + m) * D2;
@@ -115,12 +110,13 @@ pub fn backward<const D0: usize, const D1: usize, const D2: usize>(
     let mut gf = vec![0.0f32; s.b * s.n * D0];
     let mut gc = vec![0.0f32; s.b * s.m * D0];
     // the channels whose max each neighbour won, grouped by neighbour (a counting sort per ball)
-    let (mut first, mut won) = (vec![0usize; s.k + 1], [0u8; D2]);
+    let (mut first, mut next, mut won) = (vec![0usize; s.k + 1], vec![0usize; s.k + 1], [0u8; D2]);
     let (mut xs, mut dhs) = (vec![0.0f32; s.m * s.k * D0], vec![0.0f32; s.m * s.k * D1]);
     // wide rows: the first layer's input gradient as a matrix product too (per row, its D1 lanes
     // broadcast one by one cost more than the product)
     let wide = D0 >= 32;
-    let (mut dxs, mut who) = (vec![0.0f32; if wide { s.m * s.k * D0 } else { 0 }], vec![(0, 0); s.m * s.k]);
+    let wide_rows = if wide { s.m * s.k } else { 0 };
+    let (mut dxs, mut who) = (vec![0.0f32; wide_rows * D0], vec![(0, 0); wide_rows]);
     let mut dw1 = vec![0.0f32; D1 * D0];
     for b in 0..s.b {
         let fb = &f[b * s.n * D0..][..s.n * D0];
@@ -136,7 +132,7 @@ pub fn backward<const D0: usize, const D1: usize, const D2: usize>(
             for j in 0..s.k {
                 first[j + 1] += first[j];
             }
-            let mut next = first.clone();
+            next.copy_from_slice(&first);
             for (ch, &a) in am.iter().enumerate() {
                 won[next[a as usize]] = ch as u8;
                 next[a as usize] += 1;

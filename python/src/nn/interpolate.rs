@@ -12,7 +12,7 @@ use numpy::{IntoPyArray, PyArray3, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use super::{fast, run, slice, In3};
+use super::{fast, run, sample_rows, slice, In3};
 
 /// The shapes of one call: B samples, N coarse points of C features, M queries of k neighbours.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -48,8 +48,7 @@ impl Shape {
 
     /// The index rows of sample `b`: (M k) indices, k per query.
     fn rows<'a>(&self, idx: &'a [i64], b: usize) -> &'a [i64] {
-        let rows = self.m * self.k;
-        &idx[(if self.shared { 0 } else { b }) * rows..][..rows]
+        sample_rows(idx, self.shared, b, self.m * self.k)
     }
 }
 

@@ -22,6 +22,12 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 type In3<'py> = numpy::PyReadonlyArray3<'py, f32>;
 
+/// Sample `b`'s rows of a (B or 1, M, k) neighbour table of `rows` = M k indices: one table
+/// (batch 1) may serve every sample.
+fn sample_rows(table: &[i64], shared: bool, b: usize, rows: usize) -> &[i64] {
+    &table[(if shared { 0 } else { b }) * rows..][..rows]
+}
+
 /// An array's values, which must be C-contiguous (`name` says which, in the error).
 fn slice<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
     a: &'a numpy::PyReadonlyArray<'_, T, D>,
