@@ -3,6 +3,8 @@ checkpoints."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
@@ -96,6 +98,21 @@ def test_set_abstraction_is_the_max_over_the_ball() -> None:
         torch.testing.assert_close(out[0, m], torch.stack(rows).amax(0), rtol=1e-5, atol=1e-6)
 
 
+def _assert_fused_trains_as_eager(
+    run: Callable[[bool], tuple[torch.Tensor, list[torch.Tensor]]], grad_atol: float
+) -> None:
+    """``run(fused)`` -> (output, gradients): the kernel's equal eager torch's to rounding (every
+    gradient nonzero), and a second fused run gives the same bits."""
+    eager, eager_grads = run(False)
+    fused, fused_grads = run(True)
+    torch.testing.assert_close(fused, eager, rtol=1e-5, atol=1e-6)
+    for a, b in zip(fused_grads, eager_grads, strict=True):
+        assert b.abs().sum() > 0
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=grad_atol)
+    again, again_grads = run(True)
+    assert torch.equal(again, fused) and all(torch.equal(a, b) for a, b in zip(again_grads, fused_grads))
+
+
 @pytest.mark.parametrize(
     ("shared", "dims"),
     # any widths (matrix products), and the small size's two (the kernel's fixed-width paths)
@@ -127,14 +144,7 @@ def test_the_fused_kernel_trains_what_eager_torch_does(shared: bool, dims: list[
     assert pn.BallMlp.applies(feat, nb, sa.rest)
     assert not pn.BallMlp.applies(feat, torch.zeros(1, 10, 257, dtype=torch.long), sa.rest)  # eager beyond a byte
     assert not pn.BallMlp.applies(feat.detach(), nb, sa.rest)  # no gradient: planning
-    eager, eager_grads = run(False)
-    fused, fused_grads = run(True)
-    torch.testing.assert_close(fused, eager, rtol=1e-5, atol=1e-6)
-    for a, b in zip(fused_grads, eager_grads, strict=True):
-        assert b.abs().sum() > 0
-        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
-    again, again_grads = run(True)
-    assert torch.equal(again, fused) and all(torch.equal(a, b) for a, b in zip(again_grads, fused_grads))
+    _assert_fused_trains_as_eager(run, grad_atol=1e-5)
     with torch.no_grad():  # planning: eager torch whatever the flag, bit for bit
         sa.fused = True
         planned = sa(pos, feat, centres, neighbours=nb)[1]
@@ -196,14 +206,7 @@ def test_the_interpolation_kernel_trains_what_eager_torch_does(shared: bool) -> 
 
     assert pn.Interpolate.applies(feat.clone().requires_grad_(), coarse)
     assert not pn.Interpolate.applies(feat.detach(), coarse)  # no gradient: planning
-    eager, eager_grads = run(False)
-    fused, fused_grads = run(True)
-    torch.testing.assert_close(fused, eager, rtol=1e-5, atol=1e-6)
-    for a, b in zip(fused_grads, eager_grads, strict=True):
-        assert b.abs().sum() > 0
-        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-4)
-    again, again_grads = run(True)
-    assert torch.equal(again, fused) and all(torch.equal(a, b) for a, b in zip(again_grads, fused_grads))
+    _assert_fused_trains_as_eager(run, grad_atol=1e-4)
     with torch.no_grad():  # planning: eager torch whatever the flag, bit for bit
         planned = pn.knn_interpolate(feat, coarse, fine, 3, graph, fused=True)
         assert torch.equal(planned, pn.knn_interpolate(feat, coarse, fine, 3, graph, fused=False))

@@ -149,13 +149,19 @@ class Interpolate(torch.autograd.Function):
 
     @staticmethod
     def applies(feat: Tensor, w: Tensor) -> bool:
-        """Whether the interpolation runs in the kernel: training (a gradient is wanted) on a CPU
-        in float32. Planning (no gradient) keeps eager torch, so its results never change."""
-        return (
-            (feat.requires_grad or w.requires_grad)
-            and feat.device.type == "cpu"
-            and feat.dtype == w.dtype == torch.float32
-        )
+        """Whether the interpolation runs in the kernel (:func:`_trains_on_cpu`)."""
+        return _trains_on_cpu(feat, w)
+
+
+def _trains_on_cpu(*inputs: Tensor) -> bool:
+    """Whether a fused kernel takes ``inputs``: training (a gradient is wanted of one of them),
+    all on a CPU in float32. Planning (no gradient) keeps eager torch, so its results never
+    change."""
+    return (
+        any(t.requires_grad for t in inputs)
+        and all(t.device.type == "cpu" for t in inputs)
+        and all(t.dtype == torch.float32 for t in inputs)
+    )
 
 
 def mlp(dims: Sequence[int], last_relu: bool = True) -> nn.Sequential:
@@ -176,6 +182,14 @@ def _max(h: Tensor, dim: int) -> Tensor:
     padded duplicates are the same point, so the gradient reaching the points is the same; ties
     after a ReLU are zeros, which pass no gradient either way)."""
     return h.max(dim=dim).values if h.requires_grad else h.amax(dim=dim)
+
+
+def _mlp_max(net: nn.Module, h: Tensor, dim: int) -> Tensor:
+    """``net(h)``'s max along ``dim``. Where ``net`` ends in a ReLU the max is taken before it
+    (they commute, exactly): one pass less over the tensor."""
+    if isinstance(net, nn.Sequential) and len(net) and isinstance(net[-1], nn.ReLU):
+        return torch.relu(_max(net[:-1](h), dim))
+    return _max(net(h), dim)
 
 
 class BallMlp(torch.autograd.Function):
@@ -209,13 +223,11 @@ class BallMlp(torch.autograd.Function):
     @staticmethod
     def applies(f: Tensor, nb: Tensor, rest: nn.Module) -> bool:
         """Whether a set abstraction's ``rest`` after first-layer features ``f`` can run fused on
-        balls ``nb``: training (a gradient is wanted) on a CPU in float32, at most 256 neighbours
+        balls ``nb``: training on a CPU in float32 (:func:`_trains_on_cpu`), at most 256 neighbours
         (the kernel keeps each max's neighbour in a byte), ``rest`` = Linear, ReLU, Linear, ReLU."""
         return (
-            f.requires_grad
+            _trains_on_cpu(f)
             and nb.shape[-1] <= 256
-            and f.device.type == "cpu"
-            and f.dtype == torch.float32
             and isinstance(rest, nn.Sequential)
             and [type(m) for m in rest] == [nn.Linear, nn.ReLU, nn.Linear, nn.ReLU]
         )
@@ -268,11 +280,7 @@ class SetAbstraction(nn.Module):
             first, second = self.rest[0], self.rest[2]
             y = BallMlp.apply(f, c, nb, first.weight, first.bias, second.weight, second.bias)
             return cpos, torch.relu(y), centres
-        h = torch.relu(gather(f, nb) + c.unsqueeze(2))
-        if isinstance(self.rest, nn.Sequential) and len(self.rest) and isinstance(self.rest[-1], nn.ReLU):
-            # max over the ball before the last ReLU (they commute): one pass less over (B, M, k, C)
-            return cpos, torch.relu(_max(self.rest[:-1](h), 2)), centres
-        return cpos, _max(self.rest(h), 2), centres
+        return cpos, _mlp_max(self.rest, torch.relu(gather(f, nb) + c.unsqueeze(2)), 2), centres
 
 
 class GlobalAbstraction(nn.Module):
@@ -285,8 +293,7 @@ class GlobalAbstraction(nn.Module):
         self.out_features = int(dims[-1])
 
     def forward(self, pos: Tensor, feat: Tensor) -> Tensor:
-        # the max before the last ReLU (they commute, exactly): one pass less over (B, N, C)
-        return torch.relu(_max(self.net[:-1](torch.cat([feat, pos * self.scale], dim=-1)), 1))
+        return _mlp_max(self.net, torch.cat([feat, pos * self.scale], dim=-1), 1)
 
 
 class FeaturePropagation(nn.Module):

@@ -18,7 +18,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use super::ball_mlp_fixed as fixed;
-use super::{fast, run, sample_rows, slice, In3};
+use super::{check_indices, check_lengths, fast, run, sample_rows, slice, In3};
 
 /// The shapes of one call: B samples of N points, M centres of k neighbours, widths d0 -> d1 -> d2.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,7 +57,7 @@ impl Shape {
     pub fn check(&self, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>) -> Result<(), String> {
         let s = self;
         let nb_b = if s.shared { 1 } else { s.b };
-        let expect = [
+        let lengths = [
             ("f", f.len(), s.b * s.n * s.d0),
             ("c", c.len(), s.b * s.m * s.d0),
             ("nb", nb.len(), nb_b * s.m * s.k),
@@ -66,18 +66,11 @@ impl Shape {
             ("w2", w.w2.len(), s.d2 * s.d1),
             ("b2", w.b2.len(), s.d2),
         ];
-        for (name, got, want) in expect {
-            if got != want {
-                return Err(format!("ball_mlp: {name} has {got} values, expected {want} ({s:?})"));
-            }
-        }
+        check_lengths("ball_mlp", s, &lengths)?;
         if s.k == 0 || s.k > 256 {
             return Err(format!("ball_mlp: k = {} neighbours, expected 1 to 256", s.k));
         }
-        if let Some(bad) = nb.iter().find(|&&i| i < 0 || i as usize >= s.n) {
-            return Err(format!("ball_mlp: neighbour index {bad} outside [0, {})", s.n));
-        }
-        Ok(())
+        check_indices("ball_mlp", nb, s.n)
     }
 
     /// The balls of sample `b`: (M k) indices, k per centre.
@@ -105,6 +98,17 @@ pub(super) fn take_max(y: &mut [f32], arg: &mut [u8], o: &[f32], j: usize) {
         let gt = ov > *yv || ov.is_nan(); // a NaN wins, as in torch's max
         *yv = if gt { ov } else { *yv };
         *av = if gt { j as u8 } else { *av };
+    }
+}
+
+/// The first layer's ReLU backward for one neighbour: its input gradient `dx` where its input
+/// `x` was on, added to the point's gradient `gp` and the centre's `gc` (x = relu(f_p + c_m)).
+#[inline(always)]
+pub(super) fn first_relu_back(gp: &mut [f32], gc: &mut [f32], dx: &[f32], x: &[f32]) {
+    for (((gpv, gcv), &dv), &xv) in gp.iter_mut().zip(gc.iter_mut()).zip(dx).zip(x) {
+        let d = if xv <= 0.0 { 0.0 } else { dv };
+        *gpv += d;
+        *gcv += d;
     }
 }
 
@@ -238,12 +242,7 @@ fn backward_impl(s: &Shape, f: &[f32], c: &[f32], nb: &[i64], w: &Weights<'_>, a
         for (m, ((balls, dx), x)) in balls.zip(dxs.chunks_exact(s.k * d0)).zip(xs.chunks_exact(s.k * d0)).enumerate() {
             let gc = &mut g.c[(b * s.m + m) * d0..][..d0];
             for ((&p, dx), x) in balls.iter().zip(dx.chunks_exact(d0)).zip(x.chunks_exact(d0)) {
-                let fp = &mut gf[p as usize * d0..][..d0];
-                for i in 0..d0 {
-                    let d = if x[i] <= 0.0 { 0.0 } else { dx[i] }; // the first ReLU
-                    fp[i] += d;
-                    gc[i] += d;
-                }
+                first_relu_back(&mut gf[p as usize * d0..][..d0], gc, dx, x);
             }
         }
     }

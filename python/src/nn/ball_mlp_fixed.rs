@@ -8,7 +8,7 @@
 
 use numpy::ndarray::linalg::general_mat_mul;
 
-use super::ball_mlp::{relu, take_max, view, view_mut, Grads, Shape, Weights};
+use super::ball_mlp::{first_relu_back, relu, take_max, view, view_mut, Grads, Shape, Weights};
 
 /// A (rows, cols) row-major matrix as `rows` arrays of `cols`.
 fn rows<const R: usize, const C: usize>(w: &[f32]) -> Box<[[f32; C]; R]> {
@@ -52,7 +52,7 @@ fn layers<const D0: usize, const D1: usize>(
 }
 
 /// The `at`-th run of D values of `x`.
-fn fixed<const D: usize>(x: &[f32], at: usize) -> &[f32; D] {
+fn fixed<T, const D: usize>(x: &[T], at: usize) -> &[T; D] {
     x[at * D..][..D].try_into().expect("D values")
 }
 
@@ -66,13 +66,13 @@ pub fn forward<const D0: usize, const D1: usize, const D2: usize>(
     w: &Weights<'_>,
 ) -> (Vec<f32>, Vec<u8>) {
     let (w1t, w2t) = (columns::<D1, D0>(w.w1), columns::<D2, D1>(w.w2));
-    let (b1, b2) = (fixed::<D1>(w.b1, 0), fixed::<D2>(w.b2, 0));
+    let (b1, b2) = (fixed::<_, D1>(w.b1, 0), fixed::<_, D2>(w.b2, 0));
     let mut y = vec![0.0f32; s.b * s.m * D2];
     let mut arg = vec![0u8; s.b * s.m * D2];
     for b in 0..s.b {
         let fb = &f[b * s.n * D0..][..s.n * D0];
         for (m, balls) in s.balls(nb, b).chunks_exact(s.k).enumerate() {
-            let cm = fixed::<D0>(c, b * s.m + m);
+            let cm = fixed::<_, D0>(c, b * s.m + m);
             let (mut ym, mut am) = ([0.0f32; D2], [0u8; D2]);
             for (j, &p) in balls.iter().enumerate() {
                 let (_, h) = layers(&fb[p as usize * D0..][..D0], cm, &w1t, b1);
@@ -104,7 +104,7 @@ pub fn backward<const D0: usize, const D1: usize, const D2: usize>(
     gy: &[f32],
 ) -> Grads {
     let (w1t, w1, w2) = (columns::<D1, D0>(w.w1), rows::<D1, D0>(w.w1), rows::<D2, D1>(w.w2));
-    let b1 = fixed::<D1>(w.b1, 0);
+    let b1 = fixed::<_, D1>(w.b1, 0);
     let mut dw2 = Box::new([[0.0f32; D1]; D2]);
     let (mut db1, mut db2) = ([0.0f32; D1], [0.0f32; D2]);
     let mut gf = vec![0.0f32; s.b * s.n * D0];
@@ -123,8 +123,8 @@ pub fn backward<const D0: usize, const D1: usize, const D2: usize>(
         let gfb = &mut gf[b * s.n * D0..][..s.n * D0];
         let mut active = 0;
         for (m, balls) in s.balls(nb, b).chunks_exact(s.k).enumerate() {
-            let (cm, gym) = (fixed::<D0>(c, b * s.m + m), fixed::<D2>(gy, b * s.m + m));
-            let am = fixed_u8::<D2>(arg, b * s.m + m);
+            let (cm, gym) = (fixed::<_, D0>(c, b * s.m + m), fixed::<_, D2>(gy, b * s.m + m));
+            let am = fixed::<_, D2>(arg, b * s.m + m);
             first.fill(0);
             for &a in am {
                 first[a as usize + 1] += 1;
@@ -178,12 +178,7 @@ pub fn backward<const D0: usize, const D1: usize, const D2: usize>(
                         dx[i] += d * wrow[i];
                     }
                 }
-                let gp: &mut [f32; D0] = (&mut gfb[p * D0..][..D0]).try_into().expect("d0 values");
-                for i in 0..D0 {
-                    let d = if x[i] <= 0.0 { 0.0 } else { dx[i] }; // the first ReLU
-                    gp[i] += d;
-                    gcm[i] += d;
-                }
+                first_relu_back(&mut gfb[p * D0..][..D0], &mut gcm, &dx, &x);
             }
             gc[(b * s.m + m) * D0..][..D0].copy_from_slice(&gcm);
         }
@@ -193,20 +188,9 @@ pub fn backward<const D0: usize, const D1: usize, const D2: usize>(
             let mut dxv = view_mut(&mut dxs[..active * D0], active, D0);
             general_mat_mul(1.0, &dhv, &view(w.w1, D1, D0), 0.0, &mut dxv);
             for ((&(p, m), dx), x) in who.iter().zip(dxs.chunks_exact(D0)).zip(xs.chunks_exact(D0)).take(active) {
-                let gp: &mut [f32; D0] = (&mut gfb[p * D0..][..D0]).try_into().expect("d0 values");
-                let gcm: &mut [f32] = &mut gc[(b * s.m + m) * D0..][..D0];
-                for i in 0..D0 {
-                    let d = if x[i] <= 0.0 { 0.0 } else { dx[i] }; // the first ReLU
-                    gp[i] += d;
-                    gcm[i] += d;
-                }
+                first_relu_back(&mut gfb[p * D0..][..D0], &mut gc[(b * s.m + m) * D0..][..D0], dx, x);
             }
         }
     }
     Grads { f: gf, c: gc, w1: dw1, b1: db1.to_vec(), w2: dw2.iter().flatten().copied().collect(), b2: db2.to_vec() }
-}
-
-/// The `at`-th run of D bytes of `x`.
-fn fixed_u8<const D: usize>(x: &[u8], at: usize) -> &[u8; D] {
-    x[at * D..][..D].try_into().expect("D values")
 }

@@ -12,7 +12,7 @@ use numpy::{IntoPyArray, PyArray3, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use super::{fast, run, sample_rows, slice, In3};
+use super::{check_indices, check_lengths, fast, run, sample_rows, slice, In3};
 
 /// The shapes of one call: B samples, N coarse points of C features, M queries of k neighbours.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,19 +31,13 @@ impl Shape {
     pub fn check(&self, feat: &[f32], idx: &[i64], w: &[f32]) -> Result<(), String> {
         let s = self;
         let idx_b = if s.shared { 1 } else { s.b };
-        for (name, got, want) in [
+        let lengths = [
             ("feat", feat.len(), s.b * s.n * s.c),
             ("idx", idx.len(), idx_b * s.m * s.k),
             ("w", w.len(), s.b * s.m * s.k),
-        ] {
-            if got != want {
-                return Err(format!("interpolate: {name} has {got} values, expected {want} ({s:?})"));
-            }
-        }
-        if let Some(bad) = idx.iter().find(|&&i| i < 0 || i as usize >= s.n) {
-            return Err(format!("interpolate: neighbour index {bad} outside [0, {})", s.n));
-        }
-        Ok(())
+        ];
+        check_lengths("interpolate", s, &lengths)?;
+        check_indices("interpolate", idx, s.n)
     }
 
     /// The index rows of sample `b`: (M k) indices, k per query.

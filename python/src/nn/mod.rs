@@ -28,6 +28,23 @@ fn sample_rows(table: &[i64], shared: bool, b: usize, rows: usize) -> &[i64] {
     &table[(if shared { 0 } else { b }) * rows..][..rows]
 }
 
+/// Each input's length against the shape's (`(name, got, want)`): the first mismatch as an error
+/// naming the kernel, the input and the shape.
+fn check_lengths(kernel: &str, shape: &impl std::fmt::Debug, lengths: &[(&str, usize, usize)]) -> Result<(), String> {
+    match lengths.iter().find(|(_, got, want)| got != want) {
+        Some((name, got, want)) => Err(format!("{kernel}: {name} has {got} values, expected {want} ({shape:?})")),
+        None => Ok(()),
+    }
+}
+
+/// A neighbour index outside [0, n) as an error naming the kernel.
+fn check_indices(kernel: &str, idx: &[i64], n: usize) -> Result<(), String> {
+    match idx.iter().find(|&&i| i < 0 || i as usize >= n) {
+        Some(bad) => Err(format!("{kernel}: neighbour index {bad} outside [0, {n})")),
+        None => Ok(()),
+    }
+}
+
 /// An array's values, which must be C-contiguous (`name` says which, in the error).
 fn slice<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
     a: &'a numpy::PyReadonlyArray<'_, T, D>,
