@@ -72,10 +72,11 @@ $(WHEEL_STAMP): $(PY) Makefile
 	$(PIP) install -q $(WHEEL_DEPS)
 	@touch $@
 
-# Replaces dist/'s halffold files; the metadata must pass `twine check --strict`.
+# Replaces dist/'s halffold files; the metadata must pass `twine check --strict`. No debug info
+# (the release profile's is for profiling; --strip would drop it, after compiling it).
 wheel: $(WHEEL_STAMP)
 	rm -f dist/halffold-*
-	PATH="$(abspath $(VENV))/bin:$$PATH" maturin build $(WHEEL_ARGS) --out dist
+	PATH="$(abspath $(VENV))/bin:$$PATH" CARGO_PROFILE_RELEASE_DEBUG=0 maturin build $(WHEEL_ARGS) --out dist
 	$(if $(SDIST),$(VENV)/bin/maturin sdist --out dist)
 	$(VENV)/bin/twine check --strict dist/halffold-*
 
@@ -87,18 +88,18 @@ demo: develop
 
 # --release: the libraries `make develop` built are reused (python/Cargo.toml unifies the features), so only
 # the test binaries are compiled; a debug build of rapier beside it would take longer than the tests.
-cargo-test: develop
+cargo-test: $(BUILT)
 	cargo test --workspace --release
 
 # One worker per core, each taking whole files (a file's fixtures are built once); the wheel's build
 # (tests/test_wheel.py) then runs beside the rest of the suite instead of before it.
-pytest: develop
+pytest: $(BUILT)
 	$(PY) -m pytest tests/ -q -n auto --dist loadfile
 
-stubtest: develop
+stubtest: $(BUILT)
 	$(PY) -m mypy.stubtest halffold._core --allowlist .ci/stubtest-allowlist
 
-typecheck: develop
+typecheck: $(BUILT)
 	$(PY) -m mypy python/halffold --exclude 'python/halffold/(agents|baselines)/'
 
 # Formatting and lint are checked, not applied, by `make test` (`make fmt` applies them); so is the feature
@@ -114,7 +115,12 @@ fmt: $(DEPS_STAMP)
 	$(VENV)/bin/ruff check --fix python tests bench
 	$(VENV)/bin/ruff format python tests bench
 
-test: lint develop cargo-test pytest stubtest typecheck
+# cargo test runs one test binary at a time, stubtest and mypy one core each: the three side by
+# side, then pytest on every core. BUILT is what the checks need built first (empty: built already).
+BUILT ?= develop
+test: lint develop
+	@$(MAKE) --no-print-directory -j3 --output-sync=target BUILT= cargo-test stubtest typecheck
+	@$(MAKE) --no-print-directory BUILT= pytest
 
 bench: develop
 	$(VENV)/bin/halffold bench --preset quick --out out/bench --gif

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from pathlib import Path
 
 import gymnasium as gym
@@ -306,3 +307,30 @@ def test_a_shipped_model_is_named_by_its_name_and_is_not_the_papers_row() -> Non
         (1, "small-v3.json"),
     ]
     assert load_model(str(CHECKPOINTS["small-v2"])).config["num_points"] == load_model(None).config["num_points"]
+
+
+@pytest.mark.parametrize(
+    ("config", "says"),
+    [
+        ("{covariance: 1}", "--config must be a JSON object"),
+        ("[0.111]", "a JSON object of planner settings, got list"),
+        ('{"candidates": 30}', "give candidates with its own option"),
+        ('{"covariancee": 0.1}', r"unknown planner settings \['covariancee'\]; AdaFold's settings: beta, cell, "),
+    ],
+)
+def test_a_bad_rank_config_is_named(config: str, says: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from halffold.cli import main
+
+    assert main(["rank", "--folds", "1", "--config", config]) == 2
+    assert re.search(says, capsys.readouterr().err)
+
+
+def test_rank_plans_with_the_configs_settings(tmp_path: Path) -> None:
+    from halffold.cli import main
+
+    out, steps = tmp_path / "rank.json", tmp_path / "steps.npz"
+    config = '{"horizon": 5, "covariance": 0.111}'
+    argv = ["rank", "--folds", "1", "--candidates", "4", "--config", config, "--out", str(out), "--record", str(steps)]
+    assert main(argv) == 0
+    assert json.loads(out.read_text())["config"] == {"horizon": 5, "covariance": 0.111}
+    assert {s.horizon for s in ranking.load_steps(steps)} <= set(range(1, 6))  # the default H is 12

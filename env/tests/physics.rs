@@ -107,31 +107,39 @@ fn stiffer_cloth_sags_less() {
 
 #[test]
 fn random_actions_never_blow_up() {
-    let mut env = training_env();
-    let mut state = 12345u64;
-    let mut next = || {
-        // xorshift: a dependency-free, seeded stream.
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-    };
-    let mut seed = 0;
-    for i in 0..10_000 {
-        if env.is_done() {
-            seed += 1;
-            env.reset(Some(seed), &ResetOptions::default()).unwrap();
+    use rayon::prelude::*;
+    // 10,000 actions in 8 fixed chunks, each its own seeded stream and reset seeds: the same
+    // actions whatever the thread count, on every core (a step takes ~14 ms: 2 minutes on one).
+    const CHUNKS: u64 = 8;
+    const ACTIONS: usize = 10_000 / CHUNKS as usize;
+    (0..CHUNKS).into_par_iter().for_each(|chunk| {
+        let mut env = training_env();
+        let mut state = 12345u64 + chunk;
+        let mut next = || {
+            // xorshift: a dependency-free, seeded stream.
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let mut seed = chunk * 1000;
+        env.reset(Some(seed), &ResetOptions::default()).unwrap();
+        for i in 0..ACTIONS {
+            if env.is_done() {
+                seed += 1;
+                env.reset(Some(seed), &ResetOptions::default()).unwrap();
+            }
+            // Mostly ordinary moves, some far past the cap and the workspace's edges.
+            let scale = if i % 10 == 0 { 10.0 } else { 0.04 };
+            env.step([next() * scale, next() * scale, next() * scale]).unwrap();
+            let g = env.gripper();
+            for p in env.positions() {
+                assert!(p.iter().all(|c| c.is_finite()), "chunk {chunk}: non-finite position at action {i}");
+                let d = ((p[0] - g[0]).powi(2) + (p[1] - g[1]).powi(2) + (p[2] - g[2]).powi(2)).sqrt();
+                assert!(d < 0.6, "chunk {chunk}: the cloth exploded at action {i}: a particle {d} m from the gripper");
+            }
         }
-        // Mostly ordinary moves, some far past the cap and the workspace's edges.
-        let scale = if i % 10 == 0 { 10.0 } else { 0.04 };
-        env.step([next() * scale, next() * scale, next() * scale]).unwrap();
-        let g = env.gripper();
-        for p in env.positions() {
-            assert!(p.iter().all(|c| c.is_finite()), "non-finite position at action {i}");
-            let d = ((p[0] - g[0]).powi(2) + (p[1] - g[1]).powi(2) + (p[2] - g[2]).powi(2)).sqrt();
-            assert!(d < 0.6, "the cloth exploded at action {i}: a particle {d} m from the gripper");
-        }
-    }
+    });
 }
 
 #[test]

@@ -46,6 +46,7 @@ __all__ = [
     "Model",
     "mppi_config",
     "MPPI_DEFAULTS",
+    "MPPI_SETTINGS",
     "batch_cost",
     "ensemble_cost",
     "t0_reference",
@@ -55,6 +56,8 @@ __all__ = [
 #: The planner's defaults (the paper's: N = 100, H = 12, T = 12, lambda = 0.01, covariance 0.01
 #: in units of (a/v)^2, w1 = 1, w2 = 0.03, beta = 0.5).
 MPPI_DEFAULTS: dict[str, Any] = json.loads(_core.MPPI_DEFAULT_CONFIG)
+#: The names :func:`mppi_config` takes (the cost's weights at the top level), sorted.
+MPPI_SETTINGS: tuple[str, ...] = tuple(sorted({*MPPI_DEFAULTS, *MPPI_DEFAULTS["cost"]} - {"cost"}))
 
 
 def mppi_config(**overrides: Any) -> dict[str, Any]:

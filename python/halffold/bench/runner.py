@@ -363,10 +363,9 @@ def make(spec: AgentSpec, env: Any, seed: int) -> Any:
     except (TypeError, ConfigError) as err:
         hint = ""
         if "MPPI settings" in str(err):
-            from halffold.agents import MPPI_DEFAULTS
+            from halffold.agents import MPPI_SETTINGS
 
-            known = sorted({*MPPI_DEFAULTS, *MPPI_DEFAULTS["cost"]} - {"cost"})
-            hint = f"; MPPI's settings: {', '.join(known)}"
+            hint = f"; MPPI's settings: {', '.join(MPPI_SETTINGS)}"
         raise SpecError(f"agent {spec.label!r}: {str(err).splitlines()[0]}{hint}") from err
 
 

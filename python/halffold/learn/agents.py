@@ -26,6 +26,7 @@ Example::
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 from typing import Any
 
@@ -266,6 +267,13 @@ class AdaFold:
 
     def _upper(self, predicted: Any) -> Any:
         return predicted
+
+
+#: AdaFold's own keywords beside MPPI's settings (``seed``, ``device``, ``zero_z``, ...): what a
+#: settings object given on a command line may hold besides :data:`~halffold.agents.MPPI_SETTINGS`.
+ADAFOLD_KEYWORDS: frozenset[str] = frozenset(
+    p.name for p in inspect.signature(AdaFold.__init__).parameters.values() if p.kind is p.KEYWORD_ONLY
+)
 
 
 class AdaFoldOL(AdaFold):

@@ -77,6 +77,9 @@ def _rank(args: argparse.Namespace) -> int:
         raise ValueError("--floor scores recorded steps: give them with --rescore FILE")
     if args.simulator and args.rescore:
         raise ConfigError("--simulator rolls out from the true state of each step: it needs a run, not --rescore")
+    settings = _planner_settings(args.config)
+    if settings and args.rescore:
+        raise ConfigError("--config sets the planner of a run; --rescore scores recorded candidates: give one")
     model = None if args.floor else [load_model(m) for m in members(args.model)]  # one model or an ensemble
     title = args.title or ("the cloth left unchanged (no model)" if args.floor else args.model or "shipped small")
     if args.rescore:
@@ -92,12 +95,41 @@ def _rank(args: argparse.Namespace) -> int:
             save_to=args.record,
             simulators=simulators,
             threads=args.threads,
+            **settings,
         )
     print(ranking.markdown(result, title))
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps({"model": args.model, "candidates": args.candidates, **result}, indent=1))
+        head = {"model": args.model, "candidates": args.candidates, "config": settings}
+        Path(args.out).write_text(json.dumps({**head, **result}, indent=1))
     return 0
+
+
+def _planner_settings(text: str | None) -> dict[str, Any]:
+    """``--config``'s JSON object: AdaFold's MPPI settings for the ranked run."""
+    import json
+
+    from halffold.agents import MPPI_SETTINGS
+    from halffold.exceptions import ConfigError
+    from halffold.learn.agents import ADAFOLD_KEYWORDS
+
+    if not text:
+        return {}
+    try:
+        settings = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ConfigError(f"--config must be a JSON object, e.g. '{{\"covariance\": 0.111}}': {e}") from None
+    if not isinstance(settings, dict):
+        raise ConfigError(f"--config must be a JSON object of planner settings, got {type(settings).__name__}")
+    clash = sorted({"model", "candidates", "threads"} & settings.keys())
+    if clash:
+        raise ConfigError(f"--config: give {', '.join(clash)} with its own option (--{clash[0]})")
+    allowed = {*MPPI_SETTINGS, *ADAFOLD_KEYWORDS} - {"candidates", "threads"}
+    unknown = sorted(settings.keys() - allowed)
+    if unknown:
+        known = ", ".join(sorted(allowed))
+        raise ConfigError(f"--config: unknown planner settings {unknown}; AdaFold's settings: {known}")
+    return settings
 
 
 def _probe(args: argparse.Namespace) -> int:
@@ -235,6 +267,12 @@ def add_commands(sub: Any) -> None:
         "--model", default=None, help="checkpoint, or several joined by + (an ensemble; default: the shipped small)"
     )
     r.add_argument("--candidates", type=int, default=100, help="N (default: %(default)s)")
+    r.add_argument(
+        "--config",
+        default=None,
+        metavar="JSON",
+        help="the planner's other settings as JSON, e.g. '{\"covariance\": 0.111}' (default: AdaFold's own)",
+    )
     r.add_argument("--folds", type=int, default=None, help="only the first FOLDS of the frozen list")
     r.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s)")
     r.add_argument("--out", default=None, help="write the result as JSON here")
