@@ -34,8 +34,17 @@ SDIST ?= yes
 # pyo3 builds against the venv's interpreter, in `cargo test` and in maturin alike.
 export PYO3_PYTHON := $(abspath $(PY))
 export VIRTUAL_ENV := $(abspath $(VENV))
+# maturin builds the extension's pyo3 with four variables of its own besides PYO3_PYTHON, one of them
+# the interpreter config it writes under target/maturin/. `cargo test` runs with the same (AS_MATURIN,
+# once maturin has written that file), so that neither build makes the other rebuild pyo3 and all that
+# depends on it. The signature is maturin's (e.g. cpython-3.11-64bit).
+PYO3_SIGNATURE := $(shell $(PYTHON) -c 'import sys; v = sys.version_info; \
+	print(f"{sys.implementation.name}-{v.major}.{v.minor}-{64 if sys.maxsize > 2**32 else 32}bit")')
+MATURIN_PYO3_CONFIG = $(firstword $(wildcard $(or $(CARGO_TARGET_DIR),$(CURDIR)/target)/maturin/pyo3-config-*.txt))
+AS_MATURIN = $(if $(MATURIN_PYO3_CONFIG),PYO3_BUILD_EXTENSION_MODULE=1 PYO3_CONFIG_FILE=$(MATURIN_PYO3_CONFIG) \
+	PYO3_ENVIRONMENT_SIGNATURE=$(PYO3_SIGNATURE) PYTHON_SYS_EXECUTABLE=$(PYO3_PYTHON))
 
-.PHONY: help demo test prepare rust-prebuild wheel-prebuild wheel develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
+.PHONY: help demo test prepare extension-prebuild rust-prebuild wheel-prebuild wheel develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
 
 help:
 	@echo "make demo      set up .venv, build, run 'halffold demo' (GIFs in out/)"
@@ -60,8 +69,13 @@ $(DEPS_STAMP): $(PY) $(WHEEL_STAMP) Makefile pyproject.toml
 # network, and the release builds minutes on the cores: `make -j2 prepare` (what .ci/run does before
 # `make test`) runs them at once. pyo3's build needs only the interpreter. The wheel's build (its own
 # target directory: zig links it) follows the workspace's, so that tests/test_wheel.py only repackages.
-rust-prebuild: $(PY)
-	cargo test --workspace --release --no-run --quiet
+# The extension is built first, by maturin as `make develop` builds it (develop then only installs it),
+# and the test binaries after it with the same pyo3 (AS_MATURIN).
+extension-prebuild: $(WHEEL_STAMP)
+	$(VENV)/bin/maturin build --release --compatibility linux --out target/prebuilt-wheel -q
+
+rust-prebuild: extension-prebuild
+	$(AS_MATURIN) cargo test --workspace --release --no-run --quiet
 
 wheel-prebuild: $(WHEEL_STAMP) rust-prebuild
 	@$(MAKE) --no-print-directory -s wheel
@@ -72,11 +86,10 @@ $(WHEEL_STAMP): $(PY) Makefile
 	$(PIP) install -q $(WHEEL_DEPS)
 	@touch $@
 
-# Replaces dist/'s halffold files; the metadata must pass `twine check --strict`. No debug info
-# (the release profile's is for profiling; --strip would drop it, after compiling it).
+# Replaces dist/'s halffold files; the metadata must pass `twine check --strict`.
 wheel: $(WHEEL_STAMP)
 	rm -f dist/halffold-*
-	PATH="$(abspath $(VENV))/bin:$$PATH" CARGO_PROFILE_RELEASE_DEBUG=0 maturin build $(WHEEL_ARGS) --out dist
+	PATH="$(abspath $(VENV))/bin:$$PATH" maturin build $(WHEEL_ARGS) --out dist
 	$(if $(SDIST),$(VENV)/bin/maturin sdist --out dist)
 	$(VENV)/bin/twine check --strict dist/halffold-*
 
@@ -89,7 +102,7 @@ demo: develop
 # --release: the libraries `make develop` built are reused (python/Cargo.toml unifies the features), so only
 # the test binaries are compiled; a debug build of rapier beside it would take longer than the tests.
 cargo-test: $(BUILT)
-	cargo test --workspace --release
+	$(AS_MATURIN) cargo test --workspace --release
 
 # One worker per core, each taking whole files (a file's fixtures are built once); the wheel's build
 # (tests/test_wheel.py) then runs beside the rest of the suite instead of before it.
