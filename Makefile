@@ -40,9 +40,13 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 # depends on it. The signature is maturin's (e.g. cpython-3.11-64bit).
 PYO3_SIGNATURE := $(shell $(PYTHON) -c 'import sys; v = sys.version_info; \
 	print(f"{sys.implementation.name}-{v.major}.{v.minor}-{64 if sys.maxsize > 2**32 else 32}bit")')
-MATURIN_PYO3_CONFIG = $(firstword $(wildcard $(or $(CARGO_TARGET_DIR),$(CURDIR)/target)/maturin/pyo3-config-*.txt))
+MATURIN_PYO3_CONFIG = $(firstword $(wildcard $(or $(CARGO_TARGET_DIR),$(CURDIR)/target)/maturin/pyo3-config-*-$(word \
+	2,$(subst -, ,$(PYO3_SIGNATURE)))-abi3.txt))
 AS_MATURIN = $(if $(MATURIN_PYO3_CONFIG),PYO3_BUILD_EXTENSION_MODULE=1 PYO3_CONFIG_FILE=$(MATURIN_PYO3_CONFIG) \
 	PYO3_ENVIRONMENT_SIGNATURE=$(PYO3_SIGNATURE) PYTHON_SYS_EXECUTABLE=$(PYO3_PYTHON))
+
+# What the checks need built first (`make test` runs them with BUILT= once it has built it).
+BUILT ?= develop
 
 .PHONY: help demo test prepare extension-prebuild rust-prebuild wheel-prebuild wheel develop cargo-test pytest stubtest typecheck lint fmt bench bench-env clean
 
@@ -129,8 +133,7 @@ fmt: $(DEPS_STAMP)
 	$(VENV)/bin/ruff format python tests bench
 
 # cargo test runs one test binary at a time, stubtest and mypy one core each: the three side by
-# side, then pytest on every core. BUILT is what the checks need built first (empty: built already).
-BUILT ?= develop
+# side, then pytest on every core (BUILT, empty: develop has run).
 test: lint develop
 	@$(MAKE) --no-print-directory -j3 --output-sync=target BUILT= cargo-test stubtest typecheck
 	@$(MAKE) --no-print-directory BUILT= pytest
