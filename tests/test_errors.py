@@ -239,6 +239,16 @@ def test_rl_env_that_is_not_json(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert code == 2 and last.startswith("halffold rl offline: --env '{cloth': not JSON (")
 
 
+@pytest.mark.parametrize("flag", ["--config", "--policy-config"])
+def test_collect_settings_that_are_not_a_json_object(
+    flag: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for text, says in (("{x", "not JSON ("), ("[1]", "a JSON object of")):
+        code, last = _cli(capsys, "collect", "--out", str(tmp_path / "x.h5"), "--trajectories", "1", flag, text)
+        assert code == 2 and last.startswith(f"halffold collect: {flag} {text!r}: {says}"), last
+    assert not (tmp_path / "x.h5").exists()
+
+
 @pytest.mark.parametrize(
     ("action", "got"), [(np.zeros(2), "(2,)"), (np.zeros((1, 3)), "(1, 3)"), (np.float32(0.5), "()")]
 )

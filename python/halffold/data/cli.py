@@ -4,7 +4,6 @@ when it runs)."""
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from typing import Any
 
@@ -19,6 +18,7 @@ def _collect(args: argparse.Namespace) -> int:
 
         if not parallel.check_installed("halffold collect"):
             return 2
+    from halffold.cli import json_object
     from halffold.data.collect import collect
 
     cloth: dict[str, Any] = {}
@@ -26,7 +26,11 @@ def _collect(args: argparse.Namespace) -> int:
         value = getattr(args, key)
         if value is not None:
             cloth[key] = value
-    config: dict[str, Any] = json.loads(args.config) if args.config else {}
+    config = (
+        json_object("--config", args.config, "env settings", '{"jitter": {"translation": 0.003}}')
+        if args.config
+        else {}
+    )
     if args.rotation is not None:
         config.setdefault("randomize", {})["rotation"] = args.rotation
     if args.jitter is not None:
@@ -47,7 +51,9 @@ def _collect(args: argparse.Namespace) -> int:
         chunk=args.chunk,
         policy=args.policy,
         noise=args.noise,
-        policy_config=json.loads(args.policy_config) if args.policy_config else None,
+        policy_config=json_object("--policy-config", args.policy_config, "the policy's settings", '{"candidates": 30}')
+        if args.policy_config
+        else None,
         jobs=args.jobs,
         branches=args.branches,
     )

@@ -107,24 +107,19 @@ def _rank(args: argparse.Namespace) -> int:
 
 def _planner_settings(text: str | None) -> dict[str, Any]:
     """``--config``'s JSON object: AdaFold's MPPI settings for the ranked run."""
-    import json
-
     from halffold.agents import MPPI_SETTINGS
+    from halffold.cli import json_object
     from halffold.exceptions import ConfigError
     from halffold.learn.agents import ADAFOLD_KEYWORDS
 
     if not text:
         return {}
-    try:
-        settings = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ConfigError(f"--config must be a JSON object, e.g. '{{\"covariance\": 0.111}}': {e}") from None
-    if not isinstance(settings, dict):
-        raise ConfigError(f"--config must be a JSON object of planner settings, got {type(settings).__name__}")
-    clash = sorted({"model", "candidates", "threads"} & settings.keys())
+    settings = json_object("--config", text, "planner settings", '{"covariance": 0.111}')
+    own_option = {"model", "candidates", "threads"}
+    clash = sorted(own_option & settings.keys())
     if clash:
         raise ConfigError(f"--config: give {', '.join(clash)} with its own option (--{clash[0]})")
-    allowed = {*MPPI_SETTINGS, *ADAFOLD_KEYWORDS} - {"candidates", "threads"}
+    allowed = {*MPPI_SETTINGS, *ADAFOLD_KEYWORDS} - own_option
     unknown = sorted(settings.keys() - allowed)
     if unknown:
         known = ", ".join(sorted(allowed))

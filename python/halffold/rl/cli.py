@@ -8,23 +8,11 @@ import json
 from pathlib import Path
 from typing import Any
 
+from halffold.cli import UsageError, json_object
+
 __all__ = ["add_commands", "UsageError"]
 
-
-class UsageError(ValueError):
-    """A command-line value that cannot be used (named with what is wrong); :mod:`halffold.cli`
-    prints it in one line and exits with status 2."""
-
-
-def _json_arg(flag: str, text: str) -> dict[str, Any]:
-    """The JSON object of ``--env`` and the like."""
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise UsageError(f"{flag} {text!r}: not JSON ({err})") from err
-    if not isinstance(value, dict):
-        raise UsageError(f"{flag} {text!r}: a JSON object of env kwargs, e.g. '{{\"randomize\": true}}'")
-    return value
+_ENV_EXAMPLE = '{"randomize": true}'
 
 
 def _creating(out: str) -> None:
@@ -57,7 +45,7 @@ def _train(args: argparse.Namespace) -> int:
         steps=args.steps,
         envs=args.envs,
         obs=args.obs,
-        env=_json_arg("--env", args.env),
+        env=json_object("--env", args.env, "env kwargs", _ENV_EXAMPLE),
         seed=args.seed,
         out=args.out,
         device=args.device,
@@ -111,7 +99,7 @@ def _offline(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(args.threads)
     config = {
-        "env_kwargs": _json_arg("--env", args.env),
+        "env_kwargs": json_object("--env", args.env, "env kwargs", _ENV_EXAMPLE),
         "seed": args.seed,
         "critic_hidden": args.critic_hidden,
         "learning_rate": args.lr,
