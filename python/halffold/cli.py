@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["main", "USER_ERRORS", "UsageError", "json_object"]
+__all__ = ["main", "USER_ERRORS"]
 
 #: The exceptions that report a bad input (by module and class name, so that none of these
 #: modules is imported to catch them): the command prints their message in one line, exit 2.
@@ -29,31 +29,12 @@ USER_ERRORS = frozenset(
         ("halffold.nn.checkpoint", "CheckpointError"),
         ("halffold.agents.registry", "UnknownAgent"),
         ("halffold.agents.registry", "AgentUnavailable"),
-        ("halffold.cli", "UsageError"),
+        ("halffold.exceptions", "UsageError"),
         ("halffold", "ConfigError"),
         ("halffold._core", "ConfigError"),
         ("halffold.exceptions", "ConfigError"),
     }
 )
-
-
-class UsageError(ValueError):
-    """A command-line value that cannot be used (named with what is wrong): the command prints it
-    in one line and exits with status 2."""
-
-
-def json_object(flag: str, text: str, what: str, example: str) -> dict[str, Any]:
-    """The JSON object that ``flag`` holds (``what``: "env kwargs", ...); anything else is a
-    :class:`UsageError` naming the flag, with ``example``."""
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise UsageError(
-            f"{flag} {text!r}: not JSON ({err}); {flag} must be a JSON object of {what}, e.g. '{example}'"
-        ) from None
-    if not isinstance(value, dict):
-        raise UsageError(f"{flag} {text!r}: a JSON object of {what}, got {type(value).__name__}, e.g. '{example}'")
-    return value
 
 
 def _demo(args: argparse.Namespace) -> int:

@@ -18,8 +18,8 @@ def _collect(args: argparse.Namespace) -> int:
 
         if not parallel.check_installed("halffold collect"):
             return 2
-    from halffold.cli import json_object
     from halffold.data.collect import collect
+    from halffold.exceptions import json_object
 
     cloth: dict[str, Any] = {}
     for key in ("elastic", "bending", "width", "height", "resolution", "mass"):

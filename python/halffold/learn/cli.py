@@ -108,8 +108,7 @@ def _rank(args: argparse.Namespace) -> int:
 def _planner_settings(text: str | None) -> dict[str, Any]:
     """``--config``'s JSON object: AdaFold's MPPI settings for the ranked run."""
     from halffold.agents import MPPI_SETTINGS
-    from halffold.cli import json_object
-    from halffold.exceptions import ConfigError
+    from halffold.exceptions import ConfigError, json_object
     from halffold.learn.agents import ADAFOLD_KEYWORDS
 
     if not text:

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from halffold.cli import UsageError, json_object
+from halffold.exceptions import UsageError, json_object
 
 __all__ = ["add_commands", "UsageError"]
 
