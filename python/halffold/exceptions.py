@@ -26,8 +26,6 @@ __all__ = [
     "SnapshotError",
     "PlannerError",
     "InternalError",
-    "UsageError",
-    "json_object",
 ]
 
 
