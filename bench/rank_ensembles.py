@@ -9,7 +9,9 @@ predicted clouds) the warm-started steps' Spearman, top-10% hit rate and regret,
 --rescore`` reports them, and the "MPPI pick": Σ_n w_n · (true final IoU of candidate n) minus the
 candidates' mean, with w the MPPI weights at temperature λ, averaged over the steps at t > 0. It says
 how much of the candidates' spread the plan's update would gain with these costs; the simulator's own
-costs give the ceiling.
+costs give the ceiling. Each row's Spearman and top-10% hit rate come with their 95% interval over
+the folds, and with their paired difference from the first model's on the same steps (interval
+over the folds as well: a fold's steps are not independent).
 """
 
 from __future__ import annotations
@@ -61,12 +63,32 @@ def main() -> None:
             ]
     rows["the simulator's own cost"] = [s.sim_cost for s in steps]
     lams = [float(x) for x in args.temperatures.split(",")]
-    print("| t > 0 | Spearman | top-10% hit | regret | " + " | ".join(f"MPPI pick, λ = {lam:g}" for lam in lams) + " |")
-    print("|---" * (4 + len(lams)) + "|")
+    first = args.models[0]
+    print(
+        f"| t > 0 | Spearman | top-10% hit | regret | Spearman against {first} | top-10% against {first} | "
+        + " | ".join(f"MPPI pick, λ = {lam:g}" for lam in lams)
+        + " |"
+    )
+    print("|---" * (6 + len(lams)) + "|")
+    metrics = {
+        label: [{"fold": s.fold, "t": s.t, **ranking.step_metrics(c, s)} for s, c in zip(steps, cs)]
+        for label, cs in rows.items()
+    }
     for label, cs in rows.items():
-        m = ranking.summarize([{"t": s.t, **ranking.step_metrics(c, s)} for s, c in zip(steps, cs)])["t > 0"]
+        m = ranking.summarize(metrics[label])["t > 0"]
+        paired = [ranking.paired_difference(metrics[label], metrics[first], key) for key in ("spearman", "top10")]
         gains = " | ".join(f"{_pick_gain(steps, cs, lam):+.3f}" for lam in lams)
-        print(f"| {label} | {m['spearman']:.2f} | {100 * m['top10']:.0f}% | {m['regret']:.3f} | {gains} |")
+        print(
+            f"| {label} | {m['spearman']:.2f} [{m['spearman_low']:.2f}, {m['spearman_high']:.2f}] "
+            f"| {100 * m['top10']:.0f}% [{100 * m['top10_low']:.0f}%, {100 * m['top10_high']:.0f}%] "
+            f"| {m['regret']:.3f} | {_signed(paired[0], 1, '.2f')} | {_signed(paired[1], 100, '.0f', '%')} | {gains} |"
+        )
+
+
+def _signed(d: dict[str, float], scale: float, fmt: str, unit: str = "") -> str:
+    """A paired difference and its interval, e.g. ``+8% [-3%, +18%]``."""
+    low, high = (format(scale * d[k], "+" + fmt) + unit for k in ("low", "high"))
+    return f"{format(scale * d['difference'], '+' + fmt)}{unit} [{low}, {high}]"
 
 
 if __name__ == "__main__":

@@ -88,6 +88,22 @@ def test_stats_match_a_hand_computation() -> None:
     assert one["std"] == 0.0 and (one["ci_low"], one["ci_high"]) == pytest.approx((0.42, 0.42))
 
 
+def test_a_cluster_interval_resamples_whole_clusters() -> None:
+    from halffold.stats import cluster_bootstrap_interval
+
+    x = np.linspace(0.0, 1.0, 12)
+    # every value its own cluster: the plain bootstrap of the values
+    assert cluster_bootstrap_interval(x, np.arange(12)) == pytest.approx(summary.bootstrap_interval(x))
+    # the same 12 values as 3 clusters of 4 alike ones: far fewer independent draws, a wider interval
+    alike = np.repeat([0.1, 0.5, 0.9], 4)
+    low, high = cluster_bootstrap_interval(alike, np.repeat(["a", "b", "c"], 4))
+    naive_low, naive_high = summary.bootstrap_interval(alike)
+    assert low < naive_low < 0.5 < naive_high < high
+    # clusters of unequal size weigh each value once: one cluster is its mean exactly
+    assert cluster_bootstrap_interval([0.2, 0.4, 0.9], ["f", "f", "f"]) == pytest.approx((0.5, 0.5))
+    assert all(np.isnan(cluster_bootstrap_interval([], [])))
+
+
 def test_smoke_two_agents_two_folds(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "bench"
     argv = ["bench", "--out", str(out), "--agents", "random", "triangular", "--folds", *TWO_FOLDS, "--quiet", "--gif"]

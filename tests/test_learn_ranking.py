@@ -130,6 +130,28 @@ def test_recorded_steps_rescore_as_they_were_scored(
     assert "nan" not in table and table.count("—") == 3  # saved steps keep no simulated end states: no RMSE
 
 
+def test_the_ranking_metrics_come_with_intervals_over_the_folds(
+    shipped_steps: tuple[list[ranking.Step], list],
+) -> None:
+    rows = ranking.rows_of(shipped_steps[0])
+    two_folds = [{**r, "fold": "a" if i % 2 else "b"} for i, r in enumerate(rows)]
+    for key in ranking.RANKING_KEYS:
+        m = ranking.summarize(two_folds)["all"]
+        assert m[f"{key}_low"] <= m[key] <= m[f"{key}_high"], key
+        one = ranking.summarize(rows)["all"]  # one fold: nothing to resample, the interval is the mean
+        assert one[f"{key}_low"] == pytest.approx(one[key]) == pytest.approx(one[f"{key}_high"])
+    table = ranking.markdown({"summary": ranking.summarize(two_folds), "folds": []}, "x")
+    assert re.search(r"\| all \| \d+ \| -?[\d.]+ \[-?[\d.]+, -?[\d.]+\] \|", table), table
+    # a model against itself on the same steps differs by nothing; other steps are refused
+    same = ranking.paired_difference(two_folds, two_folds, "top10", "all")
+    assert (same["difference"], same["low"], same["high"]) == (0.0, 0.0, 0.0)
+    worse = [{**r, "spearman": r["spearman"] - 0.5} for r in two_folds]
+    d = ranking.paired_difference(worse, two_folds, "spearman", "all")
+    assert d["difference"] == pytest.approx(-0.5) and d["low"] == pytest.approx(-0.5)
+    with pytest.raises(ValueError, match="same steps"):
+        ranking.paired_difference(two_folds[1:], two_folds, "top10")
+
+
 def test_an_ensemble_rescores_on_its_members_mean_cost(shipped_steps: tuple[list[ranking.Step], list]) -> None:
     step = shipped_steps[0][1]
     a, b = load_model("small"), load_model("small-v2")

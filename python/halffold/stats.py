@@ -11,7 +11,14 @@ import numpy as np
 
 from halffold import _core
 
-__all__ = ["BOOTSTRAP_RESAMPLES", "SUCCESS_IOU", "bootstrap_interval", "stats", "success_rate"]
+__all__ = [
+    "BOOTSTRAP_RESAMPLES",
+    "SUCCESS_IOU",
+    "bootstrap_interval",
+    "cluster_bootstrap_interval",
+    "stats",
+    "success_rate",
+]
 
 #: A fold succeeds when its final IoU reaches this (``_core.SUCCESS_IOU``).
 SUCCESS_IOU: float = float(_core.SUCCESS_IOU)
@@ -25,7 +32,27 @@ def bootstrap_interval(
     """Percentile bootstrap interval of the mean of ``values``."""
     x = np.asarray(values, dtype=np.float64)
     idx = np.random.default_rng(seed).integers(0, len(x), size=(resamples, len(x)))
-    means = x[idx].mean(axis=1)
+    return _percentiles(x[idx].mean(axis=1), level)
+
+
+def cluster_bootstrap_interval(
+    values: Any, clusters: Any, *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean of ``values`` that come in correlated clusters
+    (the control steps of one fold share its cloth and its plan): whole clusters are resampled,
+    and each resample's mean is over all the values of the clusters it drew. With few clusters the
+    interval is wide, as it should be; with one it is the mean itself. NaN for no values."""
+    x = np.asarray(values, dtype=np.float64)
+    if len(x) == 0:
+        return float("nan"), float("nan")
+    _, which = np.unique(np.asarray(clusters), return_inverse=True)
+    sums, counts = np.bincount(which, weights=x), np.bincount(which).astype(np.float64)
+    idx = np.random.default_rng(seed).integers(0, len(sums), size=(resamples, len(sums)))
+    return _percentiles(sums[idx].sum(axis=1) / counts[idx].sum(axis=1), level)
+
+
+def _percentiles(means: np.ndarray, level: float) -> tuple[float, float]:
+    """The central ``level`` interval of the resampled means."""
     tail = 100.0 * (1.0 - level) / 2.0
     low, high = np.percentile(means, [tail, 100.0 - tail])
     return float(low), float(high)

@@ -14,7 +14,9 @@ Per step:
 - ``iou_bias``: the predicted end state's fold IoU minus the simulated one.
 
 Each is reported over the steps at t = 0 and over the warm-started steps t > 0 (where MPPI refines
-its plan with small perturbations). Beside the model, misspecified simulators can score the same
+its plan with small perturbations); the three ranking metrics with a 95% bootstrap interval that
+resamples whole folds (a fold's steps share its cloth and its plan, so they are not independent), and
+:func:`paired_difference` compares two models on the same recorded candidates the same way. Beside the model, misspecified simulators can score the same
 candidates (``simulators``, ``halffold rank --simulator``): the true state rolled out with another
 cloth's stiffness (a perfect model of the wrong cloth: what a z that holds nothing of the cloth
 costs at best), or from positions with Gaussian noise, per particle or one offset of the whole
@@ -49,6 +51,7 @@ __all__ = [
     "record",
     "score",
     "summarize",
+    "paired_difference",
     "ranking",
     "rescore",
     "markdown",
@@ -343,7 +346,7 @@ def rows_of(steps: list[Step]) -> list[dict[str, Any]]:
     ]
 
 
-def score(model: Any, steps: list[Step], *, device: str = "cpu") -> list[dict[str, float]]:
+def score(model: Any, steps: list[Step], *, device: str = "cpu") -> list[dict[str, Any]]:
     """Re-scores the recorded candidates with ``model`` (no simulation): one metrics row per step.
     ``model=None`` scores them with the cloth left where it is (``unchanged``): what the cost's
     terms that need no model (the gripper's path, the hull) rank by themselves, the floor a model
@@ -356,26 +359,63 @@ def score(model: Any, steps: list[Step], *, device: str = "cpu") -> list[dict[st
         else:
             upper = predict(model, step, device)
         cost = candidate_costs(upper, step)
-        out.append({"t": step.t, **step_metrics(cost, step), **_end_metrics(upper, step)})
+        out.append({"fold": step.fold, "t": step.t, **step_metrics(cost, step), **_end_metrics(upper, step)})
     return out
 
 
-def summarize(rows: list[dict[str, Any]], by_cloth: bool = False) -> dict[str, dict[str, float]]:
-    """Mean of each metric over the steps at t = 0 (``"t = 0"``), t > 0 (``"t > 0"``) and all;
-    ``by_cloth``: also t > 0 on the training cloth's folds and on the unseen cloths' (by fold id)."""
+#: The metrics of how the candidates are ranked: reported with their interval (``<key>_low``, ``<key>_high``).
+RANKING_KEYS = ("spearman", "top10", "regret")
+
+
+def _parts(rows: list[dict[str, Any]], by_cloth: bool = False) -> dict[str, list[dict[str, Any]]]:
+    """The steps at t = 0, t > 0 and all; ``by_cloth``: also t > 0 on the training cloth's folds and
+    on the unseen cloths' (by fold id)."""
     parts = {"t = 0": [r for r in rows if r["t"] == 0], "t > 0": [r for r in rows if r["t"] > 0], "all": rows}
     if by_cloth:
         later = parts["t > 0"]
         parts["t > 0, training cloth"] = [r for r in later if str(r.get("fold", "")).startswith("train")]
         parts["t > 0, unseen cloths"] = [r for r in later if not str(r.get("fold", "")).startswith("train")]
-    keys = ("spearman", "top10", "regret", "rmse_mm", "iou_bias")
+    return parts
+
+
+def _folds(rows: list[dict[str, Any]]) -> list[str]:
+    """Each row's fold, the cluster the intervals resample (each row its own where none is named)."""
+    return [str(r["fold"]) if "fold" in r else f"step {i}" for i, r in enumerate(rows)]
+
+
+def summarize(rows: list[dict[str, Any]], by_cloth: bool = False) -> dict[str, dict[str, float]]:
+    """Mean of each metric over the steps at t = 0 (``"t = 0"``), t > 0 (``"t > 0"``) and all
+    (``by_cloth``: also t > 0 per kind of cloth), and for :data:`RANKING_KEYS` its 95% interval over
+    the folds (:func:`halffold.stats.cluster_bootstrap_interval`)."""
+    from halffold.stats import cluster_bootstrap_interval
+
     out: dict[str, dict[str, float]] = {}
-    for name, part in parts.items():
+    for name, part in _parts(rows, by_cloth).items():
         out[name] = {"steps": float(len(part))}
-        for key in keys:
-            values = [r[key] for r in part if key in r]
+        for key in (*RANKING_KEYS, "rmse_mm", "iou_bias"):
+            having = [r for r in part if key in r]
+            values = [r[key] for r in having]
             out[name][key] = float(np.mean(values)) if values else float("nan")
+            if key in RANKING_KEYS:
+                out[name][f"{key}_low"], out[name][f"{key}_high"] = cluster_bootstrap_interval(values, _folds(having))
     return out
+
+
+def paired_difference(
+    rows: list[dict[str, Any]], baseline: list[dict[str, Any]], key: str, part: str = "t > 0"
+) -> dict[str, float]:
+    """``rows`` against ``baseline``, two models scored on the same recorded steps (in the same
+    order, :func:`score`): the mean difference of ``key`` over ``part``'s steps and its 95% interval
+    over the folds (``difference``, ``low``, ``high``)."""
+    from halffold.stats import cluster_bootstrap_interval
+
+    if len(rows) != len(baseline) or any(a["t"] != b["t"] for a, b in zip(rows, baseline)):
+        raise ValueError("paired_difference compares two scorings of the same steps, in the same order")
+    chosen = {id(r) for r in _parts(rows, by_cloth=True)[part]}
+    pairs = [(a, b) for a, b in zip(rows, baseline) if id(a) in chosen]
+    d = [a[key] - b[key] for a, b in pairs]
+    low, high = cluster_bootstrap_interval(d, _folds([a for a, _ in pairs]))
+    return {"difference": float(np.mean(d)) if d else float("nan"), "low": low, "high": high}
 
 
 def ranking(
@@ -433,6 +473,15 @@ def _cell(value: float, fmt: str) -> str:
     return "—" if math.isnan(value) else fmt.format(value)
 
 
+def _interval(m: dict[str, float], key: str, fmt: str, scale: float = 1.0) -> str:
+    """`` [low, high]``, the metric's interval over the folds, where the summary has one that is
+    not a point (one fold, or none)."""
+    low, high = m.get(f"{key}_low", math.nan), m.get(f"{key}_high", math.nan)
+    if math.isnan(low) or low == high:
+        return ""
+    return f" [{fmt.format(scale * low)}, {fmt.format(scale * high)}]"
+
+
 def _table(title: str, summary: dict[str, dict[str, float]]) -> list[str]:
     """One summary's rows (the model's or a misspecified simulator's), headed by ``title``."""
     lines = [
@@ -441,9 +490,9 @@ def _table(title: str, summary: dict[str, dict[str, float]]) -> list[str]:
     ]
     for part, m in summary.items():
         cells = [
-            _cell(m["spearman"], "{:.2f}"),
-            _cell(100 * m["top10"], "{:.0f}%"),
-            _cell(m["regret"], "{:.3f}"),
+            _cell(m["spearman"], "{:.2f}") + _interval(m, "spearman", "{:.2f}"),
+            _cell(100 * m["top10"], "{:.0f}%") + _interval(m, "top10", "{:.0f}%", 100),
+            _cell(m["regret"], "{:.3f}") + _interval(m, "regret", "{:.3f}"),
             _cell(m["rmse_mm"], "{:.1f}"),
             _cell(m["iou_bias"], "{:+.3f}"),
         ]
@@ -452,7 +501,7 @@ def _table(title: str, summary: dict[str, dict[str, float]]) -> list[str]:
 
 
 def markdown(result: dict[str, Any], title: str) -> str:
-    """The benchmark's table for docs/BENCHMARKS.md."""
+    """The benchmark's table for docs/BENCHMARKS.md (the brackets: 95% intervals over the folds)."""
     lines = _table(title, result["summary"])
     for name, summary in result.get("ceilings", {}).items():
         lines += ["", *_table(f"the simulator, {name}", summary)]
