@@ -103,7 +103,7 @@ develop: $(DEPS_STAMP)
 demo: develop
 	$(VENV)/bin/halffold demo
 
-# --release: the libraries `make develop` built are reused (python/Cargo.toml unifies the features), so only
+# --release: the libraries `make develop` built are reused (the same features: make lint checks it), so only
 # the test binaries are compiled; a debug build of rapier beside it would take longer than the tests.
 cargo-test: $(BUILT)
 	$(AS_MATURIN) cargo test --workspace --release

@@ -2,10 +2,10 @@
 """Checks that `cargo test --workspace --release` can reuse `maturin develop --release`'s libraries.
 
 Cargo reuses a compiled crate only when it is built with the same features. The test build adds the
-dev-dependencies of every crate (criterion, in halffold-env) and with them features of shared crates
-that the extension alone would not turn on; python/Cargo.toml turns those on as well. When a
-dependency's features change, the reuse stops silently (the tests take the time of a second release
-build of rapier): this check fails instead and names what python/Cargo.toml must add.
+dev-dependencies of every crate, and with them they may turn on features of shared crates that the
+extension alone would not (criterion did, until it became halffold-env's optional `bench` feature).
+When that happens the reuse stops silently (the tests take the time of a second release build of
+rapier): this check fails instead and names the features, which python/Cargo.toml can turn on too.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 //! One camera observation (two 320x240 views → labelled padded cloud; unlabelled; RGB-D images)
 //! against the physics of one action on a flat cloth.
 //!
-//! `cargo bench -p halffold-env --bench perception`
+//! `cargo bench -p halffold-env --features bench --bench perception`
 use std::hint::black_box;
 use std::time::Duration;
 

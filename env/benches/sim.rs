@@ -1,7 +1,7 @@
 //! The simulator's speed: one action flat and mid-fold, a reset, and a whole Triangular episode,
 //! at 25 x 25 and 40 x 40 particles (self-collision on, one thread).
 //!
-//! `cargo bench -p halffold-env --bench sim`
+//! `cargo bench -p halffold-env --features bench --bench sim`
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use halffold_env::prelude::*;
 
