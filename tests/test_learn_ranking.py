@@ -356,3 +356,55 @@ def test_rank_plans_with_the_configs_settings(tmp_path: Path) -> None:
     assert main(argv) == 0
     assert json.loads(out.read_text())["config"] == {"horizon": 5, "covariance": 0.111}
     assert {s.horizon for s in ranking.load_steps(steps)} <= set(range(1, 6))  # the default H is 12
+
+
+def test_the_extra_folds_are_new_seeds_and_cloths() -> None:
+    from halffold.exceptions import ConfigError
+
+    extra, default = ranking.select_folds("extra"), ranking.select_folds(None)
+    assert default == ranking.FOLDS and ranking.select_folds("all") == default + extra
+    assert not {seed for *_, seed in extra} & {seed for *_, seed in default}
+    unseen = [tuple(sorted(c.items())) for name, c, _ in default + extra if name.startswith("unseen")]
+    assert len(set(unseen)) == len(unseen) == 6
+    assert ranking.select_folds("2") == default[:2]
+    for bad in ("0", "7", "every"):
+        with pytest.raises(ConfigError, match="folds must be 1..6"):
+            ranking.select_folds(bad)
+
+
+def test_runs_on_disjoint_folds_merge_into_one(
+    shipped_steps: tuple[list[ranking.Step], list], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from halffold.cli import main
+    from halffold.exceptions import ConfigError
+
+    rows = ranking.rows_of(shipped_steps[0])
+    half = len(rows) // 2
+    head = {"model": "small", "candidates": 30, "config": {}}
+    a = {**head, "folds": [{"fold": "f1", "final_iou": 0.8}], "steps": [{**r, "fold": "f1"} for r in rows[:half]]}
+    b = {**head, "folds": [{"fold": "f2", "final_iou": 0.7}], "steps": [{**r, "fold": "f2"} for r in rows[half:]]}
+    merged = ranking.merge([a, b])
+    assert merged["summary"] == ranking.summarize(a["steps"] + b["steps"]) and len(merged["folds"]) == 2
+    for other, says in (
+        ({**b, "config": {"covariance": 0.111}}, "result 1 has config"),
+        (a, "repeats fold"),
+        ({**b, "ceilings": {"x": {}}}, "ceilings"),
+    ):
+        with pytest.raises(ConfigError, match=says):
+            ranking.merge([a, other])
+    files = []
+    for i, result in enumerate((a, b)):
+        files.append(tmp_path / f"r{i}.json")
+        files[-1].write_text(json.dumps(result))
+    out = tmp_path / "merged.json"
+    assert main(["rank", "--merge", *map(str, files), "--out", str(out)]) == 0
+    assert "| t > 0 |" in capsys.readouterr().out and len(json.loads(out.read_text())["steps"]) == len(rows)
+    (tmp_path / "bad.json").write_text("[1, 2]")
+    for argv, says in (
+        (["--merge", str(files[0]), "--model", "small-v2"], "--model set a run"),
+        (["--merge", str(tmp_path / "bad.json")], "not a result of halffold rank --out"),
+        (["--merge", str(tmp_path / "missing.json")], "missing.json: No such file"),
+        (["--floor"], "--floor scores recorded steps"),
+    ):
+        assert main(["rank", *argv]) == 2, argv
+        assert says in capsys.readouterr().err, argv

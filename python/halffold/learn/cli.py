@@ -67,14 +67,24 @@ def _rank(args: argparse.Namespace) -> int:
 
     import torch
 
-    from halffold.exceptions import ConfigError
+    from halffold.exceptions import ConfigError, UsageError
     from halffold.learn import ranking
     from halffold.learn.agents import load_model
     from halffold.learn.entries import members
 
+    if args.merge:
+        given = [flag for flag, value in _RUN_ONLY.items() if getattr(args, value) not in (None, [], False)]
+        if given:
+            raise UsageError(f"--merge joins the results of runs; {', '.join(given)} set a run: give one or the other")
+        result = ranking.merge([_rank_result(f) for f in args.merge])
+        print(ranking.markdown(result, args.title or str(result["model"] or "shipped small")))
+        if args.out:
+            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.out).write_text(json.dumps(result, indent=1))
+        return 0
     torch.set_num_threads(args.threads)
     if args.floor and not args.rescore:
-        raise ValueError("--floor scores recorded steps: give them with --rescore FILE")
+        raise UsageError("--floor scores recorded steps: give them with --rescore FILE")
     if args.simulator and args.rescore:
         raise ConfigError("--simulator rolls out from the true state of each step: it needs a run, not --rescore")
     settings = _planner_settings(args.config)
@@ -85,7 +95,7 @@ def _rank(args: argparse.Namespace) -> int:
     if args.rescore:
         result = ranking.rescore(model, args.rescore)
     else:
-        folds = ranking.FOLDS[: args.folds] if args.folds else None
+        folds = ranking.select_folds(args.folds)
         simulators = {spec: ranking.parse_simulator(spec) for spec in args.simulator}
         result = ranking.ranking(
             model,
@@ -103,6 +113,34 @@ def _rank(args: argparse.Namespace) -> int:
         head = {"model": args.model, "candidates": args.candidates, "config": settings}
         Path(args.out).write_text(json.dumps({**head, **result}, indent=1))
     return 0
+
+
+#: ``halffold rank``'s flags that set up a run (or a rescore), by flag: its ``args`` name.
+_RUN_ONLY = {
+    "--model": "model",
+    "--config": "config",
+    "--folds": "folds",
+    "--record": "record",
+    "--rescore": "rescore",
+    "--floor": "floor",
+    "--simulator": "simulator",
+}
+
+
+def _rank_result(path: str) -> dict[str, Any]:
+    """A ``halffold rank --out`` file, or an error naming it."""
+    import json
+    from pathlib import Path
+
+    from halffold.exceptions import ConfigError
+
+    try:
+        result = json.loads(Path(path).read_text())
+    except json.JSONDecodeError as err:
+        raise ConfigError(f"{path}: not JSON ({err})", field="merge") from None
+    if not isinstance(result, dict) or not {"folds", "steps"} <= set(result):
+        raise ConfigError(f"{path}: not a result of halffold rank --out (no folds and steps)", field="merge")
+    return result
 
 
 def _planner_settings(text: str | None) -> dict[str, Any]:
@@ -267,7 +305,11 @@ def add_commands(sub: Any) -> None:
         metavar="JSON",
         help="the planner's other settings as JSON, e.g. '{\"covariance\": 0.111}' (default: AdaFold's own)",
     )
-    r.add_argument("--folds", type=int, default=None, help="only the first FOLDS of the frozen list")
+    r.add_argument(
+        "--folds",
+        default=None,
+        help="N: only the first N of the six frozen folds; extra: six more (other seeds and cloths); all: the twelve",
+    )
     r.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s)")
     r.add_argument("--out", default=None, help="write the result as JSON here")
     r.add_argument("--record", default=None, metavar="FILE", help="also save the steps (.npz) for --rank-steps")
@@ -285,6 +327,13 @@ def add_commands(sub: Any) -> None:
         help="also score the candidates with a misspecified simulator, the model's ceiling: another cloth's stiffness "
         "(cloth=training, elastic=E, bending=B in N/m), noise on each start position (noise=STD, metres) or one "
         "offset of the whole cloth (shift=STD per axis, metres); repeatable",
+    )
+    r.add_argument(
+        "--merge",
+        nargs="+",
+        default=None,
+        metavar="JSON",
+        help="instead of a run: join the --out files of runs of one model and settings on disjoint folds",
     )
     r.add_argument("--title", default=None, help="the table's first header cell (default: the model's path)")
     r.set_defaults(run=_rank)

@@ -42,6 +42,9 @@ from halffold import _core
 
 __all__ = [
     "FOLDS",
+    "EXTRA_FOLDS",
+    "select_folds",
+    "merge",
     "TRAINING_CLOTH",
     "Step",
     "parse_simulator",
@@ -69,11 +72,40 @@ FOLDS: list[tuple[str, dict[str, float], int]] = [
     ("unseen-b", {"elastic": 90.0, "bending": 30.0}, 9101),
     ("unseen-c", {"elastic": 60.0, "bending": 45.0}, 9102),
 ]
+#: Six more held-out folds, disjoint from :data:`FOLDS` in reset seeds and cloths (``halffold rank
+#: --folds extra``; ``--folds all`` runs the twelve): where two models' warm-started rankings differ by
+#: less than six folds' interval, twice the steps narrow it by about a third.
+EXTRA_FOLDS: list[tuple[str, dict[str, float], int]] = [
+    ("train-d", {"elastic": 40.0, "bending": 60.0}, 9003),
+    ("train-e", {"elastic": 40.0, "bending": 60.0}, 9004),
+    ("train-f", {"elastic": 40.0, "bending": 60.0}, 9005),
+    ("unseen-d", {"elastic": 35.0, "bending": 70.0}, 9103),
+    ("unseen-e", {"elastic": 75.0, "bending": 95.0}, 9104),
+    ("unseen-f", {"elastic": 50.0, "bending": 25.0}, 9105),
+]
 #: The initial jitter of every fold (as the suite's).
 JITTER = {"translation": 0.003, "rotation": 3.0}
 #: The training cloth's stiffness (N/m, the simulator's default cloth): ``--simulator cloth=training``.
 TRAINING_CLOTH = {key: float(_core.preset("default")["cloth"][key]) for key in ("elastic", "bending")}
 _SIMULATOR_KEYS = ("elastic", "bending", "noise", "shift")
+
+
+def select_folds(spec: str | None) -> list[tuple[str, dict[str, float], int]]:
+    """``halffold rank --folds``: None or ``"default"`` (:data:`FOLDS`), ``"N"`` (its first N),
+    ``"extra"`` (:data:`EXTRA_FOLDS`) or ``"all"`` (the twelve)."""
+    from halffold.exceptions import ConfigError
+
+    named = {"default": FOLDS, "extra": EXTRA_FOLDS, "all": FOLDS + EXTRA_FOLDS}
+    if spec is None:
+        return list(FOLDS)
+    if spec in named:
+        return list(named[spec])
+    if spec.isdigit() and 1 <= int(spec) <= len(FOLDS):
+        return FOLDS[: int(spec)]
+    raise ConfigError(
+        f"folds must be 1..{len(FOLDS)} (the first of the frozen list), default, extra or all; got {spec!r}",
+        field="folds",
+    )
 
 
 def parse_simulator(spec: str) -> dict[str, float]:
@@ -466,6 +498,35 @@ def rescore(model: Any, path: str | Path) -> dict[str, Any]:
     without simulating (no folds: the candidates are those of the model that recorded them)."""
     rows = score(model, load_steps(path))
     return {"summary": summarize(rows), "folds": [], "steps": rows}
+
+
+def merge(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """One result from several runs of the same model and settings on disjoint folds (e.g.
+    ``halffold rank --folds extra`` beside the default six; ``halffold rank --merge``): their folds
+    and steps joined, the summary over all of them. Each fold runs with its own env and agent, so a
+    fold's steps do not depend on the run that held it. Refuses runs of other models, candidates or
+    settings, a fold twice, and misspecified simulators' ceilings (they are summaries of steps that
+    are not kept)."""
+    from halffold.exceptions import ConfigError
+
+    if not results:
+        raise ConfigError("merge needs one or more results", field="merge")
+    head = {key: results[0].get(key) for key in ("model", "candidates", "config")}
+    folds: list[dict[str, Any]] = []
+    steps: list[dict[str, Any]] = []
+    for i, result in enumerate(results):
+        for key, value in head.items():
+            if result.get(key) != value:
+                raise ConfigError(f"result {i} has {key} {result.get(key)!r}, the first has {value!r}", field=key)
+        if result.get("ceilings"):
+            raise ConfigError(f"result {i} holds --simulator ceilings, which cannot be merged", field="merge")
+        seen = {f["fold"] for f in folds}
+        twice = sorted(seen & {f["fold"] for f in result["folds"]})
+        if twice:
+            raise ConfigError(f"result {i} repeats fold(s) {', '.join(twice)}", field="folds")
+        folds += result["folds"]
+        steps += result["steps"]
+    return {**head, "summary": summarize(steps), "folds": folds, "steps": steps}
 
 
 def _cell(value: float, fmt: str) -> str:
