@@ -16,8 +16,9 @@ Per step:
 Each is reported over the steps at t = 0 and over the warm-started steps t > 0 (where MPPI refines
 its plan with small perturbations); the three ranking metrics with a 95% bootstrap interval that
 resamples whole folds (a fold's steps share its cloth and its plan, so they are not independent), and
-:func:`paired_difference` compares two models on the same recorded candidates the same way. Beside the model, misspecified simulators can score the same
-candidates (``simulators``, ``halffold rank --simulator``): the true state rolled out with another
+:func:`paired_difference` compares two models on the same recorded candidates the same way. Beside
+the model, misspecified simulators can score the same candidates (``simulators``, ``halffold rank
+--simulator``): the true state rolled out with another
 cloth's stiffness (a perfect model of the wrong cloth: what a z that holds nothing of the cloth
 costs at best), or from positions with Gaussian noise, per particle or one offset of the whole
 cloth (a perfect model of a state seen slightly wrong). Their Spearman and top-10% hit are the
@@ -39,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from halffold import _core
+from halffold.stats import cluster_bootstrap_interval
 
 __all__ = [
     "FOLDS",
@@ -419,8 +421,6 @@ def summarize(rows: list[dict[str, Any]], by_cloth: bool = False) -> dict[str, d
     """Mean of each metric over the steps at t = 0 (``"t = 0"``), t > 0 (``"t > 0"``) and all
     (``by_cloth``: also t > 0 per kind of cloth), and for :data:`RANKING_KEYS` its 95% interval over
     the folds (:func:`halffold.stats.cluster_bootstrap_interval`)."""
-    from halffold.stats import cluster_bootstrap_interval
-
     out: dict[str, dict[str, float]] = {}
     for name, part in _parts(rows, by_cloth).items():
         out[name] = {"steps": float(len(part))}
@@ -439,8 +439,6 @@ def paired_difference(
     """``rows`` against ``baseline``, two models scored on the same recorded steps (in the same
     order, :func:`score`): the mean difference of ``key`` over ``part``'s steps and its 95% interval
     over the folds (``difference``, ``low``, ``high``)."""
-    from halffold.stats import cluster_bootstrap_interval
-
     if len(rows) != len(baseline) or any(a["t"] != b["t"] for a, b in zip(rows, baseline)):
         raise ValueError("paired_difference compares two scorings of the same steps, in the same order")
     chosen = {id(r) for r in _parts(rows, by_cloth=True)[part]}
