@@ -19,12 +19,14 @@ __all__ = ["CHECKPOINTS", "checkpoint_path", "members", "ADAFOLD", "ADAFOLD_OL",
 #: fine-tuned with windows to the trajectory's end on the paper's dataset and on-policy data of the
 #: tuned fixed shape, docs/BENCHMARKS.md "The ranking benchmark"), ``small-v3`` (``small-v2``
 #: fine-tuned with the group loss on AdaFold's own candidates as well: ``collect --policy adafold
-#: --branches 8``, ``train --group-loss 3``), ``multi-cloth`` (``small-v2`` fine-tuned the same way
-#: on random cloths as well: ``collect --randomize``, beyond the paper's one-cloth protocol).
-#: ``model=NAME`` picks one.
+#: --branches 8``, ``train --group-loss 3``), ``small-v4`` (the same run's best epoch after two more
+#: sittings at a lower learning rate, the second with ``small-v3``'s own candidates at covariance 0.111:
+#: the single model that ranks the warm-started candidates best, docs/BENCHMARKS.md round 9),
+#: ``multi-cloth`` (``small-v2`` fine-tuned the same way on random cloths as well: ``collect
+#: --randomize``, beyond the paper's one-cloth protocol). ``model=NAME`` picks one.
 CHECKPOINTS: dict[str, Path] = {
     name: Path(__file__).resolve().parent / "checkpoints" / f"{name}.safetensors"
-    for name in ("small", "small-nl", "small-v2", "small-v3", "multi-cloth")
+    for name in ("small", "small-nl", "small-v2", "small-v3", "small-v4", "multi-cloth")
 }
 
 
