@@ -62,9 +62,6 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _rank(args: argparse.Namespace) -> int:
-    import json
-    from pathlib import Path
-
     import torch
 
     from halffold.exceptions import ConfigError, UsageError
@@ -73,15 +70,11 @@ def _rank(args: argparse.Namespace) -> int:
     from halffold.learn.entries import members
 
     if args.merge:
-        given = [flag for flag, value in _RUN_ONLY.items() if getattr(args, value) not in (None, [], False)]
+        given = [f"--{name}" for name in _RUN_ONLY if getattr(args, name) not in (None, [], False)]
         if given:
             raise UsageError(f"--merge joins the results of runs; {', '.join(given)} set a run: give one or the other")
-        result = ranking.merge([_rank_result(f) for f in args.merge])
-        print(ranking.markdown(result, args.title or str(result["model"] or "shipped small")))
-        if args.out:
-            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-            Path(args.out).write_text(json.dumps(result, indent=1))
-        return 0
+        merged = ranking.merge([_rank_result(f) for f in args.merge])  # carries its runs' model, candidates, config
+        return _report(merged, args.title or str(merged["model"] or "shipped small"), args.out, {})
     torch.set_num_threads(args.threads)
     if args.floor and not args.rescore:
         raise UsageError("--floor scores recorded steps: give them with --rescore FILE")
@@ -107,24 +100,25 @@ def _rank(args: argparse.Namespace) -> int:
             threads=args.threads,
             **settings,
         )
+    return _report(result, title, args.out, {"model": args.model, "candidates": args.candidates, "config": settings})
+
+
+def _report(result: dict[str, Any], title: str, out: str | None, head: dict[str, Any]) -> int:
+    """Prints ``halffold rank``'s table and writes ``head`` and ``result`` to ``out`` as JSON."""
+    import json
+    from pathlib import Path
+
+    from halffold.learn import ranking
+
     print(ranking.markdown(result, title))
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        head = {"model": args.model, "candidates": args.candidates, "config": settings}
-        Path(args.out).write_text(json.dumps({**head, **result}, indent=1))
+    if out:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        Path(out).write_text(json.dumps({**head, **result}, indent=1))
     return 0
 
 
-#: ``halffold rank``'s flags that set up a run (or a rescore), by flag: its ``args`` name.
-_RUN_ONLY = {
-    "--model": "model",
-    "--config": "config",
-    "--folds": "folds",
-    "--record": "record",
-    "--rescore": "rescore",
-    "--floor": "floor",
-    "--simulator": "simulator",
-}
+#: ``halffold rank``'s options that set up a run (or a rescore): ``--merge`` takes none of them.
+_RUN_ONLY = ("model", "config", "folds", "record", "rescore", "floor", "simulator")
 
 
 def _rank_result(path: str) -> dict[str, Any]:
