@@ -160,3 +160,41 @@ def test_training_with_the_group_loss_records_it(branches: dict[str, Path]) -> N
         train(TrainConfig(**{**cfg.__dict__, "data": str(branches["plain"]), "val_data": None}))
     with pytest.raises(ValueError, match="group_loss must be"):
         train(TrainConfig(**{**cfg.__dict__, "group_loss": -1.0}))
+
+
+def test_cloth_groups_replay_one_episode_on_several_cloths(tmp_path: Path) -> None:
+    collect(tmp_path / "cg.h5", 6, seed=11, cloth=CLOTH, cloth_groups=3, progress=False)
+    d = Trajectories.load(tmp_path / "cg.h5")
+    assert d.seed.tolist() == [11, 11, 11, 12, 12, 12]
+    for members in (range(0, 3), range(3, 6)):
+        first = [int(d.start[i]) for i in members]
+        moves = [d.action[s : s + int(d.length[i])] for s, i in zip(first, members)]
+        assert all(np.array_equal(moves[0], m) for m in moves)  # the same moves
+        assert all(np.array_equal(d.gripper[first[0]], d.gripper[s]) for s in first)  # from the same pose
+        assert len({(float(d.elastic[i]), float(d.bending[i])) for i in members}) == 3  # on three cloths
+        assert all(20.0 <= float(d.elastic[i]) <= 100.0 and 20.0 <= float(d.bending[i]) <= 100.0 for i in members)
+    # each window grouped with the same step of its two siblings, which differ by their cloth
+    w = Windows(d, 3, 3, to_end=True)
+    groups = w.groups()
+    assert (groups >= 0).all() and (np.bincount(groups) == 3).all()
+    rows = np.flatnonzero(groups == 0)
+    assert len(set(w.index[rows, 2].tolist())) == 1 and len(set(d.seed[w.index[rows, 0]].tolist())) == 1
+    b = w.sample(rows)
+    assert (b["action"] == b["action"][:1]).all() and not (b["target"] == b["target"][:1]).all()
+    # the same file again: the same bytes of data
+    collect(tmp_path / "again.h5", 6, seed=11, cloth=CLOTH, cloth_groups=3, progress=False, num_envs=2)
+    again = Trajectories.load(tmp_path / "again.h5")
+    assert np.array_equal(again.points, d.points) and np.array_equal(again.elastic, d.elastic)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"cloth_groups": 1}, "cloth_groups must be an integer >= 2"),
+        ({"cloth_groups": 2, "randomize": True}, "leave randomize off"),
+        ({"cloth_groups": 2, "policy": "tuned-shape"}, "reacts to its cloth"),
+    ],
+)
+def test_cloth_groups_refuse_what_they_cannot_replay(tmp_path: Path, kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        collect(tmp_path / "x.h5", 4, cloth=CLOTH, progress=False, **kwargs)

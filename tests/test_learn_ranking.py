@@ -294,6 +294,14 @@ def test_z_swap_and_probe_measure_what_z_holds(tiny_data: dict[str, Path]) -> No
     rand = collect(d / "rand.h5", 8, seed=5, cloth=CLOTH, randomize=True, progress=False)
     result = probe.linear_probe(model, Windows(Trajectories.load(rand["path"]), 3, 3))
     assert result["cloths"] == 8 and result["r2_fit"] <= 1.0
+    # the swap's cloths, joined, differ by the cloth alone: the model's share of what sets them apart
+    joined = Windows(Trajectories.concat([w.data for w in per_cloth]), 3, 3)
+    effect = probe.cloth_effect(model, joined)
+    assert effect["groups"] == len(per_cloth[0]) and effect["effect"] > 0 and effect["error"] > 0
+    assert effect["explained"] == pytest.approx(1.0 - effect["error"] / effect["effect"])
+    assert effect["carried"] < 1.0  # carrying the start's offsets forward misses how the cloths move apart
+    with pytest.raises(ValueError, match="collect --cloth-groups"):
+        probe.cloth_effect(model, per_cloth[0])
 
 
 def test_datasets_join_into_one(tiny_data: dict[str, Path]) -> None:

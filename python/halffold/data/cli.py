@@ -56,6 +56,7 @@ def _collect(args: argparse.Namespace) -> int:
         else None,
         jobs=args.jobs,
         branches=args.branches,
+        cloth_groups=args.cloth_groups,
     )
     print(
         f"{summary['trajectories']} trajectories, {summary['transitions']} transitions in "
@@ -167,6 +168,14 @@ def add_commands(sub: Any) -> None:
         metavar="B",
         help="with a planning policy (adafold, ...): at every control step also run B of the planner's candidates "
         "on a copy of the true state, each written as a trajectory branching off its parent (default: 0)",
+    )
+    c.add_argument(
+        "--cloth-groups",
+        type=int,
+        default=0,
+        metavar="K",
+        help="the random sampler's every episode replayed on K random cloths (the same reset pose and moves; "
+        "--trajectories counts them all): windows that differ by the cloth alone, for train --group-loss",
     )
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(run=_collect)

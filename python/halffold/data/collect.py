@@ -52,6 +52,7 @@ def collect(
     policy_config: Mapping[str, Any] | None = None,
     jobs: int = 1,
     branches: int = 0,
+    cloth_groups: int = 0,
 ) -> dict[str, Any]:
     """Collects ``trajectories`` episodes of the constrained random sampler (``steps`` random
     moves, then straight to the place) into the HDF5 file ``path``. ``cloth``, ``randomize``,
@@ -73,8 +74,14 @@ def collect(
     planner's N candidates, drawn from ``default_rng([seed, i, t])``, each run on a copy of the
     true state and then straight to the place until the episode ends. Each is a trajectory of
     its own after its parent's: the parent's frames 0 .. t (its history), then the candidate's,
-    with ``first_window = t`` (training windows start where it branches off). Returns a summary
-    dict."""
+    with ``first_window = t`` (training windows start where it branches off).
+
+    ``cloth_groups`` K >= 2 (the random sampler) replays each episode on K cloths: trajectory k
+    is reset with seed ``seed + k // K`` and takes the sampler's moves of episode ``k // K``, on a
+    cloth whose elastic and bending are drawn uniformly from the env's randomisation range by
+    ``default_rng([seed, k])``. The K trajectories of a group differ by their cloth alone (the
+    same reset pose, the same moves), which is what teaches a model the cloth's effect (``train
+    --group-loss``: :meth:`~halffold.data.windows.Windows.groups`). Returns a summary dict."""
     import h5py
 
     if trajectories < 1:
@@ -86,9 +93,23 @@ def collect(
     )
     if branches and policy == "random":
         raise ValueError("branches needs a planning policy (e.g. policy='adafold'); the random sampler plans nothing")
+    if cloth_groups:
+        if int(cloth_groups) != cloth_groups or cloth_groups < 2:
+            raise ValueError(f"cloth_groups must be an integer >= 2 (cloths per episode), got {cloth_groups}")
+        if policy != "random":
+            raise ValueError(f"cloth_groups replays the random sampler's moves; policy {policy!r} reacts to its cloth")
+        if randomize:
+            raise ValueError("cloth_groups draws each trajectory's cloth itself: leave randomize off")
     if policy == "random":
         sample: Any = functools.partial(
-            _sample, steps=steps, seed=seed, num_envs=num_envs, kwargs=kwargs, camera=camera, perception=perception
+            _sample,
+            steps=steps,
+            seed=seed,
+            num_envs=num_envs,
+            kwargs=kwargs,
+            camera=camera,
+            perception=perception,
+            cloth_groups=int(cloth_groups),
         )
     else:
         if camera:
@@ -167,6 +188,7 @@ def collect(
                 "preset": preset,
                 "camera": camera,
                 "perception": dict(perception or {}),
+                **({"cloth_groups": int(cloth_groups)} if cloth_groups else {}),
                 **(
                     {"policy": policy, "noise": noise, "policy_config": dict(policy_config or {}), "branches": branches}
                     if policy != "random"
@@ -224,6 +246,7 @@ def _sample(
     kwargs: dict[str, Any],
     camera: bool,
     perception: Mapping[str, Any] | None,
+    cloth_groups: int = 0,
     bar: Any = None,
 ) -> tuple[dict[str, Any], float, list[dict[str, Any]]]:
     """Trajectories ``first .. first + count`` (``span``) of :func:`collect`, in order, on a batch of
@@ -245,39 +268,55 @@ def _sample(
     slot_buf: list[dict[str, Any]] = [{} for _ in range(n_envs)]
     next_traj = first
 
+    group = max(1, cloth_groups)  # trajectories per episode (its cloths)
+    lo_hi = {key: envs._config["randomize"][key] for key in ("elastic", "bending")}
+
+    def group_cloth(k: int) -> dict[str, float]:
+        rng = np.random.default_rng([seed, k])
+        return {key: float(rng.uniform(*lo_hi[key])) for key in ("elastic", "bending")}
+
+    def begin(i: int, obs: Any, info: Any, cobs: Any) -> None:
+        k = slot_traj[i]
+        # Trajectory k is episode k of the Random baseline seeded `seed` (its stream k); with
+        # cloth groups, episode k // K on each of its K cloths.
+        sampler = _core.Agent.random(envs.core, seed, steps, episode=k // group)
+        sampler.reset(envs.core, i)
+        buf = {
+            "sampler": sampler,
+            "points": [obs["points"][i].copy()],
+            "gripper": [obs["gripper"][i].copy()],
+            "iou": [float(info["iou"][i])],
+            "actions": [],
+            "labels": obs["labels"][i].copy(),
+            "place": obs["place"][i].copy(),
+            "cloth": json.dumps(_env_cloth(info, i)),
+            "reset_seed": seed + k // group,
+            "final_iou": float("nan"),
+        }
+        if cobs is not None:
+            buf["cam"] = [{key: cobs[key][i].copy() for key in ("points", "labels", "valid")}]
+        slot_buf[i] = buf
+
     def start(mask: list[bool]) -> None:
         nonlocal next_traj
         seeds: list[int | None] = [None] * n_envs
         for i in range(n_envs):
             if mask[i]:
-                seeds[i] = seed + next_traj
+                seeds[i] = seed + next_traj // group
                 slot_traj[i] = next_traj
                 next_traj += 1
         m = np.array(mask)
+        if cloth_groups:  # one reset per env, each with its own cloth
+            for j in np.flatnonzero(m).tolist():
+                one = {"reset_mask": np.arange(n_envs) == j, "cloth": group_cloth(slot_traj[j])}
+                obs, info = envs.reset(seed=seeds, options=one)
+                cobs = cams.reset(seed=seeds, options=one)[0] if cams is not None else None
+                begin(j, obs, info, cobs)
+            return
         obs, info = envs.reset(seed=seeds, options={"reset_mask": m})
         cobs = cams.reset(seed=seeds, options={"reset_mask": m})[0] if cams is not None else None
-        for i in range(n_envs):
-            if not mask[i]:
-                continue
-            k = slot_traj[i]
-            # Trajectory k is episode k of the Random baseline seeded `seed` (its stream k).
-            sampler = _core.Agent.random(envs.core, seed, steps, episode=k)
-            sampler.reset(envs.core, i)
-            buf = {
-                "sampler": sampler,
-                "points": [obs["points"][i].copy()],
-                "gripper": [obs["gripper"][i].copy()],
-                "iou": [float(info["iou"][i])],
-                "actions": [],
-                "labels": obs["labels"][i].copy(),
-                "place": obs["place"][i].copy(),
-                "cloth": json.dumps(_env_cloth(info, i)),
-                "reset_seed": seed + k,
-                "final_iou": float("nan"),
-            }
-            if cobs is not None:
-                buf["cam"] = [{key: cobs[key][i].copy() for key in ("points", "labels", "valid")}]
-            slot_buf[i] = buf
+        for j in np.flatnonzero(m).tolist():
+            begin(j, obs, info, cobs)
 
     start([True] * n_envs)
     while any(t >= 0 for t in slot_traj):

@@ -96,6 +96,19 @@ def _distinct_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return first, inverse.ravel()
 
 
+def _move_history_ids(step: np.ndarray, action: np.ndarray) -> np.ndarray:
+    """For each frame, an id of the moves its trajectory made before it (frames at the same step
+    with the same moves so far share it; ids are compared only among frames of one step)."""
+    ids = np.zeros(len(step), np.int64)
+    for t in range(1, int(step.max(initial=0)) + 1):
+        f = np.flatnonzero(step == t)
+        before = np.concatenate(
+            [ids[f - 1].view(np.uint8).reshape(-1, 8), action[f - 1].view(np.uint8).reshape(len(f), -1)], 1
+        )
+        ids[f] = _distinct_rows(before)[1]
+    return ids
+
+
 def appearance_ids(keys: np.ndarray) -> np.ndarray:
     """Each key's id among the distinct keys, numbered 0, 1, ... in order of first appearance."""
     _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
@@ -161,20 +174,20 @@ class Windows:
         self.graphs = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
 
     def groups(self) -> np.ndarray:
-        """Each window's group (B,): the windows that start from the same frame after the same
-        history, i.e. a trajectory of ``collect --branches`` and its branches at the step where
-        they branch off, share an id >= 0 (only the actions ahead differ); -1 for a window with
-        no sibling. The ids are consecutive, in order of first appearance."""
+        """Each window's group (B,): the windows whose episodes share the reset seed and every move
+        up to the window's start share an id >= 0; -1 for a window with no sibling. Two kinds of
+        data have them: a trajectory of ``collect --branches`` and its branches at the step where
+        they branch off (the same observation, only the actions ahead differ), and the
+        trajectories of ``collect --cloth-groups`` (the same moves on other cloths: only the cloth
+        differs). The ids are consecutive, in order of first appearance."""
         d = self.data
         out = np.full(len(self.index), -1, np.int64)
         if len(np.unique(d.seed)) == len(d.seed):
-            return out  # no branches: no two trajectories of one episode
-        # A branch copies its parent's frames: it and its parent share the reset seed, and the
-        # frames up to its first window byte for byte.
-        _, frame = _distinct_rows(d.points)
+            return out  # each episode once: no siblings
+        moves = _move_history_ids(d.step, d.action)
         i, s, t = self.index.T
         _, key, size = np.unique(
-            np.stack([d.seed[i], t, frame[s + t]], 1), axis=0, return_inverse=True, return_counts=True
+            np.stack([d.seed[i], t, moves[s + t]], 1), axis=0, return_inverse=True, return_counts=True
         )
         key = key.ravel()
         shared = size[key] > 1

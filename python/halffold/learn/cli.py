@@ -189,8 +189,9 @@ def add_commands(sub: Any) -> None:
     )
     t.add_argument(
         "--val-data",
+        nargs="+",
         default=None,
-        help="validation dataset (other seeds); default: the --val-fraction of --data with the highest seeds",
+        help="validation dataset(s) (other seeds), joined; default: the --val-fraction of --data with the highest seeds",
     )
     t.add_argument("--val-fraction", type=float, default=0.1, help="(default: %(default)s)")
     t.add_argument("--out", default="runs/small", help="output folder (default: %(default)s)")
@@ -263,8 +264,9 @@ def add_commands(sub: Any) -> None:
         type=float,
         default=0.0,
         metavar="W",
-        help="weight of the loss on what sets apart windows from one observation (a trajectory of "
-        "`collect --branches` and its branches: the candidates of one planning step); default: 0, none",
+        help="weight of the loss on what sets apart the windows of a group: a trajectory of `collect --branches` "
+        "and its branches (the candidates of one planning step), or one episode's moves on other cloths (`collect "
+        "--cloth-groups`); default: 0, none",
     )
     t.add_argument(
         "--cloth-loss",
@@ -337,7 +339,8 @@ def add_commands(sub: Any) -> None:
         help="what z holds: the identical-action z swap across and within cloths, and a linear probe of the cloth",
         description="Collects held-out data (5 cloths with identical action histories; random cloths) and reports "
         "the model's error with its own z, another cloth's and another window's (halffold.learn.probe), and the "
-        "R^2 of a ridge regression from z to (elastic, bending) on held-out cloths.",
+        "R^2 of a ridge regression from z to (elastic, bending) on held-out cloths, and how much of what sets the "
+        "cloths' motions apart the model predicts (cloth_effect).",
     )
     z.add_argument("--model", default=None, help="checkpoint (default: the shipped small)")
     z.add_argument("--trajectories", type=int, default=16, help="per cloth for the swap (default: %(default)s)")

@@ -7,6 +7,8 @@
   (``across / within`` > 1); a z that encodes the fold's state costs more within.
 - :func:`linear_probe`: a ridge regression from z to (elastic, bending), fitted on some cloths and
   scored (R²) on held-out ones.
+- :func:`cloth_effect`: on the same moves replayed on several cloths, how much of what sets the
+  cloths' motions apart the model predicts (a model blind to the cloth predicts none of it).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SWAP_CLOTHS", "encode_all", "z_swap", "linear_probe", "ridge_fit", "r2_score", "report"]
+__all__ = ["SWAP_CLOTHS", "encode_all", "z_swap", "linear_probe", "cloth_effect", "ridge_fit", "r2_score", "report"]
 
 
 def encode_all(model: Any, windows: Any, batch: int = 64) -> Any:
@@ -112,6 +114,47 @@ def linear_probe(
     return {"r2_held_out": r2(test), "r2_fit": r2(~test), "cloths": float(len(cloths))}
 
 
+def cloth_effect(model: Any, windows: Any, batch: int = 64) -> dict[str, float]:
+    """How much of the cloth's effect on the motion the model predicts, on windows that differ by
+    their cloth alone (``windows``' groups: ``collect --cloth-groups``, or files of one seed on
+    several cloths joined). Each window's target and prediction minus its group's mean at each
+    step is what sets that cloth apart: ``effect`` is its mean square (m², per point and step),
+    ``error`` the mean square of the prediction's miss of it, ``explained`` = 1 - error / effect;
+    ``carried`` is the same for carrying each cloth's offset at the window's start forward
+    unchanged (the share a model gets without knowing how the cloths move)."""
+    import torch
+
+    from halffold.learn.model import Graph
+    from halffold.learn.train import _group_error, to_tensors
+
+    groups = windows.groups()
+    ids = np.unique(groups[groups >= 0])
+    if len(ids) == 0:
+        raise ValueError("cloth_effect needs windows that differ by the cloth alone: collect --cloth-groups")
+    sums = dict(effect=0.0, error=0.0, carried=0.0, count=0.0)
+    model.eval()
+    with torch.no_grad():
+        for lo in range(0, len(ids), max(1, batch // 4)):
+            rows = np.flatnonzero(np.isin(groups, ids[lo : lo + max(1, batch // 4)]))
+            t = to_tensors({**windows.sample(rows), "group": groups[rows]}, "cpu")
+            z = model.encode_batch(t)
+            pred = model.unroll(t["points"], t["gripper"], t["action"], z, Graph.from_batch(t))
+            carried = t["points"].unsqueeze(1) + (t["gripper"][:, 1:] - t["gripper"][:, :1]).unsqueeze(2)
+            for key, p in (("effect", torch.zeros_like(pred)), ("error", pred), ("carried", carried)):
+                err, count = _group_error(p, t)
+                sums[key] += float(err.sum())
+            sums["count"] += float(count.sum())
+    n = max(sums["count"], 1.0)
+    effect, error, carried = sums["effect"] / n, sums["error"] / n, sums["carried"] / n
+    return {
+        "effect": effect,
+        "error": error,
+        "explained": 1.0 - error / max(effect, 1e-18),
+        "carried": 1.0 - carried / max(effect, 1e-18),
+        "groups": float(len(ids)),
+    }
+
+
 def ridge_fit(x: np.ndarray, y: np.ndarray, ridge: float) -> Callable[[np.ndarray], np.ndarray]:
     """A ridge regression (penalty ``ridge`` per sample) from standardised ``x`` (W, F) and an
     intercept to ``y`` (W, T), fitted on these rows: returns its prediction for new rows."""
@@ -163,4 +206,11 @@ def report(
         collect(probe_path, probe_trajectories, seed=seed + 100_000, randomize=True, progress=False)
         pw = Windows(Trajectories.load(probe_path), 3, k, labels=labels)
         pw.precompute_graphs(model)
-        return {"swap": z_swap(model, per_cloth), "probe": linear_probe(model, pw)}
+        # The swap's files hold one seed's moves on each cloth: joined, they are cloth groups.
+        joined = Windows(Trajectories.concat([w.data for w in per_cloth]), 3, k, labels=labels)
+        joined.precompute_graphs(model)
+        return {
+            "swap": z_swap(model, per_cloth),
+            "probe": linear_probe(model, pw),
+            "cloth_effect": cloth_effect(model, joined),
+        }

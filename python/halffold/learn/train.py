@@ -63,7 +63,8 @@ class TrainConfig:
     data: str | list[str] = "data/adafold.h5"
     out: str = "runs/small"
     size: str = "small"
-    val_data: str | None = None
+    #: The validation file(s), joined likewise (None: a split of ``data``).
+    val_data: str | list[str] | None = None
     val_fraction: float = 0.1
     epochs: int = 400
     batch: int = 32
@@ -428,7 +429,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     files = [cfg.data] if isinstance(cfg.data, str) else list(cfg.data)
     data = Trajectories.concat([Trajectories.load(f) for f in files])
     if cfg.val_data:
-        train_data, val_data = data, Trajectories.load(cfg.val_data)
+        val_files = [cfg.val_data] if isinstance(cfg.val_data, str) else list(cfg.val_data)
+        train_data, val_data = data, Trajectories.concat([Trajectories.load(f) for f in val_files])
         overlap = set(train_data.seed.tolist()) & set(val_data.seed.tolist())
         if overlap:
             raise ValueError(f"validation and training share reset seeds (e.g. {sorted(overlap)[:3]})")
@@ -473,9 +475,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         members = _group_members(wtrain.groups())
         if not members:
             raise ValueError(
-                "group_loss needs windows that share an observation: data of `halffold collect --branches`"
+                "group_loss needs windows that share an episode's start and moves: data of `halffold collect "
+                "--branches` or `--cloth-groups`"
             )
-    val_groups = wval.groups()  # with branches in the validation data, their group error is recorded
+    val_groups = wval.groups()  # with groups in the validation data, their group error is recorded
     out.mkdir(parents=True, exist_ok=True)
     rank_steps = _load_rank_steps(cfg) if cfg.rank_every else None
     writer = None
