@@ -93,9 +93,38 @@ def test_accuracy_says_how_much_the_model_uses_the_cloth(cloths: dict[str, Path]
     assert "model, cloth shuffled" not in accuracy(tiny_model(0, num_points=w.num_points).eval(), w)
 
 
+def test_the_cloths_film_starts_silent_then_scales_by_the_cloth(cloths: dict[str, Path], tmp_path: Path) -> None:
+    from halffold.learn.model import save
+
+    w = Windows(Trajectories.load(cloths["val"]), 2, 3)
+    model = tiny_model(0, num_points=w.num_points).eval()
+    with pytest.raises(ValueError, match="add the reader first"):
+        model.add_cloth_film()
+    model.add_cloth_reader(w.num_points).fit(*Windows(Trajectories.load(cloths["train"]), 1, 1).first_frames())
+    batch = to_tensors(w.sample(np.arange(6)), "cpu")
+    with torch.no_grad():
+        before = model.forward_batch(batch)
+        model.add_cloth_film()
+        assert torch.equal(model.forward_batch(batch), before)  # zero weights: the same predictions
+        model.forward_model.film.weight.normal_(0.0, 1.0)
+        filmed = model.forward_batch(batch)
+        z = model.encode_batch(batch)
+        graph = model.forward_model.graph(batch["points"])
+        centre = torch.cat([z[:, :-2], torch.zeros_like(z[:, -2:])], dim=1)
+        at_centre = model.unroll(batch["points"], batch["gripper"], batch["action"], centre, graph)
+    assert not torch.allclose(filmed, before)
+    torch.testing.assert_close(at_centre, before)  # the range's centre (0, 0) scales by 1 and shifts by 0
+    path, _ = save(model, tmp_path / "film.safetensors")
+    again = load(path).eval()
+    assert again.config["cloth_film"] and again.forward_model.film is not None
+    with torch.no_grad():
+        torch.testing.assert_close(again.forward_batch(batch), filmed)
+
+
 @pytest.mark.parametrize(
     ("model", "message"),
     [
+        ({"cloth_film": True}, "cloth_film reads the cloth reader's numbers"),
         ({"cloth_reader": True, "cloth_gain": 0.0}, "cloth_gain must be a finite number > 0, got 0.0"),
         ({"cloth_reader": True, "cloth_gain": float("nan")}, "cloth_gain must be a finite number > 0"),
         ({"cloth_gain": 10.0}, "needs cloth_reader"),

@@ -50,6 +50,7 @@ def _train(args: argparse.Namespace) -> int:
             **({"z_motion": True} if args.z_motion else {}),
             **({"cloth_reader": True} if args.cloth_reader else {}),
             **({"cloth_gain": args.cloth_gain} if args.cloth_gain is not None else {}),
+            **({"cloth_film": True} if args.cloth_film else {}),
         },
     )
     record = train(cfg)
@@ -254,6 +255,12 @@ def add_commands(sub: Any) -> None:
         metavar="G",
         help="with --cloth-reader, its numbers multiplied by G before f_θ: with Adam, a learning rate G times "
         "higher on f_θ's cloth inputs alone (default: 1)",
+    )
+    t.add_argument(
+        "--cloth-film",
+        action="store_true",
+        help="with --cloth-reader, the cloth also scales and shifts f_θ's per-point features before its head "
+        "(FiLM; with --init, added with zero weights)",
     )
     t.add_argument("--val-samples", type=int, default=None, help="validate on at most this many windows")
     t.add_argument("--init", default=None, metavar="CKPT", help="start from this checkpoint's weights and config")

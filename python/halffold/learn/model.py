@@ -96,6 +96,10 @@ _COMMON: dict[str, Any] = {
     # about the same amount whatever its input's scale, so a gain of G is a learning rate G times
     # higher on f_θ's cloth inputs alone (a fine-tune from a model that learned without them).
     "cloth_gain": 1.0,
+    # The reader's numbers also scale and shift f_θ's per-point features before its head (FiLM):
+    # the cloth changes how the cloth moves, a product of cloth and state that a bias reaches
+    # only through the layers after it.
+    "cloth_film": False,
 }
 
 
@@ -148,6 +152,13 @@ def _centres(sa1: SetAbstraction, sa2: SetAbstraction, pos: Tensor) -> tuple[Ten
     return c1, c2
 
 
+def _zero_linear(n_in: int, n_out: int) -> nn.Linear:
+    layer = nn.Linear(n_in, n_out)
+    nn.init.zeros_(layer.weight)
+    nn.init.zeros_(layer.bias)
+    return layer
+
+
 class ForwardModel(nn.Module):
     """f_θ: the cloud after one action (see the module docstring)."""
 
@@ -167,6 +178,8 @@ class ForwardModel(nn.Module):
         self.fp2 = FeaturePropagation(k2, self.fp3.out_features, self.sa1.out_features, cfg["fp2"])
         self.fp1 = FeaturePropagation(k1, self.fp2.out_features, point_in + sample_in, cfg["fp1"])
         self.head = nn.Sequential(mlp([self.fp1.out_features, *cfg["head"]]), nn.Linear(cfg["head"][-1], 3))
+        #: The cloth's scale and shift of the head's input features (``cloth_film``).
+        self.film = _zero_linear(2, 2 * self.fp1.out_features) if cfg.get("cloth_film") else None
 
     def centres(self, pos: Tensor) -> tuple[Tensor, Tensor]:
         """The farthest-point indices of both set abstractions for ``pos`` (B, P, 3)."""
@@ -211,6 +224,9 @@ class ForwardModel(nn.Module):
         h2 = self.fp3(g, p2[:, :1], f2, p2)
         h1 = self.fp2(h2, p2, f1, p1, graph.up2)
         h0 = self.fp1(h1, p1, point, pos, graph.up1, shared=sample)
+        if self.film is not None and z is not None:  # the cloth reader's numbers end z
+            scale, shift = self.film(z[:, -2:]).unsqueeze(1).chunk(2, dim=-1)
+            h0 = h0 * (1.0 + scale) + shift
         return pos + self.v * self.head(h0)
 
 
@@ -306,6 +322,17 @@ class AdaFoldModel(nn.Module):
         self.config["num_points"] = int(num_points)
         self.reader = ClothReader(num_points).to(device)
         return self.reader
+
+    def add_cloth_film(self) -> nn.Linear:
+        """Gives f_θ the cloth's scale and shift of its head's features (``cloth_film``), with zero
+        weights: the same predictions until training moves them; kept in its config."""
+        if self.reader is None:
+            raise ValueError("the cloth's FiLM reads the cloth reader's numbers: add the reader first (--cloth-reader)")
+        f = self.forward_model
+        if f.film is None:
+            f.film = _zero_linear(2, 2 * f.fp1.out_features).to(next(self.parameters()).device)
+        self.config["cloth_film"] = True
+        return f.film
 
     def add_motion(self) -> None:
         """Gives g_ψ of a model built without them (an ``--init`` checkpoint) the points' motion as

@@ -418,6 +418,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             raise ValueError(f"cloth_gain must be a finite number > 0, got {gain}")
         if not cfg.model.get("cloth_reader"):
             raise ValueError("cloth_gain scales the cloth reader's numbers: it needs cloth_reader (--cloth-reader)")
+    if cfg.model.get("cloth_film") and not cfg.model.get("cloth_reader"):
+        raise ValueError("cloth_film reads the cloth reader's numbers: it needs cloth_reader (--cloth-reader)")
     threads = cfg.threads or min(2, os.cpu_count() or 1)
     # On a CPU the threads run shards of each batch (one torch thread each); on a GPU one batch.
     shards = threads if device_is_cpu(cfg.device) else 1
@@ -462,6 +464,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             "rank the run's checkpoints on their own folds (`halffold rank --model ...`) instead"
         )
     reader_record = _fit_cloth_reader(model, wtrain, wval, cfg) if cfg.model.get("cloth_reader") else None
+    if cfg.model.get("cloth_film"):
+        model.add_cloth_film()  # zero weights on an --init checkpoint; a model without a reader says so
     if cfg.cloth_loss > 0:
         if model.adaptation is None:
             raise ValueError(f"cloth_loss needs a model with adaptation; {cfg.init or 'this config'} has none")
