@@ -107,6 +107,7 @@ def test_the_cloths_film_starts_silent_then_scales_by_the_cloth(cloths: dict[str
         model.add_cloth_film()
         assert torch.equal(model.forward_batch(batch), before)  # zero weights: the same predictions
         model.forward_model.film.weight.normal_(0.0, 1.0)
+        filmed_weight = model.forward_model.film.weight.clone()
         filmed = model.forward_batch(batch)
         z = model.encode_batch(batch)
         graph = model.forward_model.graph(batch["points"])
@@ -114,6 +115,31 @@ def test_the_cloths_film_starts_silent_then_scales_by_the_cloth(cloths: dict[str
         at_centre = model.unroll(batch["points"], batch["gripper"], batch["action"], centre, graph)
     assert not torch.allclose(filmed, before)
     torch.testing.assert_close(at_centre, before)  # the range's centre (0, 0) scales by 1 and shifts by 0
+    # the cloth's share of what sets the cloths apart: nothing for another cloth before the FiLM
+    # weighed in, something after
+    from halffold.learn.probe import cloth_effect
+
+    same = [
+        collect(tmp_path / f"c{e}.h5", 2, steps=2, seed=9, cloth={**CLOTH, "elastic": e}, progress=False)
+        for e in (25.0, 95.0)
+    ]
+    joined = Windows(Trajectories.concat([Trajectories.load(c["path"]) for c in same]), 2, 3)
+    effect = cloth_effect(model, joined)
+    assert effect["swapped"] != pytest.approx(effect["explained"], abs=1e-6)
+    with torch.no_grad():
+        model.forward_model.film.weight.zero_()
+    silent = cloth_effect(model, joined)
+    assert silent["swapped"] == pytest.approx(silent["explained"], abs=1e-9)
+    with torch.no_grad():
+        model.forward_model.film.weight.copy_(filmed_weight)
+    with torch.no_grad():  # a higher gain rescales f_θ's weights on the cloth: the same predictions
+        model.forward_model.sample_bias.weight[:, -2:].normal_(0.0, 1.0)
+        reference = model.forward_batch(batch)
+        model.set_cloth_gain(10.0)
+        torch.testing.assert_close(model.forward_batch(batch), reference, rtol=1e-5, atol=1e-7)
+        assert model.config["cloth_gain"] == 10.0
+        model.set_cloth_gain(1.0)
+        filmed = model.forward_batch(batch)
     path, _ = save(model, tmp_path / "film.safetensors")
     again = load(path).eval()
     assert again.config["cloth_film"] and again.forward_model.film is not None

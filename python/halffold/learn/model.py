@@ -334,6 +334,24 @@ class AdaFoldModel(nn.Module):
         self.config["cloth_film"] = True
         return f.film
 
+    def set_cloth_gain(self, gain: float) -> None:
+        """Sets ``cloth_gain`` with f_θ's weights on the cloth's numbers rescaled by old / new, so
+        that every prediction stays as it was: a fine-tune that raises the gain raises the learning
+        rate on those weights alone (under Adam a weight moves by about lr per step), not the
+        cloth's weight in the predictions."""
+        if self.reader is None:
+            raise ValueError("cloth_gain scales the cloth reader's numbers: this model has none")
+        ratio = float(self.config.get("cloth_gain", 1.0)) / float(gain)
+        f = self.forward_model
+        first = f.fp1.net[0]
+        assert isinstance(first, nn.Linear)
+        with torch.no_grad():  # the reader's two numbers are the last inputs of both layers
+            f.sample_bias.weight[:, -2:] *= ratio
+            first.weight[:, -2:] *= ratio
+            if f.film is not None:
+                f.film.weight *= ratio
+        self.config["cloth_gain"] = float(gain)
+
     def add_motion(self) -> None:
         """Gives g_ψ of a model built without them (an ``--init`` checkpoint) the points' motion as
         features, with zero weights: the same z until training moves them; kept in its config."""

@@ -121,7 +121,9 @@ def cloth_effect(model: Any, windows: Any, batch: int = 64) -> dict[str, float]:
     step is what sets that cloth apart: ``effect`` is its mean square (m², per point and step),
     ``error`` the mean square of the prediction's miss of it, ``explained`` = 1 - error / effect;
     ``carried`` is the same for carrying each cloth's offset at the window's start forward
-    unchanged (the share a model gets without knowing how the cloths move)."""
+    unchanged (the share a model gets without knowing how the cloths move). With a cloth reader,
+    ``swapped`` is ``explained`` with each window given a sibling's cloth (g_ψ's part of z kept):
+    the share that comes from the cloth the model is told, ``explained - swapped``."""
     import torch
 
     from halffold.learn.model import Graph
@@ -131,7 +133,7 @@ def cloth_effect(model: Any, windows: Any, batch: int = 64) -> dict[str, float]:
     ids = np.unique(groups[groups >= 0])
     if len(ids) == 0:
         raise ValueError("cloth_effect needs windows that differ by the cloth alone: collect --cloth-groups")
-    sums = dict(effect=0.0, error=0.0, carried=0.0, count=0.0)
+    sums = dict(effect=0.0, error=0.0, carried=0.0, swapped=0.0, count=0.0)
     model.eval()
     with torch.no_grad():
         for lo in range(0, len(ids), max(1, batch // 4)):
@@ -140,19 +142,32 @@ def cloth_effect(model: Any, windows: Any, batch: int = 64) -> dict[str, float]:
             z = model.encode_batch(t)
             pred = model.unroll(t["points"], t["gripper"], t["action"], z, Graph.from_batch(t))
             carried = t["points"].unsqueeze(1) + (t["gripper"][:, 1:] - t["gripper"][:, :1]).unsqueeze(2)
-            for key, p in (("effect", torch.zeros_like(pred)), ("error", pred), ("carried", carried)):
+            preds = {"effect": torch.zeros_like(pred), "error": pred, "carried": carried}
+            if model.reader is not None:  # the reader's two numbers end z
+                sibling = torch.as_tensor(_next_in_group(groups[rows]))
+                swapped = torch.cat([z[:, :-2], z[sibling, -2:]], dim=1)
+                preds["swapped"] = model.unroll(t["points"], t["gripper"], t["action"], swapped, Graph.from_batch(t))
+            for key, p in preds.items():
                 err, count = _group_error(p, t)
                 sums[key] += float(err.sum())
             sums["count"] += float(count.sum())
     n = max(sums["count"], 1.0)
-    effect, error, carried = sums["effect"] / n, sums["error"] / n, sums["carried"] / n
-    return {
-        "effect": effect,
-        "error": error,
-        "explained": 1.0 - error / max(effect, 1e-18),
-        "carried": 1.0 - carried / max(effect, 1e-18),
-        "groups": float(len(ids)),
-    }
+    effect = sums["effect"] / n
+    out = {"effect": effect, "error": sums["error"] / n}
+    for key in ("error", "carried", "swapped"):
+        if key != "swapped" or model.reader is not None:
+            out["explained" if key == "error" else key] = 1.0 - sums[key] / n / max(effect, 1e-18)
+    out["groups"] = float(len(ids))
+    return out
+
+
+def _next_in_group(groups: np.ndarray) -> np.ndarray:
+    """For each row, another row of its group (the next one, cyclically)."""
+    out = np.arange(len(groups))
+    for g in np.unique(groups):
+        rows = np.flatnonzero(groups == g)
+        out[rows] = np.roll(rows, -1)
+    return out
 
 
 def ridge_fit(x: np.ndarray, y: np.ndarray, ridge: float) -> Callable[[np.ndarray], np.ndarray]:

@@ -446,6 +446,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         model = load(cfg.init, device=device)
         if cfg.model.get("z_motion"):
             model.add_motion()  # a model without g_ψ says so
+        if "cloth_gain" in cfg.model and model.reader is not None:
+            model.set_cloth_gain(cfg.model["cloth_gain"])  # the same predictions, another learning rate
         model.config.update(cfg.model)
     else:
         mcfg = model_config(
