@@ -7,8 +7,13 @@ depend on the cloth, giving each window another trajectory's cloth (g_ψ's part 
 error. Windows of a dataset of random cloths (``halffold collect --randomize``), M steps from
 each frame; errors in mm² (``halffold.learn.evaluate.accuracy``), after the first and the M-th step.
 
+With ``--groups FILE`` (``halffold collect --cloth-groups K``: each episode's moves on K cloths) it
+reports instead how much of what sets the cloths' motions apart each model predicts
+(``halffold.learn.probe.cloth_effect``; any model, the sibling's-cloth share for reader models).
+
     python bench/cloth_use.py --models runs/reader/model.safetensors --data data/cloths_val.h5 \\
         --horizon 3 --out runs/cloth-use.json
+    python bench/cloth_use.py --models small-v4 runs/reader/model.safetensors --groups data/cloth-groups_val.h5
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ def main() -> None:
     p.add_argument("--models", nargs="+", required=True, help="checkpoints trained with --cloth-reader")
     p.add_argument("--data", default="data/cloths_val.h5", help="trajectories of random cloths")
     p.add_argument("--horizon", type=int, default=3, help="M, the steps predicted from each frame")
+    p.add_argument("--groups", default=None, help="cloth groups (collect --cloth-groups): the cloth's effect instead")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--out", default=None, help="write the numbers here as JSON")
     args = p.parse_args()
@@ -31,12 +37,22 @@ def main() -> None:
     from halffold.data.windows import Windows
     from halffold.learn.agents import load_model
     from halffold.learn.evaluate import accuracy
+    from halffold.learn.probe import cloth_effect
 
     torch.set_num_threads(args.threads)
-    data = Trajectories.load(args.data)
+    data = Trajectories.load(args.groups or args.data)
     results = {}
     for name in args.models:
         model = load_model(name)
+        if args.groups:
+            w = Windows(data, args.horizon, int(model.config["history"]), labels=bool(model.config.get("labels", True)))
+            w.precompute_graphs(model)
+            results[name] = effect = cloth_effect(model, w)
+            shares = "  ".join(f"{k} {effect[k]:.1%}" for k in ("explained", "swapped", "carried") if k in effect)
+            print(
+                f"{name}: the cloth's effect {effect['effect'] * 1e6:.2f} mm² ({effect['groups']:.0f} groups), {shares}"
+            )
+            continue
         if model.reader is None:
             raise SystemExit(f"{name} has no cloth reader (train it with --cloth-reader)")
         w = Windows(data, args.horizon, int(model.config["history"]), labels=bool(model.config.get("labels", True)))
@@ -49,7 +65,7 @@ def main() -> None:
             print(f"  {predictor:28s} {cells}")
     if args.out:
         with open(args.out, "w") as f:
-            json.dump({"data": args.data, "horizon": args.horizon, "models": results}, f, indent=1)
+            json.dump({"data": args.groups or args.data, "horizon": args.horizon, "models": results}, f, indent=1)
 
 
 if __name__ == "__main__":
