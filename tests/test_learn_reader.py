@@ -17,7 +17,7 @@ from conftest import TINY, tiny_model  # noqa: E402
 from halffold.data.collect import collect  # noqa: E402
 from halffold.data.schema import Trajectories  # noqa: E402
 from halffold.data.windows import Windows  # noqa: E402
-from halffold.learn.model import load  # noqa: E402
+from halffold.learn.model import Graph, load  # noqa: E402
 from halffold.learn.reader import ClothReader, normalised_cloth  # noqa: E402
 from halffold.learn.train import Augment, TrainConfig, to_tensors, train  # noqa: E402
 
@@ -61,7 +61,9 @@ def test_adding_a_reader_changes_no_prediction_until_training(cloths: dict[str, 
     with torch.no_grad():
         after = model.forward_batch(batch)
         z = model.encode_batch(batch)
-    assert torch.equal(before, after)  # f_θ's two new inputs start at zero weights
+    # f_θ's two new inputs start at zero weights: the same predictions, to the float32 rounding of a
+    # wider matrix product (a micrometre; a weight that is not zero moves them by millimetres)
+    torch.testing.assert_close(after, before, rtol=0.0, atol=1e-6)
     assert z.shape == (6, z_before.shape[1] + 2) and torch.equal(z[:, :-2], z_before)
     # the last two numbers of z: the cloth of each window's episode
     np.testing.assert_allclose(z[:, -2:].numpy(), normalised_cloth(w.sample(np.arange(6))["cloth"]), atol=0.15)
@@ -202,3 +204,46 @@ def test_training_with_a_reader_records_it_and_the_agent_plans_with_it(cloths: d
     step = ranking.Step.__new__(ranking.Step)
     with pytest.raises(ValueError, match="first frame"):
         ranking.predict(model, step)
+
+
+def test_without_g_psi_the_cloth_is_all_of_z(cloths: dict[str, Path]) -> None:
+    from halffold.learn.agents import AdaFold
+
+    torch.set_num_threads(1)
+    out = cloths["dir"] / "cloth-z"
+    cfg = TrainConfig(
+        data=str(cloths["train"]),
+        val_data=str(cloths["val"]),
+        out=str(out),
+        epochs=1,
+        samples_per_epoch=16,
+        batch=8,
+        horizon=2,
+        threads=1,
+        progress=False,
+        adaptation=False,
+        model={**TINY, "cloth_reader": True},
+    )
+    train(cfg)
+    model = load(out / "model.safetensors")
+    assert model.adaptation is None and model.reader is not None
+    w = Windows(Trajectories.load(cloths["val"]), 2, 3)
+    traj = w.index[:, 0]
+    rows = np.flatnonzero(traj == traj[0])[:2]  # two windows of one episode, one of another cloth
+    rows = np.append(rows, np.flatnonzero(traj != traj[0])[0])
+    batch = to_tensors(w.sample(rows), "cpu")
+    with torch.no_grad():
+        z = model.encode_batch(batch)
+        own = model.forward_batch(batch)
+        told = model.unroll(batch["points"], batch["gripper"], batch["action"], z.flip(0), Graph.from_batch(batch))
+    assert z.shape == (3, 2)
+    torch.testing.assert_close(z[0], z[1])  # the same cloth, whatever the fold's state
+    assert not torch.allclose(z[0], z[2])
+    assert not torch.allclose(own[2], told[2])  # f_θ sees the cloth it is told
+
+    env = gym.make("HalfFold-v0", config={"cloth": {**CLOTH, "elastic": 90.0, "bending": 25.0}})
+    agent = AdaFold(env, model, candidates=4, horizon=2)
+    obs, info = env.reset(seed=1)
+    agent.reset(obs, info)
+    env.step(agent.act(obs, info))
+    np.testing.assert_allclose(agent._z[0].numpy() * 40.0 + 60.0, [90.0, 25.0], atol=6.0)

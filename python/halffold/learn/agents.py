@@ -255,7 +255,7 @@ class AdaFold:
         uppers = []
         with torch.no_grad():
             for model, forward in zip(self.models, self._forwards):
-                z = self.encode(model) if model.adaptation is not None else None
+                z = self.encode(model)  # None for a model without z
                 if z is not None and self.zero_z:
                     z = torch.zeros_like(z)
                 if model is self.model:

@@ -211,7 +211,11 @@ def add_commands(sub: Any) -> None:
     t.add_argument("--max-minutes", type=float, default=None, help="stop after this much training time")
     t.add_argument("--samples-per-epoch", type=int, default=None, help="cap an epoch at this many samples")
     t.add_argument("--no-labels", action="store_true", help="whole cloud in and out (the AdaFold-NL model)")
-    t.add_argument("--no-adaptation", action="store_true", help="no adaptation module (z absent)")
+    t.add_argument(
+        "--no-adaptation",
+        action="store_true",
+        help="no adaptation module g_ψ (z absent; with --cloth-reader, z is the cloth read alone)",
+    )
     t.add_argument("--no-augment", action="store_true", help="no augmentation")
     t.add_argument("--seed", type=int, default=0, help="(default: %(default)s)")
     t.add_argument("--device", default="cpu", help="cpu or cuda (default: %(default)s)")

@@ -90,7 +90,7 @@ _COMMON: dict[str, Any] = {
     # same order in every frame: particles, not camera clouds).
     "z_motion": False,
     # z also holds the cloth read linearly from the episode's first frame (learn/reader.py; particles
-    # only). f_θ sees its two numbers after g_ψ's z.
+    # only). f_θ sees its two numbers after g_ψ's z; without g_ψ (adaptation False) they are all of z.
     "cloth_reader": False,
     # The reader's numbers are multiplied by this before f_θ sees them. Adam moves a weight by
     # about the same amount whatever its input's scale, so a gain of G is a learning rate G times
@@ -165,7 +165,8 @@ class ForwardModel(nn.Module):
     def __init__(self, cfg: Mapping[str, Any]) -> None:
         super().__init__()
         self.v = float(cfg["action_norm"])
-        z = int(cfg["z_dim"]) + 2 * bool(cfg.get("cloth_reader")) if cfg["adaptation"] else 0
+        # z: g_ψ's, then the cloth reader's two numbers (either may be absent)
+        z = int(cfg["z_dim"]) * bool(cfg["adaptation"]) + 2 * bool(cfg.get("cloth_reader"))
         point_in, sample_in = 6, 6 + z  # [p - g, p] per point; [g, a / v, z] per sample
         self.sample_in = sample_in
         k, (r1, r2), (q1, q2) = int(cfg["k"]), cfg["radii"], cfg["ratios"]
@@ -299,16 +300,12 @@ class AdaFoldModel(nn.Module):
         #: The cloth read from the episode's first frame, joined to z (``cloth_reader``).
         self.reader: ClothReader | None = None
         if cfg.get("cloth_reader"):
-            if not cfg["adaptation"]:
-                raise ValueError("the cloth reader's numbers join z: this config has no adaptation module")
             self.reader = ClothReader(int(cfg["num_points"]))
 
     def add_cloth_reader(self, num_points: int) -> ClothReader:
         """Gives a model built without one (an ``--init`` checkpoint) a cloth reader (unfitted:
         :meth:`ClothReader.fit`), and f_θ two more z inputs with zero weights: the same
         predictions until training moves them; kept in its config."""
-        if self.adaptation is None:
-            raise ValueError("the cloth reader's numbers join z: this model has no adaptation module")
         if self.reader is not None:
             return self.reader
         f = self.forward_model
@@ -385,17 +382,17 @@ class AdaFoldModel(nn.Module):
         graph: Graph | None = None,
         first: tuple[Tensor, Tensor] | None = None,
     ) -> Tensor | None:
-        """z (B, Z) from a history (B, K+1, P, 3) (None without adaptation); ``graph``: each
-        frame's (fields (B, K+1, ...)), computed when None. With a cloth reader, ``first``: the
-        episode's first frame (points (B, P, 3), gripper (B, 3)), whose cloth joins z."""
-        if self.adaptation is None:
-            return None
-        z = self.adaptation(points, gripper, action, graph)
+        """z (B, Z) from a history (B, K+1, P, 3) (None without adaptation or cloth reader);
+        ``graph``: each frame's (fields (B, K+1, ...)), computed when None. With a cloth reader,
+        ``first``: the episode's first frame (points (B, P, 3), gripper (B, 3)), whose cloth joins
+        z (without g_ψ it is all of z: a z that holds the cloth and nothing of the fold's state)."""
+        z = self.adaptation(points, gripper, action, graph) if self.adaptation is not None else None
         if self.reader is None:
             return z
         if first is None:
             raise ValueError("this model reads the cloth from the episode's first frame: pass first=(points, gripper)")
-        return torch.cat([z, self.reader(*first) * float(self.config.get("cloth_gain", 1.0))], dim=-1)
+        cloth = self.reader(*first) * float(self.config.get("cloth_gain", 1.0))
+        return cloth if z is None else torch.cat([z, cloth], dim=-1)
 
     @torch.no_grad()
     def frame_graphs(self, points: Tensor, chunk: int = 1024) -> Graph:

@@ -139,8 +139,7 @@ def cloth_effect(model: Any, windows: Any, batch: int = 64) -> dict[str, float]:
         for lo in range(0, len(ids), max(1, batch // 4)):
             rows = np.flatnonzero(np.isin(groups, ids[lo : lo + max(1, batch // 4)]))
             t = to_tensors({**windows.sample(rows), "group": groups[rows]}, "cpu")
-            z = model.encode_batch(t)
-            pred = model.unroll(t["points"], t["gripper"], t["action"], z, Graph.from_batch(t))
+            pred, z = model.forward_batch_z(t)
             carried = t["points"].unsqueeze(1) + (t["gripper"][:, 1:] - t["gripper"][:, :1]).unsqueeze(2)
             preds = {"effect": torch.zeros_like(pred), "error": pred, "carried": carried}
             if model.reader is not None:  # the reader's two numbers end z
@@ -148,7 +147,7 @@ def cloth_effect(model: Any, windows: Any, batch: int = 64) -> dict[str, float]:
                 swapped = torch.cat([z[:, :-2], z[sibling, -2:]], dim=1)
                 preds["swapped"] = model.unroll(t["points"], t["gripper"], t["action"], swapped, Graph.from_batch(t))
             for key, p in preds.items():
-                err, count = _group_error(p, t)
+                err, count = _group_error(p, t)  # the same count for every prediction
                 sums[key] += float(err.sum())
             sums["count"] += float(count.sum())
     n = max(sums["count"], 1.0)
