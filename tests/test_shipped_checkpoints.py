@@ -73,7 +73,7 @@ def _prediction_errors(cls: Any, model: Path, steps: int = 6) -> tuple[float, fl
     truth = agent._cloud(obs)
     pos, grip = agent._frames[-1]
     with torch.no_grad():
-        z = agent.encode() if agent.model.adaptation is not None else None
+        z = agent.encode()  # None for a model without z
         predicted = agent.model.predict_candidates(
             torch.as_tensor(pos),
             torch.as_tensor(grip),

@@ -23,10 +23,12 @@ __all__ = ["CHECKPOINTS", "checkpoint_path", "members", "ADAFOLD", "ADAFOLD_OL",
 #: sittings at a lower learning rate, the second with ``small-v3``'s own candidates at covariance 0.111:
 #: the single model that ranks the warm-started candidates best, docs/BENCHMARKS.md round 9),
 #: ``multi-cloth`` (``small-v2`` fine-tuned the same way on random cloths as well: ``collect
-#: --randomize``, beyond the paper's one-cloth protocol). ``model=NAME`` picks one.
+#: --randomize``, beyond the paper's one-cloth protocol), ``cloth-z`` (trained from scratch on the same
+#: data with no g_ψ and the cloth reader: z is the cloth read from the first frame and nothing else,
+#: docs/BENCHMARKS.md "z as the cloth alone"). ``model=NAME`` picks one.
 CHECKPOINTS: dict[str, Path] = {
     name: Path(__file__).resolve().parent / "checkpoints" / f"{name}.safetensors"
-    for name in ("small", "small-nl", "small-v2", "small-v3", "small-v4", "multi-cloth")
+    for name in ("small", "small-nl", "small-v2", "small-v3", "small-v4", "multi-cloth", "cloth-z")
 }
 
 
