@@ -42,8 +42,8 @@ def test_every_published_record_carries_its_row() -> None:
     paths = sorted(RESULTS.glob("*/records/*/*/*.json"))
     # 972 of round 2; 40 folds each of small-v2, small-v3, small-v3 with covariance 0.111 (sim, camera), multi-cloth
     # (sim), the ensemble small-v3+small-v2+multi-cloth (sim, camera), small-v4 with covariance 0.111 (sim,
-    # camera) and cloth-z (sim); the heldout track's 8 agents x 40 folds
-    assert len(paths) == 1452 + 320
+    # camera) and cloth-z at both covariances (sim); the heldout track's 8 agents x 40 folds
+    assert len(paths) == 1492 + 320
     for path in paths:
         r = records.read(path)
         assert {"name", "paper", "checkpoint", "git_commit", "env_version", "halffold", "machine"} <= set(r), path
@@ -102,6 +102,7 @@ def test_the_shipped_checkpoints_are_the_recorded_ones() -> None:
     shipped = [f"adafold,model={name}" for name in ("small-v2", "small-v3", "multi-cloth", "cloth-z")]
     shipped.append("adafold,model=small-v3+small-v2+multi-cloth,covariance=0.111")  # each member's files
     shipped.append("adafold,model=small-v4,covariance=0.111")
+    shipped.append("adafold,model=cloth-z,covariance=0.111")
     for label in ("adafold", "adafold-nl", "ddpg-critic", *shipped):
         record = records.read(RESULTS / "table1" / "records" / "sim" / records.slug(label) / "train-00.json")
         now = runner.describe(runner.parse_agent(label))["checkpoint"]
