@@ -44,19 +44,17 @@ def main() -> None:
     results = {}
     for name in args.models:
         model = load_model(name)
+        if not args.groups and model.reader is None:
+            raise SystemExit(f"{name} has no cloth reader (train it with --cloth-reader)")
+        w = Windows(data, args.horizon, int(model.config["history"]), labels=bool(model.config.get("labels", True)))
+        w.precompute_graphs(model)
         if args.groups:
-            w = Windows(data, args.horizon, int(model.config["history"]), labels=bool(model.config.get("labels", True)))
-            w.precompute_graphs(model)
             results[name] = effect = cloth_effect(model, w)
             shares = "  ".join(f"{k} {effect[k]:.1%}" for k in ("explained", "swapped", "carried") if k in effect)
             print(
                 f"{name}: the cloth's effect {effect['effect'] * 1e6:.2f} mm² ({effect['groups']:.0f} groups), {shares}"
             )
             continue
-        if model.reader is None:
-            raise SystemExit(f"{name} has no cloth reader (train it with --cloth-reader)")
-        w = Windows(data, args.horizon, int(model.config["history"]), labels=bool(model.config.get("labels", True)))
-        w.precompute_graphs(model)
         acc = accuracy(model, w)
         results[name] = acc
         print(f"{name} ({len(w)} windows of {args.data}, M = {args.horizon}), mm²:")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -31,6 +32,23 @@ def cloths(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     collect(d / "val.h5", 12, steps=2, seed=5000, num_envs=4, cloth=CLOTH, randomize=True, progress=False)
     collect(d / "one.h5", 12, steps=2, seed=0, num_envs=4, cloth=CLOTH, progress=False)
     return {"train": d / "train.h5", "val": d / "val.h5", "one": d / "one.h5", "dir": d}
+
+
+def _tiny_reader_run(cloths: dict[str, Path], out: Path, **settings: Any) -> TrainConfig:
+    """One epoch of 16 samples of a tiny model with a cloth reader, on the module's cloths."""
+    return TrainConfig(
+        data=str(cloths["train"]),
+        val_data=str(cloths["val"]),
+        out=str(out),
+        epochs=1,
+        samples_per_epoch=16,
+        batch=8,
+        horizon=2,
+        threads=1,
+        progress=False,
+        model={**TINY, "cloth_reader": True},
+        **settings,
+    )
 
 
 def test_the_reader_reads_held_out_cloths_from_their_first_frame(cloths: dict[str, Path]) -> None:
@@ -170,19 +188,7 @@ def test_training_with_a_reader_records_it_and_the_agent_plans_with_it(cloths: d
 
     torch.set_num_threads(1)
     out = cloths["dir"] / "run"
-    cfg = TrainConfig(
-        data=str(cloths["train"]),
-        val_data=str(cloths["val"]),
-        out=str(out),
-        epochs=1,
-        samples_per_epoch=16,
-        batch=8,
-        horizon=2,
-        threads=1,
-        progress=False,
-        augment=Augment(noise=0.001),
-        model={**TINY, "cloth_reader": True},
-    )
+    cfg = _tiny_reader_run(cloths, out, augment=Augment(noise=0.001))
     with pytest.raises(ValueError, match="no first frame"):  # refused before any training
         train(dataclasses.replace(cfg, rank_every=1, rank_steps=str(cloths["dir"] / "steps.npz")))
     assert not out.exists()
@@ -211,20 +217,7 @@ def test_without_g_psi_the_cloth_is_all_of_z(cloths: dict[str, Path]) -> None:
 
     torch.set_num_threads(1)
     out = cloths["dir"] / "cloth-z"
-    cfg = TrainConfig(
-        data=str(cloths["train"]),
-        val_data=str(cloths["val"]),
-        out=str(out),
-        epochs=1,
-        samples_per_epoch=16,
-        batch=8,
-        horizon=2,
-        threads=1,
-        progress=False,
-        adaptation=False,
-        model={**TINY, "cloth_reader": True},
-    )
-    train(cfg)
+    train(_tiny_reader_run(cloths, out, adaptation=False))
     model = load(out / "model.safetensors")
     assert model.adaptation is None and model.reader is not None
     w = Windows(Trajectories.load(cloths["val"]), 2, 3)

@@ -226,12 +226,15 @@ class AdaFold:
         return pts, grip, act
 
     def encode(self, model: Any = None) -> Any:
-        """z of ``model`` (default: the first member) from :meth:`history`."""
+        """z of ``model`` (default: the first member) from :meth:`history`; None for a model
+        without z (neither g_ψ nor a cloth reader)."""
         import torch
 
+        model = model if model is not None else self.model
+        if model.adaptation is None and model.reader is None:
+            return None
         pts, grip, act = self.history()
         dev = self.device
-        model = model if model is not None else self.model
         first = None
         if model.reader is not None:  # the cloth, read from the episode's first observation
             first = tuple(torch.as_tensor(x, device=dev)[None] for x in self._frames[0])
