@@ -231,7 +231,7 @@ class AdaFold:
         import torch
 
         model = model if model is not None else self.model
-        if model.adaptation is None and model.reader is None:
+        if not model.takes_z:
             return None
         pts, grip, act = self.history()
         dev = self.device

@@ -374,6 +374,11 @@ class AdaFoldModel(nn.Module):
     def z_dim(self) -> int:
         return int(self.config["z_dim"])
 
+    @property
+    def takes_z(self) -> bool:
+        """Whether f_θ takes a z: from g_ψ, the cloth reader, or both (:meth:`encode` is None otherwise)."""
+        return self.adaptation is not None or self.reader is not None
+
     def encode(
         self,
         points: Tensor,
