@@ -102,6 +102,12 @@ def test_a_cluster_interval_resamples_whole_clusters() -> None:
     # clusters of unequal size weigh each value once: one cluster is its mean exactly
     assert cluster_bootstrap_interval([0.2, 0.4, 0.9], ["f", "f", "f"]) == pytest.approx((0.5, 0.5))
     assert all(np.isnan(cluster_bootstrap_interval([], [])))
+    # a ratio of sums: one cluster is its ratio exactly; denominators of ones are the mean's interval
+    assert cluster_bootstrap_interval([1.0, 2.0], ["f", "f"], denominators=[2.0, 4.0]) == pytest.approx((0.5, 0.5))
+    ones = cluster_bootstrap_interval(alike, np.repeat(["a", "b", "c"], 4), denominators=np.ones(12))
+    assert ones == pytest.approx((low, high))
+    with pytest.raises(ValueError, match="denominators: one per value"):
+        cluster_bootstrap_interval(x, np.arange(12), denominators=[1.0])
 
 
 def test_smoke_two_agents_two_folds(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

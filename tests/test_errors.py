@@ -239,6 +239,12 @@ def test_rl_env_that_is_not_json(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert code == 2 and last.startswith("halffold rl offline: --env '{cloth': not JSON (")
 
 
+@pytest.mark.parametrize("flag", ["--horizon", "--trajectories"])
+def test_probe_counts_below_one(flag: str, capsys: pytest.CaptureFixture[str]) -> None:
+    code, last = _cli(capsys, "probe", flag, "0")
+    assert code == 2 and last == f"halffold probe: {flag} must be at least 1, got 0", last
+
+
 @pytest.mark.parametrize("flag", ["--config", "--policy-config"])
 def test_collect_settings_that_are_not_a_json_object(
     flag: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -288,6 +288,13 @@ def test_z_swap_and_probe_measure_what_z_holds(tiny_data: dict[str, Path]) -> No
         per_cloth.append(Windows(Trajectories.load(path["path"]), 3, 3))
     swap = probe.z_swap(model, per_cloth)
     assert swap["own"] > 0 and swap["across_ratio"] == pytest.approx(swap["across"] / swap["own"])
+    assert swap["across_minus_within"] == pytest.approx(swap["across_ratio"] - swap["within_ratio"])
+    assert swap["episodes"] == 2  # the intervals resample the two episodes, each on both cloths
+    for key in ("across_ratio", "within_ratio", "across_minus_within"):
+        low, high = swap[f"{key}_interval"]
+        assert low <= swap[key] + 1e-9 and swap[key] - 1e-9 <= high, key
+    with pytest.raises(ValueError, match="no trajectory is long enough for windows of 40 steps"):
+        probe.z_swap(model, [Windows(w.data, 40, 3) for w in per_cloth])
     other_seed = collect(d / "other.h5", 2, seed=78, cloth=CLOTH, progress=False)
     with pytest.raises(ValueError, match="collect them with one seed"):
         probe.z_swap(model, [per_cloth[0], Windows(Trajectories.load(other_seed["path"]), 3, 3)])

@@ -36,17 +36,29 @@ def bootstrap_interval(
 
 
 def cluster_bootstrap_interval(
-    values: Any, clusters: Any, *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0
+    values: Any,
+    clusters: Any,
+    *,
+    denominators: Any = None,
+    level: float = 0.95,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
 ) -> tuple[float, float]:
     """Percentile bootstrap interval of the mean of ``values`` that come in correlated clusters
     (the control steps of one fold share its cloth and its plan): whole clusters are resampled,
     and each resample's mean is over all the values of the clusters it drew. With few clusters the
-    interval is wide, as it should be; with one it is the mean itself. NaN for no values."""
+    interval is wide, as it should be; with one it is the mean itself. NaN for no values.
+
+    With ``denominators`` (one per value) it is the interval of the ratio ``sum(values) /
+    sum(denominators)`` instead (an error relative to another, over the same resampled clusters)."""
     x = np.asarray(values, dtype=np.float64)
     if len(x) == 0:
         return float("nan"), float("nan")
     _, which = np.unique(np.asarray(clusters), return_inverse=True)
-    sums, counts = np.bincount(which, weights=x), np.bincount(which).astype(np.float64)
+    below = None if denominators is None else np.asarray(denominators, dtype=np.float64)
+    if below is not None and below.shape != x.shape:
+        raise ValueError(f"denominators: one per value ({x.shape}), got {below.shape}")
+    sums, counts = np.bincount(which, weights=x), np.bincount(which, weights=below).astype(np.float64)
     idx = np.random.default_rng(seed).integers(0, len(sums), size=(resamples, len(sums)))
     return _percentiles(sums[idx].sum(axis=1) / counts[idx].sum(axis=1), level)
 

@@ -164,11 +164,15 @@ def _probe(args: argparse.Namespace) -> int:
 
     import torch
 
+    from halffold.exceptions import UsageError
     from halffold.learn import probe
     from halffold.learn.agents import load_model
 
+    for flag, value in (("--horizon", args.horizon), ("--trajectories", args.trajectories)):
+        if value < 1:
+            raise UsageError(f"{flag} must be at least 1, got {value}")
     torch.set_num_threads(args.threads)
-    result = probe.report(load_model(args.model), trajectories=args.trajectories)
+    result = probe.report(load_model(args.model), trajectories=args.trajectories, horizon=args.horizon)
     print(json.dumps(result, indent=1))
     return 0
 
@@ -355,5 +359,11 @@ def add_commands(sub: Any) -> None:
     )
     z.add_argument("--model", default=None, help="checkpoint (default: the shipped small)")
     z.add_argument("--trajectories", type=int, default=16, help="per cloth for the swap (default: %(default)s)")
+    z.add_argument(
+        "--horizon",
+        type=int,
+        default=3,
+        help="steps of each window the swap and the cloth's effect score (default: %(default)s, as training)",
+    )
     z.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s)")
     z.set_defaults(run=_probe)

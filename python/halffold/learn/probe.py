@@ -35,14 +35,14 @@ def encode_all(model: Any, windows: Any, batch: int = 64) -> Any:
     return torch.cat(zs)
 
 
-def _errors(model: Any, windows: Any, z: Any, batch: int = 64) -> float:
-    """Mean M-step MSE (m²) of ``windows`` predicted with the given z (W, Z)."""
+def _errors(model: Any, windows: Any, z: Any, batch: int = 64) -> np.ndarray:
+    """Each window's M-step MSE (m², shape (W,)) of ``windows`` predicted with the given z (W, Z)."""
     import torch
 
     from halffold.learn.model import Graph
     from halffold.learn.train import to_tensors
 
-    total = 0.0
+    errors = []
     with torch.no_grad():
         for i in range(0, len(windows), batch):
             idx = np.arange(i, min(len(windows), i + batch))
@@ -54,38 +54,59 @@ def _errors(model: Any, windows: Any, z: Any, batch: int = 64) -> float:
                 err = (err * t["mask"]).sum(1) / t["mask"].sum(1).clamp(min=1.0)
             else:
                 err = err.mean(1)
-            total += float(err.sum())
-    return total / len(windows)
+            errors.append(err.numpy())
+    return np.concatenate(errors).astype(np.float64)
 
 
-def z_swap(model: Any, windows_by_cloth: list[Any], seed: int = 0) -> dict[str, float]:
+def z_swap(model: Any, windows_by_cloth: list[Any], seed: int = 0) -> dict[str, Any]:
     """The identical-action z swap over ``windows_by_cloth`` (one :class:`~halffold.data.windows.Windows`
     per cloth, the same seeds and actions in each): mean MSE with the own z, the z of another cloth
-    (same window) and the z of another window of the same cloth, and the ratios to the own."""
+    (same window) and the z of another window of the same cloth, and the ratios to the own.
+
+    How sure: 95% bootstrap intervals that resample whole episodes (an episode's windows, on every
+    cloth, share its moves) of the two ratios and of ``across_minus_within``, the difference of the
+    two swaps' costs relative to the own error: above zero when z swapped across cloths costs more
+    than z swapped within one."""
+    from halffold.stats import cluster_bootstrap_interval
+
     if len(windows_by_cloth) < 2:
         raise ValueError("the z swap needs windows of at least two cloths")
     n = {len(w) for w in windows_by_cloth}
     if len(n) != 1:
         raise ValueError(f"the cloths' windows differ in number {sorted(n)}: collect them with one seed")
+    if n == {0}:
+        raise ValueError(f"no trajectory is long enough for windows of {windows_by_cloth[0].M} steps")
     for w in windows_by_cloth[1:]:
         if not np.allclose(w.data.action, windows_by_cloth[0].data.action, atol=1e-6):
             raise ValueError("the cloths' action histories differ: collect them with one seed and the random sampler")
     zs = [encode_all(model, w) for w in windows_by_cloth]
     perm = np.random.default_rng(seed).permutation(len(windows_by_cloth[0]))
-    own = across = within = 0.0
-    for c, w in enumerate(windows_by_cloth):
-        own += _errors(model, w, zs[c])
-        across += _errors(model, w, zs[(c + 1) % len(zs)])
-        within += _errors(model, w, zs[c][perm])
-    k = len(windows_by_cloth)
-    own, across, within = own / k, across / k, within / k
+    own, across, within = (
+        np.concatenate(errors)
+        for errors in zip(
+            *(
+                (_errors(model, w, zs[c]), _errors(model, w, zs[(c + 1) % len(zs)]), _errors(model, w, zs[c][perm]))
+                for c, w in enumerate(windows_by_cloth)
+            )
+        )
+    )
+    episodes = np.concatenate([w.index[:, 0] for w in windows_by_cloth])
+
+    def interval(values: np.ndarray) -> list[float]:
+        return list(cluster_bootstrap_interval(values, episodes, denominators=own))
+
     return {
-        "own": own,
-        "across": across,
-        "within": within,
-        "across_ratio": across / own,
-        "within_ratio": within / own,
-        "across_over_within": (across - own) / max(within - own, 1e-12),
+        "own": float(own.mean()),
+        "across": float(across.mean()),
+        "within": float(within.mean()),
+        "across_ratio": float(across.mean() / own.mean()),
+        "within_ratio": float(within.mean() / own.mean()),
+        "across_over_within": float((across - own).mean() / max((within - own).mean(), 1e-12)),
+        "across_minus_within": float((across - within).mean() / own.mean()),
+        "across_ratio_interval": interval(across),
+        "within_ratio_interval": interval(within),
+        "across_minus_within_interval": interval(across - within),
+        "episodes": int(len(np.unique(episodes))),
     }
 
 
@@ -194,11 +215,13 @@ SWAP_CLOTHS = [(25.0, 30.0), (35.0, 90.0), (60.0, 60.0), (85.0, 40.0), (95.0, 95
 
 
 def report(
-    model: Any, *, trajectories: int = 16, probe_trajectories: int = 60, seed: int = 3_000_000
+    model: Any, *, trajectories: int = 16, probe_trajectories: int = 60, seed: int = 3_000_000, horizon: int = 3
 ) -> dict[str, Any]:
     """Both tests on freshly collected held-out data (seeds from ``seed``, disjoint from the
     training sets): :data:`SWAP_CLOTHS` with ``trajectories`` each for the swap, and
-    ``probe_trajectories`` random cloths for the probe."""
+    ``probe_trajectories`` random cloths for the probe. The swap and the cloth's effect score
+    ``horizon``-step windows (3, as the models train; the planner's horizon is where the cloths
+    part most)."""
     import tempfile
     from pathlib import Path
 
@@ -213,7 +236,7 @@ def report(
         for elastic, bending in SWAP_CLOTHS:
             path = Path(tmp) / f"swap-{elastic}-{bending}.h5"
             collect(path, trajectories, seed=seed, cloth={"elastic": elastic, "bending": bending}, progress=False)
-            w = Windows(Trajectories.load(path), 3, k, labels=labels)
+            w = Windows(Trajectories.load(path), horizon, k, labels=labels)
             w.precompute_graphs(model)
             per_cloth.append(w)
         probe_path = Path(tmp) / "probe.h5"
@@ -221,7 +244,7 @@ def report(
         pw = Windows(Trajectories.load(probe_path), 3, k, labels=labels)
         pw.precompute_graphs(model)
         # The swap's files hold one seed's moves on each cloth: joined, they are cloth groups.
-        joined = Windows(Trajectories.concat([w.data for w in per_cloth]), 3, k, labels=labels)
+        joined = Windows(Trajectories.concat([w.data for w in per_cloth]), horizon, k, labels=labels)
         joined.precompute_graphs(model)
         return {
             "swap": z_swap(model, per_cloth),
