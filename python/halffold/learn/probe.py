@@ -81,15 +81,12 @@ def z_swap(model: Any, windows_by_cloth: list[Any], seed: int = 0) -> dict[str, 
             raise ValueError("the cloths' action histories differ: collect them with one seed and the random sampler")
     zs = [encode_all(model, w) for w in windows_by_cloth]
     perm = np.random.default_rng(seed).permutation(len(windows_by_cloth[0]))
-    own, across, within = (
-        np.concatenate(errors)
-        for errors in zip(
-            *(
-                (_errors(model, w, zs[c]), _errors(model, w, zs[(c + 1) % len(zs)]), _errors(model, w, zs[c][perm]))
-                for c, w in enumerate(windows_by_cloth)
-            )
-        )
-    )
+    errors: dict[str, list[np.ndarray]] = {"own": [], "across": [], "within": []}
+    for c, w in enumerate(windows_by_cloth):
+        errors["own"].append(_errors(model, w, zs[c]))
+        errors["across"].append(_errors(model, w, zs[(c + 1) % len(zs)]))
+        errors["within"].append(_errors(model, w, zs[c][perm]))
+    own, across, within = (np.concatenate(errors[key]) for key in ("own", "across", "within"))
     episodes = np.concatenate([w.index[:, 0] for w in windows_by_cloth])
 
     def interval(values: np.ndarray) -> list[float]:
