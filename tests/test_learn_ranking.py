@@ -311,6 +311,19 @@ def test_z_swap_and_probe_measure_what_z_holds(tiny_data: dict[str, Path]) -> No
         probe.cloth_effect(model, per_cloth[0])
 
 
+def test_the_probe_report_runs_its_three_tests_on_fresh_data(capsys: pytest.CaptureFixture[str]) -> None:
+    from halffold.learn import probe
+    from halffold.learn.model import AdaFoldModel, model_config
+
+    torch.manual_seed(0)
+    model = AdaFoldModel(model_config("small", **TINY)).eval()
+    result = probe.report(model, trajectories=2, probe_trajectories=6, horizon=2, progress=True)
+    assert result["swap"]["episodes"] == 2 and result["probe"]["cloths"] == 6
+    assert result["cloth_effect"]["groups"] > 0
+    bar = capsys.readouterr().err
+    assert "probe: 100%" in bar and "9/9" in bar and "cloth effect" in bar
+
+
 def test_datasets_join_into_one(tiny_data: dict[str, Path]) -> None:
     a, b = Trajectories.load(tiny_data["train"]), Trajectories.load(tiny_data["val"])
     both = Trajectories.concat([a, b])

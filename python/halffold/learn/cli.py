@@ -172,7 +172,9 @@ def _probe(args: argparse.Namespace) -> int:
         if value < 1:
             raise UsageError(f"{flag} must be at least 1, got {value}")
     torch.set_num_threads(args.threads)
-    result = probe.report(load_model(args.model), trajectories=args.trajectories, horizon=args.horizon)
+    result = probe.report(
+        load_model(args.model), trajectories=args.trajectories, horizon=args.horizon, progress=not args.quiet
+    )
     print(json.dumps(result, indent=1))
     return 0
 
@@ -353,7 +355,8 @@ def add_commands(sub: Any) -> None:
         "probe",
         help="what z holds: the identical-action z swap across and within cloths, and a linear probe of the cloth",
         description="Collects held-out data (5 cloths with identical action histories; random cloths) and reports "
-        "the model's error with its own z, another cloth's and another window's (halffold.learn.probe), and the "
+        "the model's error with its own z, another cloth's and another window's, with 95% intervals over episodes "
+        "(halffold.learn.probe), and the "
         "R^2 of a ridge regression from z to (elastic, bending) on held-out cloths, and how much of what sets the "
         "cloths' motions apart the model predicts (cloth_effect).",
     )
@@ -366,4 +369,5 @@ def add_commands(sub: Any) -> None:
         help="steps of each window the swap and the cloth's effect score (default: %(default)s, as training)",
     )
     z.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s)")
+    z.add_argument("--quiet", action="store_true", help="no progress bar")
     z.set_defaults(run=_probe)

@@ -212,13 +212,20 @@ SWAP_CLOTHS = [(25.0, 30.0), (35.0, 90.0), (60.0, 60.0), (85.0, 40.0), (95.0, 95
 
 
 def report(
-    model: Any, *, trajectories: int = 16, probe_trajectories: int = 60, seed: int = 3_000_000, horizon: int = 3
+    model: Any,
+    *,
+    trajectories: int = 16,
+    probe_trajectories: int = 60,
+    seed: int = 3_000_000,
+    horizon: int = 3,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Both tests on freshly collected held-out data (seeds from ``seed``, disjoint from the
     training sets): :data:`SWAP_CLOTHS` with ``trajectories`` each for the swap, and
     ``probe_trajectories`` random cloths for the probe. The swap and the cloth's effect score
     ``horizon``-step windows (3, as the models train; the planner's horizon is where the cloths
-    part most)."""
+    part most). ``progress``: a bar over its stages (collecting each cloth, then the three tests)."""
+    import contextlib
     import tempfile
     from pathlib import Path
 
@@ -228,7 +235,18 @@ def report(
 
     k = int(model.config["history"])
     labels = bool(model.config.get("labels", True))
-    with tempfile.TemporaryDirectory() as tmp:
+    bar: Any = contextlib.nullcontext()
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(SWAP_CLOTHS) + 4, unit="stage", desc="probe")
+
+    def stage(name: str) -> None:
+        if progress:
+            bar.set_postfix_str(name, refresh=False)
+            bar.update(1)
+
+    with tempfile.TemporaryDirectory() as tmp, bar:
         per_cloth = []
         for elastic, bending in SWAP_CLOTHS:
             path = Path(tmp) / f"swap-{elastic}-{bending}.h5"
@@ -236,15 +254,19 @@ def report(
             w = Windows(Trajectories.load(path), horizon, k, labels=labels)
             w.precompute_graphs(model)
             per_cloth.append(w)
+            stage(f"cloth ({elastic:g}, {bending:g}) collected")
         probe_path = Path(tmp) / "probe.h5"
         collect(probe_path, probe_trajectories, seed=seed + 100_000, randomize=True, progress=False)
         pw = Windows(Trajectories.load(probe_path), 3, k, labels=labels)
         pw.precompute_graphs(model)
+        stage(f"{probe_trajectories} random cloths collected")
         # The swap's files hold one seed's moves on each cloth: joined, they are cloth groups.
         joined = Windows(Trajectories.concat([w.data for w in per_cloth]), horizon, k, labels=labels)
         joined.precompute_graphs(model)
-        return {
-            "swap": z_swap(model, per_cloth),
-            "probe": linear_probe(model, pw),
-            "cloth_effect": cloth_effect(model, joined),
-        }
+        result = {"swap": z_swap(model, per_cloth)}
+        stage("z swap")
+        result["probe"] = linear_probe(model, pw)
+        stage("linear probe")
+        result["cloth_effect"] = cloth_effect(model, joined)
+        stage("cloth effect")
+        return result
