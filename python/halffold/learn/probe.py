@@ -225,9 +225,10 @@ def report(
     ``probe_trajectories`` random cloths for the probe. The swap and the cloth's effect score
     ``horizon``-step windows (3, as the models train; the planner's horizon is where the cloths
     part most). ``progress``: a bar over its stages (collecting each cloth, then the three tests)."""
-    import contextlib
     import tempfile
     from pathlib import Path
+
+    from tqdm import tqdm
 
     from halffold.data.collect import collect
     from halffold.data.schema import Trajectories
@@ -235,16 +236,11 @@ def report(
 
     k = int(model.config["history"])
     labels = bool(model.config.get("labels", True))
-    bar: Any = contextlib.nullcontext()
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(SWAP_CLOTHS) + 4, unit="stage", desc="probe")
+    bar = tqdm(total=len(SWAP_CLOTHS) + 4, unit="stage", desc="probe", disable=not progress)
 
     def stage(name: str) -> None:
-        if progress:
-            bar.set_postfix_str(name, refresh=False)
-            bar.update(1)
+        bar.set_postfix_str(name, refresh=False)
+        bar.update(1)
 
     with tempfile.TemporaryDirectory() as tmp, bar:
         per_cloth = []
