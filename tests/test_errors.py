@@ -239,6 +239,12 @@ def test_rl_env_that_is_not_json(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert code == 2 and last.startswith("halffold rl offline: --env '{cloth': not JSON (")
 
 
+def test_collect_no_trajectories(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, last = _cli(capsys, "collect", "--out", str(tmp_path / "x.h5"), "--trajectories", "0")
+    assert code == 2 and last == "halffold collect: trajectories must be >= 1, got 0", last
+    assert not (tmp_path / "x.h5").exists()
+
+
 @pytest.mark.parametrize("flag", ["--horizon", "--trajectories"])
 def test_probe_counts_below_one(flag: str, capsys: pytest.CaptureFixture[str]) -> None:
     code, last = _cli(capsys, "probe", flag, "0")

@@ -84,10 +84,11 @@ def collect(
     --group-loss``: :meth:`~halffold.data.windows.Windows.groups`). Returns a summary dict."""
     import h5py
 
+    # ConfigError (a ValueError): `halffold collect` and `halffold probe` print it in one line.
     if trajectories < 1:
-        raise ValueError(f"trajectories must be >= 1, got {trajectories}")
+        raise _core.ConfigError(f"trajectories must be >= 1, got {trajectories}", field="trajectories")
     if chunk < 1:
-        raise ValueError(f"chunk must be >= 1, got {chunk}")
+        raise _core.ConfigError(f"chunk must be >= 1, got {chunk}", field="chunk")
     kwargs: dict[str, Any] = dict(
         cloth=dict(cloth or {}), randomize=randomize, config=dict(config or {}), preset=preset
     )
